@@ -1,0 +1,5 @@
+import sys
+
+from forcenet.cli import main
+
+sys.exit(main())
