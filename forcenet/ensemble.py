@@ -1,0 +1,184 @@
+"""Ensemble statistics: pooling one test over many simulations.
+
+The paper's results come from a single simulation "and no ensemble averaging has
+been performed". With several members (seeds, parameters) each giving an estimate
+and its standard error, :func:`pool` combines them with a random-effects
+meta-analysis (statsmodels ``combine_effects``): the between-member variance tau^2
+is estimated (Paule-Mandel by default) and the confidence interval of the pooled
+estimate uses the Hartung-Knapp-Sidik-Jonkman variance with a t distribution on
+k - 1 degrees of freedom, truncated below at the ordinary random-effects variance
+("modified HKSJ"), which keeps its coverage close to nominal for the handful of
+members an ensemble usually has.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from scipy import stats
+
+from forcenet.errors import DegenerateDataError, InputError
+
+__all__ = ["PooledResult", "pool", "se_from_ci"]
+
+
+@dataclass(frozen=True)
+class PooledResult:
+    """A random-effects pooled estimate over ensemble members.
+
+    Attributes
+    ----------
+    name : str
+        The statistic pooled (e.g. ``"hydrostatic_growth.slope"``).
+    estimate : float
+        Random-effects pooled estimate.
+    ci : tuple of float
+        ``(1 - alpha)`` confidence interval (modified HKSJ, t with k - 1 dof).
+    se : float
+        Standard error behind ``ci``.
+    fixed_estimate, fixed_ci
+        Fixed-effect (inverse-variance) estimate and its normal CI.
+    tau2 : float
+        Between-member variance of the true effects.
+    i2 : float
+        Share of the total variance due to between-member heterogeneity, in [0, 1].
+    q, q_pvalue : float
+        Cochran's Q and its chi-square(k - 1) p-value (homogeneity test).
+    k : int
+        Number of members pooled.
+    members : list of dict
+        Per-member ``name``, ``estimate``, ``se``, ``weight`` (random effects).
+    prediction : float or None
+        The value the hypothesis predicts; ``verdict`` says whether ``ci`` contains it.
+    """
+
+    name: str
+    estimate: float
+    ci: tuple[float, float]
+    se: float
+    fixed_estimate: float
+    fixed_ci: tuple[float, float]
+    tau2: float
+    i2: float
+    q: float
+    q_pvalue: float
+    k: int
+    members: list
+    method: str
+    alpha: float
+    prediction: float | None
+    verdict: str
+
+    def summary(self) -> str:
+        lo, hi = self.ci
+        lines = [
+            f"{self.name}: random-effects pooled estimate over k={self.k} members",
+            f"  estimate {self.estimate:.4g}, {100 * (1 - self.alpha):.0f}% CI "
+            f"[{lo:.4g}, {hi:.4g}] ({self.method})",
+            f"  fixed effect {self.fixed_estimate:.4g} "
+            f"[{self.fixed_ci[0]:.4g}, {self.fixed_ci[1]:.4g}]",
+            f"  heterogeneity tau^2 {self.tau2:.3g}, I^2 {100 * self.i2:.1f}%, "
+            f"Q {self.q:.3g} (p = {self.q_pvalue:.3g})",
+            f"  verdict: {self.verdict}",
+        ]
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["ci"] = list(self.ci)
+        d["fixed_ci"] = list(self.fixed_ci)
+        return d
+
+
+def se_from_ci(ci, alpha: float = 0.05, dof: float | None = None) -> float:
+    """Standard error implied by a symmetric ``(1 - alpha)`` interval (normal or t)."""
+    lo, hi = (float(v) for v in ci)
+    if not (math.isfinite(lo) and math.isfinite(hi) and hi >= lo):
+        raise InputError(f"ci must be a finite interval (lo <= hi), got {ci!r}")
+    crit = stats.norm.ppf(1 - alpha / 2) if dof is None else stats.t.ppf(1 - alpha / 2, dof)
+    return (hi - lo) / (2.0 * crit)
+
+
+def pool(estimates, ses, *, names=None, name: str = "estimate", prediction=None,
+         alpha: float = 0.05, method_re: str = "iterated") -> PooledResult:
+    """Random-effects pooling of per-member estimates.
+
+    Parameters
+    ----------
+    estimates : (k,) array_like
+        One estimate per member (k >= 2).
+    ses : (k,) array_like
+        Their standard errors, > 0.
+    names : list of str, optional
+        Member names, for the forest plot and the table.
+    name : str
+        Name of the pooled statistic.
+    prediction : float, optional
+        Value predicted by the hypothesis (e.g. 1.0 for Eq. 4's slope).
+    alpha : float
+        1 - confidence level.
+    method_re : {"iterated", "chi2"}
+        tau^2 estimator: Paule-Mandel ("iterated") or DerSimonian-Laird ("chi2").
+
+    Returns
+    -------
+    PooledResult
+
+    Examples
+    --------
+    >>> r = pool([1.0, 1.02, 0.98, 1.01], [0.01, 0.01, 0.01, 0.01], prediction=1.0)
+    >>> round(r.estimate, 4), r.k
+    (1.0025, 4)
+    """
+    from statsmodels.stats.meta_analysis import combine_effects
+
+    y = np.asarray(estimates, dtype=np.float64).ravel()
+    s = np.asarray(ses, dtype=np.float64).ravel()
+    k = y.size
+    if k < 2:
+        raise DegenerateDataError(f"pooling needs at least 2 members, got {k}")
+    if s.size != k:
+        raise InputError(f"got {k} estimates but {s.size} standard errors")
+    if not (np.all(np.isfinite(y)) and np.all(np.isfinite(s))):
+        raise InputError("estimates and standard errors must be finite")
+    if np.any(s <= 0):
+        raise InputError(f"standard errors must be > 0, got min {s.min()!r}")
+    if not 0 < alpha < 1:
+        raise InputError(f"alpha must lie in (0, 1), got {alpha!r}")
+    if method_re not in ("iterated", "chi2"):
+        raise InputError(f"method_re must be 'iterated' or 'chi2', got {method_re!r}")
+    names = [f"member {m}" for m in range(k)] if names is None else [str(n) for n in names]
+    if len(names) != k:
+        raise InputError(f"got {k} estimates but {len(names)} names")
+    res = combine_effects(y, s * s, method_re=method_re, row_names=names, alpha=alpha)
+    est = float(res.mean_effect_re)
+    # modified HKSJ: never narrower than the ordinary random-effects interval
+    se = float(max(res.sd_eff_w_re_hksj, res.sd_eff_w_re))
+    crit = stats.t.ppf(1 - alpha / 2, k - 1)
+    ci = (est - crit * se, est + crit * se)
+    fe = float(res.mean_effect_fe)
+    zc = stats.norm.ppf(1 - alpha / 2)
+    fci = (fe - zc * float(res.sd_eff_w_fe), fe + zc * float(res.sd_eff_w_fe))
+    q = float(res.q)
+    qp = float(stats.chi2.sf(q, k - 1))
+    tau2 = float(max(res.tau2, 0.0))
+    i2 = float(min(max(res.i2, 0.0), 1.0)) if np.isfinite(res.i2) else 0.0
+    w = np.asarray(res.weights_rel_re, dtype=float)
+    members = [{"name": n, "estimate": float(a), "se": float(b), "weight": float(c)}
+               for n, a, b, c in zip(names, y, s, w)]
+    if prediction is None:
+        verdict = "no prediction given"
+    else:
+        inside = ci[0] <= prediction <= ci[1]
+        verdict = (f"consistent with {prediction:g} at {100 * (1 - alpha):.0f}%" if inside else
+                   f"differs from {prediction:g} at {100 * (1 - alpha):.0f}% "
+                   f"(CI [{ci[0]:.4g}, {ci[1]:.4g}])")
+    method = f"random effects ({'Paule-Mandel' if method_re == 'iterated' else 'DerSimonian-Laird'}"
+    method += " tau^2), modified HKSJ t CI"
+    return PooledResult(name=name, estimate=est, ci=ci, se=se, fixed_estimate=fe,
+                        fixed_ci=fci, tau2=tau2, i2=i2, q=q, q_pvalue=qp, k=k,
+                        members=members, method=method, alpha=alpha,
+                        prediction=None if prediction is None else float(prediction),
+                        verdict=verdict)
