@@ -1,0 +1,1346 @@
+"""Statistical test reports of a trajectory: ``report.md``, ``report.json``, figures.
+
+:func:`build_report` gathers every test that applies to a trajectory (growth Eq. 4,
+5 and 6, growth kernel, force tails, preferential attachment, model comparison) and a
+run section (engine, parameters, seed, N, porosity, coordination, states with their
+equilibrium diagnostics) into a frozen :class:`Report`. A report never computes a
+statistic itself: every number comes from an analysis module's result object
+(:mod:`forcenet.growth`, :mod:`forcenet.tails`, :mod:`forcenet.attachment`, ...), or
+from the :class:`~forcenet.snapshot.Snapshot` properties. Tests whose requirements a
+trajectory does not meet (one frame, no hydrostatic pair, no deviatoric increment)
+are kept in the report as *skipped* with the reason.
+
+:func:`write_report` writes ``DIR/report.md``, ``DIR/report.json`` (keys documented in
+``docs/report-json.md``, schema ``forcenet-report/1``), ``DIR/*.png`` and optionally
+``DIR/report.html`` with the figures inline, atomically: everything is written into a
+temporary sibling directory which then replaces ``DIR``.
+
+Every float in a report is rounded once, to :data:`SIG_DIGITS` significant digits,
+when the report is built; the Markdown shows exactly those values, so the numbers in
+``report.md`` equal those in ``report.json``.
+"""
+
+from __future__ import annotations
+
+import base64
+import datetime as _dt
+import html as _html
+import json
+import math
+import os
+import shutil
+import tempfile
+import traceback
+import warnings
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from forcenet.errors import DegenerateDataError, FileFormatError, ForcenetError, InputError
+
+__all__ = [
+    "SCHEMA",
+    "SIG_DIGITS",
+    "HypothesisTest",
+    "RunInfo",
+    "Report",
+    "ReportOptions",
+    "build_report",
+    "write_report",
+    "read_report",
+    "fmt",
+]
+
+SCHEMA = "forcenet-report/1"
+#: Significant digits kept for every float of a report (JSON and Markdown alike).
+SIG_DIGITS = 4
+
+#: Relative deviatoric ratio |q/p| below which a state counts as hydrostatic.
+HYDROSTATIC_QP = 0.02
+
+
+# ---------------------------------------------------------------------------------------
+# number handling: round once, print the same digits everywhere
+# ---------------------------------------------------------------------------------------
+def _num(x):
+    """Round a number to SIG_DIGITS significant digits (None/NaN -> None)."""
+    if x is None:
+        return None
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return x
+    if not math.isfinite(v):
+        return None
+    return float(f"{v:.{SIG_DIGITS}g}")
+
+
+def _clean(obj):
+    """JSON-ready copy of ``obj`` with every float rounded by :func:`_num`."""
+    if isinstance(obj, Mapping):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return [_clean(v) for v in obj.tolist()]
+    if isinstance(obj, (str, type(None))):
+        return obj
+    if isinstance(obj, (bool, np.bool_, int, np.integer, float, np.floating)):
+        return _num(obj)
+    return str(obj)
+
+
+def fmt(x) -> str:
+    """Format a report number exactly as stored (``"n/a"`` for None).
+
+    Examples
+    --------
+    >>> fmt(_num(0.123456)), fmt(None), fmt(12)
+    ('0.1235', 'n/a', '12')
+    """
+    if x is None:
+        return "n/a"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, int):
+        return str(x)
+    if isinstance(x, float):
+        return f"{x:.{SIG_DIGITS}g}"
+    return str(x)
+
+
+def _fmt_ci(ci) -> str:
+    if not ci or ci[0] is None or ci[1] is None:
+        return "n/a"
+    return f"[{fmt(ci[0])}, {fmt(ci[1])}]"
+
+
+# ---------------------------------------------------------------------------------------
+# the report data model
+# ---------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class HypothesisTest:
+    """One test of a report: a claim, how it was tested and what came out.
+
+    Parameters
+    ----------
+    name : str
+        Stable identifier (``hydrostatic_growth``, ``deviatoric_growth_x``, ...).
+    title, hypothesis, equation, method : str
+        The claim in words, as an equation, and the statistical method.
+    status : {"ok", "skipped", "error"}
+        ``skipped``: the trajectory lacks what the test needs (``reason`` says what);
+        ``error``: the analysis raised an unexpected exception (``reason`` holds it).
+    run : str
+        Label of the run (trajectory) the test was applied to.
+    n : int or None
+        Sample size (contacts, particles or events).
+    estimate : float or None
+        The tested quantity (``parameter`` names it, ``unit`` gives its unit).
+    ci : tuple of float or None
+        95% confidence interval of ``estimate``.
+    p_value : float or None
+        p-value of the test against ``prediction`` where the analysis gives one.
+    prediction : float or None
+        Value predicted by the paper's hypothesis.
+    verdict : str
+        One line, from the analysis result where it gives one.
+    caveats : tuple of str
+    frames : tuple of int
+        Frame indices used.
+    details : dict
+        Further numbers of the analysis result (rounded), e.g. R^2, HC3 CI.
+    figures : tuple of str
+        File names of the figures of this test.
+    paper : str or None
+        The paper's own number for this claim, when it gives one.
+    """
+
+    name: str
+    title: str
+    hypothesis: str
+    equation: str
+    method: str
+    status: str = "ok"
+    run: str = "run"
+    n: int | None = None
+    estimate: float | None = None
+    ci: tuple | None = None
+    p_value: float | None = None
+    prediction: float | None = None
+    parameter: str = ""
+    unit: str = ""
+    verdict: str = ""
+    reason: str | None = None
+    caveats: tuple = ()
+    frames: tuple = ()
+    details: Mapping[str, Any] = field(default_factory=dict)
+    figures: tuple = ()
+    paper: str | None = None
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict under the keys documented in ``docs/report-json.md``."""
+        ci = None if self.ci is None else [_num(self.ci[0]), _num(self.ci[1])]
+        return {
+            "name": self.name,
+            "title": self.title,
+            "run": self.run,
+            "status": self.status,
+            "reason": self.reason,
+            "hypothesis": self.hypothesis,
+            "equation": self.equation,
+            "method": self.method,
+            "parameter": self.parameter,
+            "unit": self.unit,
+            "n": None if self.n is None else int(self.n),
+            "estimate": _num(self.estimate),
+            "ci": ci,
+            "p_value": _num(self.p_value),
+            "prediction": _num(self.prediction),
+            "verdict": self.verdict,
+            "caveats": list(self.caveats),
+            "frames": [int(f) for f in self.frames],
+            "paper": self.paper,
+            "details": _clean(dict(self.details)),
+            "figures": list(self.figures),
+        }
+
+    def summary(self) -> str:
+        if self.status != "ok":
+            return f"{self.name}: {self.status} ({self.reason})"
+        return (
+            f"{self.name}: {self.parameter} = {fmt(self.estimate)} "
+            f"95% CI {_fmt_ci(self.ci)} (n={fmt(self.n)}, p={fmt(self.p_value)}, "
+            f"prediction {fmt(self.prediction)}): {self.verdict}"
+        )
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """The run section of a report: what was simulated and in which states.
+
+    ``data`` holds the JSON-ready values (keys in ``docs/report-json.md``).
+    """
+
+    label: str
+    data: Mapping[str, Any]
+
+    def to_dict(self) -> dict:
+        return dict(self.data)
+
+
+@dataclass(frozen=True)
+class Report:
+    """A complete report of one or several trajectories.
+
+    Attributes
+    ----------
+    title : str
+    runs : tuple of RunInfo
+    tests : tuple of HypothesisTest
+    network : dict
+        Network summary per run label (degree, strength, clustering, ...).
+    figures : tuple of dict
+        ``{"file", "caption", "test", "run"}``; the PNGs are produced by
+        :func:`write_report` from ``_figure_makers``.
+    claims : tuple of dict
+        Paper claims next to our numbers (filled by :mod:`forcenet.reproduce`).
+    created : str
+        UTC time stamp of the report (ISO 8601).
+    """
+
+    title: str
+    runs: tuple
+    tests: tuple
+    network: Mapping[str, Any] = field(default_factory=dict)
+    figures: tuple = ()
+    claims: tuple = ()
+    created: str = ""
+    notes: tuple = ()
+    _figure_makers: tuple = field(default=(), repr=False, compare=False)
+
+    def test(self, name: str, run: str | None = None) -> HypothesisTest:
+        """The test named ``name`` (of run ``run`` if given); KeyError if absent."""
+        for t in self.tests:
+            if t.name == name and (run is None or t.run == run):
+                return t
+        raise KeyError(f"no test named {name!r}" + (f" in run {run!r}" if run else ""))
+
+    def to_dict(self) -> dict:
+        """The JSON document (schema ``forcenet-report/1``)."""
+        from forcenet import __version__
+
+        out = {
+            "schema": SCHEMA,
+            "forcenet_version": __version__,
+            "title": self.title,
+            "created": self.created,
+            "runs": {r.label: r.to_dict() for r in self.runs},
+        }
+        if len(self.runs) == 1:
+            out["run"] = self.runs[0].to_dict()
+        out["tests"] = [t.to_dict() for t in self.tests]
+        out["network"] = _clean(dict(self.network))
+        out["figures"] = [dict(f) for f in self.figures]
+        out["claims"] = [_clean(dict(c)) for c in self.claims]
+        out["notes"] = list(self.notes)
+        return out
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
+
+    def summary(self) -> str:
+        lines = [self.title]
+        for t in self.tests:
+            lines.append("  " + t.summary())
+        return "\n".join(lines)
+
+    def to_markdown(self) -> str:
+        return _markdown(self)
+
+    def to_html(self, figure_dir: str | os.PathLike | None = None) -> str:
+        return _html_page(self, figure_dir)
+
+    def with_claims(self, claims: Sequence[Mapping], notes: Sequence[str] = ()) -> Report:
+        """A copy with the claim-by-claim table (used by :mod:`forcenet.reproduce`)."""
+        from dataclasses import replace
+
+        return replace(
+            self, claims=tuple(dict(c) for c in claims), notes=tuple(self.notes) + tuple(notes)
+        )
+
+
+@dataclass(frozen=True)
+class ReportOptions:
+    """What a report computes and draws.
+
+    Parameters
+    ----------
+    ref_p : float, N/m
+        Reference pressure of the hydrostatic tests: the Eq. 4 increment starts at the
+        hydrostatic frame whose measured pressure is nearest (paper: 0.2 kN/m), and it
+        is p0 of the Eq. 5 collapse.
+    hydrostatic_pair : tuple of int, optional
+        Frame indices (ref, to) of the Eq. 4 test, overriding ``ref_p``.
+    deviatoric_pair : tuple of int, optional
+        Frame indices of the Eq. 6 test (default: the last pair of consecutive
+        deviatoric frames, i.e. the final increment of an isobaric run).
+    tails_frame : int
+        Frame whose force distribution the tail test fits (default -1, the last).
+    bootstrap : int
+        Bootstrap resamples of the tail goodness-of-fit (0: none, faster).
+    figures : bool
+        Draw the figures.
+    rng : int, Generator or None
+        Seed of every randomised analysis (bootstrap, null models).
+    which : {"total", "normal"}
+        Force magnitude used by the growth tests.
+    """
+
+    ref_p: float = 200.0
+    hydrostatic_pair: tuple | None = None
+    deviatoric_pair: tuple | None = None
+    tails_frame: int = -1
+    bootstrap: int = 0
+    figures: bool = True
+    rng: Any = 0
+    which: str = "total"
+    attachment: bool = True
+    compare: bool = True
+
+    def __post_init__(self):
+        if not (
+            isinstance(self.ref_p, (int, float)) and math.isfinite(self.ref_p) and self.ref_p > 0
+        ):
+            raise InputError(f"ref_p must be a pressure > 0 N/m, got {self.ref_p!r}")
+        if self.which not in ("total", "normal"):
+            raise InputError(f"which must be 'total' or 'normal', got {self.which!r}")
+        for name in ("hydrostatic_pair", "deviatoric_pair"):
+            v = getattr(self, name)
+            if v is not None and (len(v) != 2 or not all(isinstance(k, int) for k in v)):
+                raise InputError(f"{name} must be two frame indices, got {v!r}")
+        if not isinstance(self.bootstrap, int) or self.bootstrap < 0:
+            raise InputError(f"bootstrap must be an int >= 0, got {self.bootstrap!r}")
+
+
+# ---------------------------------------------------------------------------------------
+# the trajectory seen by a report
+# ---------------------------------------------------------------------------------------
+class _Run:
+    """Frames of one trajectory plus their classification (hydrostatic/deviatoric)."""
+
+    def __init__(self, frames: Sequence, label: str, source: str):
+        self.frames = list(frames)
+        if not self.frames:
+            raise DegenerateDataError(f"trajectory {source!r} holds no frame; expected >= 1")
+        self.label = label
+        self.source = source
+        self.metadata = dict(self.frames[0].metadata)
+        self.kinds = [_state_kind(s) for s in self.frames]
+
+    def __len__(self):
+        return len(self.frames)
+
+    @property
+    def engine(self) -> str:
+        return str(self.metadata.get("engine", "unknown"))
+
+    def hydrostatic_frames(self) -> list[int]:
+        return [k for k, kind in enumerate(self.kinds) if kind == "hydrostatic"]
+
+    def deviatoric_frames(self) -> list[int]:
+        return [k for k, kind in enumerate(self.kinds) if kind == "deviatoric"]
+
+
+def _state_kind(s) -> str:
+    """ "hydrostatic" when the target (else the measured) stress is isotropic."""
+    t = s.target_stress
+    if t is not None and np.all(np.isfinite(np.diag(t))):
+        p = 0.5 * (t[0, 0] + t[1, 1])
+        q = 0.5 * abs(t[1, 1] - t[0, 0])
+        shear = abs(t[0, 1]) if np.isfinite(t[0, 1]) else 0.0
+        if p > 0 and (q + shear) / p < 1e-9:
+            return "hydrostatic"
+        return "deviatoric"
+    p = s.pressure
+    if not p > 0:
+        return "unloaded"
+    return "hydrostatic" if abs(s.deviator_ratio) < HYDROSTATIC_QP else "deviatoric"
+
+
+def _load(source, label: str | None = None) -> _Run:
+    """A trajectory path, an open trajectory or a sequence of Snapshots as a _Run."""
+    from forcenet.snapshot import Snapshot
+
+    if isinstance(source, _Run):
+        return source
+    if isinstance(source, (str, os.PathLike)):
+        path = Path(source)
+        if not path.exists():
+            raise FileFormatError(f"trajectory {str(path)!r} does not exist")
+        if path.is_dir():
+            raise InputError(
+                f"{str(path)!r} is a directory; expected one trajectory file "
+                "(use build_report on each file, or the CLI on the directory)"
+            )
+        import forcenet
+
+        with forcenet.open(path) as traj:
+            frames = [traj[k] for k in range(len(traj))]
+        return _Run(frames, label or path.stem, str(path))
+    if isinstance(source, Snapshot):
+        return _Run([source], label or "run", "<snapshot>")
+    try:
+        frames = list(source)
+    except TypeError:
+        raise InputError(
+            f"expected a trajectory path, a trajectory or a sequence of "
+            f"Snapshots, got {type(source).__name__}"
+        ) from None
+    bad = [type(f).__name__ for f in frames if not isinstance(f, Snapshot)]
+    if bad:
+        raise InputError(f"expected Snapshots in the sequence, got {bad[0]}")
+    return _Run(frames, label or "run", str(getattr(source, "path", "<sequence>")))
+
+
+# ---------------------------------------------------------------------------------------
+# run section
+# ---------------------------------------------------------------------------------------
+_POROSITY_TARGET_KEYS = ("porosity_target", "target_porosity")
+
+
+def _first(mapping: Mapping, keys, default=None):
+    for k in keys:
+        if k in mapping and mapping[k] is not None:
+            return mapping[k]
+    return default
+
+
+def _equilibrium_criterion(md: Mapping) -> dict:
+    crit = md.get("equilibrium") or md.get("criterion") or {}
+    if isinstance(crit, Mapping):
+        return dict(crit)
+    return {}
+
+
+def _state_row(k: int, s, kind: str, crit: Mapping) -> dict:
+    c = s.contacts
+    m = len(c)
+    d = dict(s.diagnostics)
+    ub = d.get("unbalanced_ratio")
+    se = d.get("stress_error")
+    reached = None
+    if ub is not None and crit.get("unbalanced_ratio") is not None:
+        reached = bool(float(ub) <= float(crit["unbalanced_ratio"]) * (1 + 1e-9))
+        if se is not None and crit.get("stress_tolerance") is not None:
+            reached = reached and bool(float(se) <= float(crit["stress_tolerance"]) * (1 + 1e-9))
+    target = None
+    if s.target_stress is not None:
+        t = s.target_stress
+        target = [_num(t[0, 0]), _num(t[1, 1]), _num(t[0, 1])]
+    return {
+        "frame": k,
+        "step": int(s.step),
+        "kind": kind,
+        "pressure": _num(s.pressure),
+        "sigma_xx": _num(s.stress[0, 0]),
+        "sigma_yy": _num(s.stress[1, 1]),
+        "sigma_xy": _num(s.stress[0, 1]),
+        "q_over_p": _num((s.stress[1, 1] - s.stress[0, 0]) / (2 * s.pressure))
+        if s.pressure > 0
+        else None,
+        "target": target,
+        "n_contacts": m,
+        "sliding_fraction": _num(float(np.mean(c.sliding)) if m else 0.0),
+        "porosity": _num(s.porosity),
+        "z": _num(s.coordination()),
+        "z_no_rattlers": _num(s.coordination(exclude_rattlers=True)),
+        "unbalanced_ratio": _num(ub),
+        "stress_error": _num(se),
+        "relax_steps": d.get("steps"),
+        "equilibrium_reached": reached,
+    }
+
+
+def _run_section(run: _Run) -> RunInfo:
+    md = run.metadata
+    first = run.frames[0]
+    crit = _equilibrium_criterion(md)
+    states = [_state_row(k, s, run.kinds[k], crit) for k, s in enumerate(run.frames)]
+    # Porosity: the paper quotes it in the first (prepared) state.
+    target = _first(md, _POROSITY_TARGET_KEYS)
+    if target is None and isinstance(md.get("params"), Mapping):
+        target = _first(md["params"], _POROSITY_TARGET_KEYS)
+    reached = first.porosity
+    note = md.get("porosity_note") or md.get("deviation_note")
+    if target is not None and note is None:
+        dev = reached - float(target)
+        note = f"reached {reached:.4f} vs target {float(target):.4f} (deviation {dev:+.4f})"
+    data = {
+        "label": run.label,
+        "source": run.source,
+        "engine": run.engine,
+        "preset": md.get("preset"),
+        "protocol": md.get("protocol"),
+        "seed": md.get("seed"),
+        "params": _clean(md.get("params", {})),
+        "equilibrium_criterion": _clean(crit),
+        "n_particles": first.n_particles,
+        "n_frames": len(run),
+        "box": _clean(first.box.to_dict()),
+        "porosity": {
+            "target": _num(target),
+            "reached": _num(reached),
+            "deviation": _num(None if target is None else reached - float(target)),
+            "note": note,
+        },
+        "coordination": {
+            "with_rattlers": _num(first.coordination()),
+            "without_rattlers": _num(first.coordination(exclude_rattlers=True)),
+        },
+        "states": states,
+        "metadata": _clean({k: v for k, v in md.items() if k not in ("params",)}),
+    }
+    return RunInfo(run.label, data)
+
+
+# ---------------------------------------------------------------------------------------
+# collecting the tests
+# ---------------------------------------------------------------------------------------
+@dataclass
+class _Context:
+    run: _Run
+    options: ReportOptions
+    tests: list = field(default_factory=list)
+    figures: list = field(default_factory=list)  # (file, caption, test, run, maker)
+    network: dict = field(default_factory=dict)
+
+    def fig(self, file: str, caption: str, test: str | None, maker: Callable) -> str:
+        """Register a figure (drawn later by write_report); returns its file name."""
+        name = f"{self.run.label}_{file}" if self._multi else file
+        self.figures.append((name, caption, test, self.run.label, maker))
+        return name
+
+    _multi: bool = False
+
+
+@dataclass(frozen=True)
+class _Spec:
+    """The fixed words of one test: what it claims and how it is tested."""
+
+    name: str
+    title: str
+    hypothesis: str
+    equation: str
+    method: str
+    prediction: float | None = None
+    parameter: str = ""
+    unit: str = ""
+    paper: str | None = None
+
+
+def _skip(ctx: _Context, spec: _Spec, reason: str, status: str = "skipped") -> None:
+    """Record ``spec`` as skipped (or failed) with ``reason``."""
+    ctx.tests.append(
+        HypothesisTest(
+            name=spec.name,
+            title=spec.title,
+            hypothesis=spec.hypothesis,
+            equation=spec.equation,
+            method=spec.method,
+            status=status,
+            run=ctx.run.label,
+            reason=reason,
+            prediction=spec.prediction,
+            parameter=spec.parameter,
+            unit=spec.unit,
+            paper=spec.paper,
+            verdict=("not tested: " if status == "skipped" else "analysis failed: ") + reason,
+        )
+    )
+
+
+def _ok(ctx: _Context, spec: _Spec, **fields) -> HypothesisTest:
+    """Record a finished test of ``spec``; ``fields`` are HypothesisTest fields."""
+    base = dict(
+        name=spec.name,
+        title=spec.title,
+        hypothesis=spec.hypothesis,
+        equation=spec.equation,
+        method=spec.method,
+        run=ctx.run.label,
+        prediction=spec.prediction,
+        parameter=spec.parameter,
+        unit=spec.unit,
+        paper=spec.paper,
+    )
+    base.update(fields)
+    if base.get("ci") is not None:
+        base["ci"] = (_num(base["ci"][0]), _num(base["ci"][1]))
+    for k in ("estimate", "p_value", "prediction"):
+        base[k] = _num(base.get(k))
+    if not base.get("verdict"):
+        base["verdict"] = _verdict_from_ci(base.get("ci"), base.get("prediction"))
+    base["caveats"] = tuple(base.get("caveats", ()))
+    base["frames"] = tuple(int(k) for k in base.get("frames", ()))
+    base["figures"] = tuple(base.get("figures", ()))
+    t = HypothesisTest(**base)
+    ctx.tests.append(t)
+    return t
+
+
+def _verdict_from_ci(ci, prediction, level: str = "95%") -> str:
+    """Fallback verdict when a result object carries none: is the prediction in the CI?"""
+    if ci is None or prediction is None or ci[0] is None or ci[1] is None:
+        return "no prediction to compare with"
+    if ci[0] <= prediction <= ci[1]:
+        return f"consistent with {fmt(_num(prediction))} at {level}"
+    side = "above" if ci[0] > prediction else "below"
+    return f"rejected: CI lies {side} {fmt(_num(prediction))}"
+
+
+def _equilibrium_caveats(run: _Run, frames: Sequence[int]) -> list[str]:
+    """Caveats on equilibrium quality, sliding and engine of the frames a test used."""
+    out = []
+    crit = _equilibrium_criterion(run.metadata)
+    ubs, ses = [], []
+    for k in frames:
+        d = run.frames[k].diagnostics
+        ubs.append(d.get("unbalanced_ratio"))
+        ses.append(d.get("stress_error"))
+    if all(u is None for u in ubs):
+        out.append(
+            "no equilibrium diagnostics recorded for frames "
+            f"{', '.join(str(k) for k in frames)}: static equilibrium is not verified"
+            + (" (synthetic data)" if run.engine == "synthetic" else "")
+        )
+    else:
+        lim = crit.get("unbalanced_ratio")
+        txt = ", ".join("n/a" if u is None else f"{float(u):.2g}" for u in ubs)
+        msg = f"unbalanced-force ratio {txt} in frames {', '.join(map(str, frames))}"
+        if lim is not None:
+            bad = [k for k, u in zip(frames, ubs) if u is not None and float(u) > float(lim)]
+            msg += f" (criterion {float(lim):.2g}: " + (
+                "reached)" if not bad else f"NOT reached in frame(s) {bad})"
+            )
+        out.append(msg)
+        if any(s is not None for s in ses):
+            tol = crit.get("stress_tolerance")
+            txt = ", ".join("n/a" if s is None else f"{float(s):.2g}" for s in ses)
+            out.append(
+                f"relative stress error {txt}"
+                + (f" (tolerance {float(tol):.2g})" if tol is not None else "")
+            )
+    shares = []
+    for k in frames:
+        c = run.frames[k].contacts
+        shares.append(float(np.mean(c.sliding)) if len(c) else 0.0)
+    out.append(
+        "sliding contacts: "
+        + ", ".join(f"{100 * x:.2g}%" for x in shares)
+        + " of contacts in frames "
+        + ", ".join(map(str, frames))
+    )
+    if run.engine.lower().startswith("pymunk"):
+        corr = [run.frames[k].diagnostics.get("indeterminacy_correlation") for k in frames]
+        corr = [c for c in corr if c is not None]
+        msg = (
+            "pymunk contacts are rigid: the force network of a given geometry is not "
+            "unique (impulse solver with warm starting)"
+        )
+        if corr:
+            msg += (
+                f"; re-solving from cold impulses correlates at r = "
+                f"{min(float(c) for c in corr):.3g} with the recorded forces"
+            )
+        out.append(msg + "; growth slopes may reflect solver history, not mechanics")
+    return out
+
+
+def _collect(ctx: _Context, fn: Callable, specs: Sequence[_Spec]) -> None:
+    """Run one collector; analysis errors become skipped/error entries, not crashes.
+
+    A ForcenetError (degenerate data, missing frames) means the test does not apply:
+    every spec the collector had not yet recorded is skipped with the message. Any other
+    exception is a bug in an analysis: recorded as ``error`` and warned about.
+    """
+    try:
+        fn(ctx)
+        return
+    except ImportError as exc:  # an analysis module missing from this build
+        status, reason = "skipped", f"analysis module unavailable ({exc})"
+    except ForcenetError as exc:
+        status, reason = "skipped", str(exc).splitlines()[0]
+    except Exception as exc:  # noqa: BLE001 - a bug in one analysis must not sink the report
+        status = "error"
+        reason = traceback.format_exception_only(type(exc), exc)[-1].strip()
+        warnings.warn(f"report: {fn.__name__} failed: {reason}", RuntimeWarning, stacklevel=2)
+    done = {t.name for t in ctx.tests}
+    for spec in specs:
+        if spec.name not in done:
+            _skip(ctx, spec, reason, status)
+
+
+# ---------------------------------------------------------------------------------------
+# Markdown and HTML
+# ---------------------------------------------------------------------------------------
+def _md_escape(text: str) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence]) -> list[str]:
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for r in rows:
+        out.append("| " + " | ".join(_md_escape(x) for x in r) + " |")
+    return out
+
+
+#: Columns of the summary table of report.md (parsed back by the tests).
+SUMMARY_COLUMNS = (
+    "test",
+    "run",
+    "status",
+    "n",
+    "estimate",
+    "95% CI",
+    "p-value",
+    "prediction",
+    "verdict",
+)
+
+
+def _summary_rows(report: Report) -> list[list[str]]:
+    rows = []
+    for t in report.tests:
+        d = t.to_dict()
+        rows.append(
+            [
+                d["name"],
+                d["run"],
+                d["status"],
+                fmt(d["n"]),
+                fmt(d["estimate"]),
+                _fmt_ci(d["ci"]),
+                fmt(d["p_value"]),
+                fmt(d["prediction"]),
+                d["verdict"],
+            ]
+        )
+    return rows
+
+
+def _run_md(run: Mapping) -> list[str]:
+    L = []
+    por = run["porosity"]
+    coord = run["coordination"]
+    kv = [
+        ("source", run["source"]),
+        ("engine", run["engine"]),
+        ("preset", run.get("preset") or "n/a"),
+        ("protocol", run.get("protocol") or "n/a"),
+        ("seed", fmt(run.get("seed"))),
+        ("N (particles)", fmt(run["n_particles"])),
+        ("frames (states)", fmt(run["n_frames"])),
+        ("porosity reached (first state)", fmt(por["reached"])),
+        ("porosity target", fmt(por["target"])),
+        ("porosity note", por.get("note") or "n/a"),
+        ("coordination z (first state, all particles)", fmt(coord["with_rattlers"])),
+        ("coordination z (first state, rattlers removed)", fmt(coord["without_rattlers"])),
+    ]
+    crit = run.get("equilibrium_criterion") or {}
+    if crit:
+        kv.append(("equilibrium criterion", ", ".join(f"{k} = {fmt(v)}" for k, v in crit.items())))
+    L += _table(["quantity", "value"], kv)
+    params = run.get("params") or {}
+    if params:
+        L += ["", "Parameters:", ""]
+        L += _table(
+            ["parameter", "value"],
+            [
+                (k, json.dumps(v) if isinstance(v, (list, dict)) else fmt(v))
+                for k, v in params.items()
+            ],
+        )
+    L += ["", "States (measured stress in N/m, compression positive):", ""]
+    hdr = [
+        "frame",
+        "kind",
+        "p",
+        "sigma_xx",
+        "sigma_yy",
+        "q/p",
+        "contacts",
+        "sliding",
+        "z",
+        "z (no rattlers)",
+        "porosity",
+        "unbalanced ratio",
+        "stress error",
+        "relax steps",
+        "equilibrium",
+    ]
+    rows = []
+    for r in run["states"]:
+        rows.append(
+            [
+                fmt(r["frame"]),
+                r["kind"],
+                fmt(r["pressure"]),
+                fmt(r["sigma_xx"]),
+                fmt(r["sigma_yy"]),
+                fmt(r["q_over_p"]),
+                fmt(r["n_contacts"]),
+                fmt(r["sliding_fraction"]),
+                fmt(r["z"]),
+                fmt(r["z_no_rattlers"]),
+                fmt(r["porosity"]),
+                fmt(r["unbalanced_ratio"]),
+                fmt(r["stress_error"]),
+                fmt(r["relax_steps"]),
+                fmt(r["equilibrium_reached"]),
+            ]
+        )
+    L += _table(hdr, rows)
+    return L
+
+
+def _test_md(t: Mapping, k: int) -> list[str]:
+    L = [f"### {k}. {t['title']} (`{t['name']}`, run `{t['run']}`)", ""]
+    L.append(f"- **Hypothesis**: {t['hypothesis']}")
+    L.append(f"- **Equation**: `{t['equation']}`")
+    L.append(f"- **Method**: {t['method']}")
+    if t["status"] != "ok":
+        L.append(f"- **Status**: {t['status']}; reason: {t['reason']}")
+        if t.get("paper"):
+            L.append(f"- **Paper**: {t['paper']}")
+        return L + [""]
+    if t["frames"]:
+        L.append(f"- **Frames**: {', '.join(str(f) for f in t['frames'])}")
+    if t.get("parameter"):
+        L.append(f"- **Estimated**: {t['parameter']}" + (f" ({t['unit']})" if t["unit"] else ""))
+    L.append("")
+    L += _table(
+        ["n", "estimate", "95% CI", "p-value", "prediction", "verdict"],
+        [
+            [
+                fmt(t["n"]),
+                fmt(t["estimate"]),
+                _fmt_ci(t["ci"]),
+                fmt(t["p_value"]),
+                fmt(t["prediction"]),
+                t["verdict"],
+            ]
+        ],
+    )
+    if t.get("paper"):
+        L += ["", f"Paper: {t['paper']}"]
+    det = {k: v for k, v in t["details"].items() if not isinstance(v, (list, dict))}
+    if det:
+        L += ["", "Details: " + "; ".join(f"{k} = {fmt(v)}" for k, v in det.items())]
+    if t["caveats"]:
+        L += ["", "Caveats:", ""] + [f"- {c}" for c in t["caveats"]]
+    for f in t["figures"]:
+        L += ["", f"![{t['name']}]({f})"]
+    return L + [""]
+
+
+def _markdown(report: Report) -> str:
+    d = report.to_dict()
+    L = [
+        f"# {d['title']}",
+        "",
+        f"forcenet {d['forcenet_version']}, report schema `{d['schema']}`, created "
+        f"{d['created']}. Every number below is also in `report.json` under the same "
+        f"name (keys documented in docs/report-json.md).",
+        "",
+    ]
+    for note in d["notes"]:
+        L += [f"> {note}", ""]
+    if d["claims"]:
+        L += ["## The paper's claims next to our numbers", ""]
+        L += _table(
+            ["claim", "paper", "ours", "95% CI", "verdict"],
+            [
+                [
+                    c["claim"],
+                    c["paper"],
+                    fmt(c.get("ours")),
+                    _fmt_ci(c.get("ci")),
+                    c.get("verdict", ""),
+                ]
+                for c in d["claims"]
+            ],
+        )
+        L.append("")
+    L += ["## Summary of tests", ""]
+    L += _table(SUMMARY_COLUMNS, _summary_rows(report))
+    L.append("")
+    for label, run in d["runs"].items():
+        L += [f"## Run `{label}`", ""] + _run_md(run) + [""]
+        net = d["network"].get(label)
+        if net:
+            L += [f"### Network summary of run `{label}` (frame {net.get('frame', 'n/a')})", ""]
+            L += _table(
+                ["quantity", "value"],
+                [(k, fmt(v)) for k, v in net.items() if not isinstance(v, (list, dict))],
+            )
+            L.append("")
+    L += ["## Tests", ""]
+    for k, t in enumerate(d["tests"], 1):
+        L += _test_md(t, k)
+    rest = [f for f in d["figures"] if f["test"] is None]
+    if rest:
+        L += ["## Further figures", ""]
+        for f in rest:
+            L += [f"![{Path(f['file']).stem}]({f['file']})", "", f"*{f['caption']}*", ""]
+    return "\n".join(L).rstrip() + "\n"
+
+
+def _html_page(report: Report, figure_dir=None) -> str:
+    """A self-contained HTML page: the Markdown content, figures inline (base64)."""
+    md = _markdown(report)
+    out = [
+        "<!DOCTYPE html><html><head><meta charset='utf-8'>",
+        f"<title>{_html.escape(report.title)}</title>",
+        "<style>body{font-family:sans-serif;max-width:70em;margin:2em auto;"
+        "line-height:1.4}table{border-collapse:collapse;font-size:90%}"
+        "td,th{border:1px solid #bbb;padding:2px 6px}code{background:#eee}"
+        "img{max-width:48em;display:block;margin:1em 0}"
+        "blockquote{border-left:4px solid #ccc;margin-left:0;padding-left:1em}"
+        "</style></head><body>",
+    ]
+    lines = md.splitlines()
+    k = 0
+    in_list = False
+    while k < len(lines):
+        line = lines[k]
+        if line.startswith("|"):
+            rows = []
+            while k < len(lines) and lines[k].startswith("|"):
+                rows.append(lines[k])
+                k += 1
+            out.append(_html_table(rows))
+            continue
+        if in_list and not line.startswith("- "):
+            out.append("</ul>")
+            in_list = False
+        if line.startswith("#"):
+            level = len(line) - len(line.lstrip("#"))
+            out.append(f"<h{level}>{_inline(line[level:].strip())}</h{level}>")
+        elif line.startswith("!["):
+            alt = line[2 : line.index("](")]
+            src = line[line.index("](") + 2 : -1]
+            out.append(_img_tag(src, alt, figure_dir))
+        elif line.startswith("- "):
+            if not in_list:
+                out.append("<ul>")
+                in_list = True
+            out.append(f"<li>{_inline(line[2:])}</li>")
+        elif line.startswith("> "):
+            out.append(f"<blockquote>{_inline(line[2:])}</blockquote>")
+        elif line.strip():
+            out.append(f"<p>{_inline(line)}</p>")
+        k += 1
+    if in_list:
+        out.append("</ul>")
+    out.append("</body></html>")
+    return "\n".join(out) + "\n"
+
+
+def _inline(text: str) -> str:
+    """Escape text and render the few inline Markdown marks the report uses."""
+    import re
+
+    t = _html.escape(text, quote=False)
+    t = re.sub(r"`([^`]*)`", r"<code>\1</code>", t)
+    t = re.sub(r"\*\*([^*]*)\*\*", r"<b>\1</b>", t)
+    t = re.sub(r"(?<![\w*])\*([^*]+)\*(?![\w*])", r"<i>\1</i>", t)
+    return t
+
+
+def _html_table(rows: Sequence[str]) -> str:
+    def cells(r):
+        parts, cur, esc = [], "", False
+        for ch in r.strip()[1:-1]:
+            if esc:
+                cur += ch
+                esc = False
+            elif ch == "\\":
+                esc = True
+            elif ch == "|":
+                parts.append(cur.strip())
+                cur = ""
+            else:
+                cur += ch
+        parts.append(cur.strip())
+        return parts
+
+    head = cells(rows[0])
+    body = [cells(r) for r in rows[2:]]
+    h = "".join(f"<th>{_inline(c)}</th>" for c in head)
+    b = "".join("<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in r) + "</tr>" for r in body)
+    return f"<table><tr>{h}</tr>{b}</table>"
+
+
+def _img_tag(src: str, alt: str, figure_dir) -> str:
+    path = Path(figure_dir or ".") / src
+    if path.exists():
+        data = base64.b64encode(path.read_bytes()).decode("ascii")
+        return f"<img alt='{_html.escape(alt)}' src='data:image/png;base64,{data}'>"
+    return f"<p>[figure {_html.escape(src)} not drawn]</p>"
+
+
+# ---------------------------------------------------------------------------------------
+# building and writing
+# ---------------------------------------------------------------------------------------
+def _sources(source, label) -> list[tuple[str | None, Any]]:
+    """Normalise what build_report accepts into (label, source) pairs."""
+    from forcenet.snapshot import Snapshot
+
+    if isinstance(source, Mapping):
+        return [(str(k), v) for k, v in source.items()]
+    if isinstance(source, (str, os.PathLike)):
+        p = Path(source)
+        if p.is_dir():
+            files = sorted(p.glob("*.gsd"))
+            if not files:
+                raise FileFormatError(f"directory {str(p)!r} holds no *.gsd trajectory")
+            return [(f.stem, f) for f in files]
+        return [(label, p)]
+    if isinstance(source, Snapshot):
+        return [(label, [source])]
+    if (
+        isinstance(source, (list, tuple))
+        and source
+        and all(isinstance(s, (str, os.PathLike)) for s in source)
+    ):
+        return [(Path(s).stem, s) for s in source]
+    return [(label, source)]
+
+
+def build_report(
+    source,
+    *,
+    options: ReportOptions | None = None,
+    label: str | None = None,
+    title: str | None = None,
+    progress: bool = False,
+    **kwargs,
+) -> Report:
+    """Run every test that applies to a trajectory and gather the results.
+
+    Parameters
+    ----------
+    source : path, directory, trajectory, sequence of Snapshot, or mapping
+        One trajectory (a GSD path, an open :func:`forcenet.open` trajectory or a list
+        of Snapshots), a directory of ``*.gsd`` files, a list of paths, or a mapping
+        ``{label: trajectory}``; several trajectories give one report with a run
+        section each.
+    options : ReportOptions, optional
+        What to compute; keyword arguments override its fields (``ref_p=...``).
+    label : str, optional
+        Run label of a single trajectory (default: file stem or ``"run"``).
+    title : str, optional
+    progress : bool
+        Show a tqdm bar over the tests.
+
+    Returns
+    -------
+    Report
+
+    Raises
+    ------
+    FileFormatError
+        Missing or unreadable trajectory file.
+    InputError
+        Something that is not a trajectory, or bad options.
+
+    Examples
+    --------
+    >>> from forcenet.data import make_scaled_trajectory
+    >>> rep = build_report(make_scaled_trajectory([200.0, 210.0], n=60, seed=1),
+    ...                    figures=False, attachment=False, compare=False)
+    >>> rep.test("hydrostatic_growth").status
+    'ok'
+    """
+    if options is None:
+        options = ReportOptions(**kwargs)
+    elif kwargs:
+        from dataclasses import replace
+
+        options = replace(options, **kwargs)
+    pairs = _sources(source, label)
+    runs = [_load(src, lab) for lab, src in pairs]
+    labels = [r.label for r in runs]
+    if len(set(labels)) != len(labels):
+        raise InputError(f"run labels must be distinct, got {labels}")
+    tests, figures, network, infos = [], [], {}, []
+    steps = [(r, fn, specs) for r in runs for fn, specs in _COLLECTORS]
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(steps), desc="report", unit="test", leave=False)
+    for run in runs:
+        ctx = _Context(run, options, _multi=len(runs) > 1)
+        infos.append(_run_section(run))
+        for fn, specs in _COLLECTORS:
+            if bar is not None:
+                bar.set_postfix_str(f"{run.label}: {fn.__name__.lstrip('_')}")
+            _collect(ctx, fn, specs)
+            if bar is not None:
+                bar.update()
+        tests += ctx.tests
+        figures += ctx.figures
+        network.update(ctx.network)
+    if bar is not None:
+        bar.close()
+    if title is None:
+        title = "forcenet report: " + ", ".join(f"{r.label} ({Path(r.source).name})" for r in runs)
+    created = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+    figs = tuple({"file": f[0], "caption": f[1], "test": f[2], "run": f[3]} for f in figures)
+    return Report(
+        title=title,
+        runs=tuple(infos),
+        tests=tuple(tests),
+        network=network,
+        figures=figs if options.figures else (),
+        created=created,
+        _figure_makers=tuple((f[0], f[4]) for f in figures) if options.figures else (),
+    )
+
+
+def write_report(report: Report, out_dir, *, html: bool = False, dpi: int = 150) -> Path:
+    """Write ``report.md``, ``report.json``, the figures and optionally ``report.html``.
+
+    Everything is first written into a temporary directory next to ``out_dir``; each
+    file is then moved into place with an atomic rename, ``report.json`` last, so an
+    interrupted write never leaves a half-written file and a ``report.json`` always
+    belongs to a complete report. Figures of an earlier report in ``out_dir`` that the
+    new one does not have are removed; other files in ``out_dir`` are left alone.
+
+    Returns
+    -------
+    pathlib.Path
+        Path of ``report.md``.
+    """
+    import matplotlib
+
+    if not isinstance(report, Report):
+        raise InputError(f"write_report needs a Report, got {type(report).__name__}")
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {str(out)!r} exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=".report-tmp-", dir=out))
+    figs_ok = []
+    try:
+        if report._figure_makers:
+            import matplotlib.pyplot as plt
+
+            with matplotlib.rc_context({"font.size": 9, "savefig.dpi": dpi}):
+                for name, maker in report._figure_makers:
+                    try:
+                        fig = maker()
+                        fig.savefig(tmp / name, dpi=dpi)
+                        plt.close(fig)
+                        figs_ok.append(name)
+                    except Exception as exc:  # noqa: BLE001 - report the figure as missing
+                        plt.close("all")
+                        warnings.warn(
+                            f"report: figure {name} failed: {exc}", RuntimeWarning, stacklevel=2
+                        )
+        if len(figs_ok) != len(report._figure_makers):
+            from dataclasses import replace
+
+            keep = set(figs_ok)
+            report = replace(
+                report,
+                figures=tuple(f for f in report.figures if f["file"] in keep),
+                tests=tuple(
+                    replace(t, figures=tuple(x for x in t.figures if x in keep))
+                    for t in report.tests
+                ),
+            )
+        (tmp / "report.md").write_text(report.to_markdown(), encoding="utf-8")
+        if html:
+            (tmp / "report.html").write_text(report.to_html(tmp), encoding="utf-8")
+        (tmp / "report.json").write_text(report.to_json(), encoding="utf-8")
+        old = set()
+        if (out / "report.json").exists():
+            try:
+                old = {
+                    f["file"]
+                    for f in json.loads((out / "report.json").read_text()).get("figures", [])
+                }
+            except (ValueError, KeyError, TypeError, OSError):
+                old = set()
+        names = figs_ok + ["report.md"] + (["report.html"] if html else []) + ["report.json"]
+        for name in names:
+            os.replace(tmp / name, out / name)
+        for name in old - set(figs_ok):
+            if "/" not in name and name.endswith(".png"):
+                (out / name).unlink(missing_ok=True)
+        if not html:
+            (out / "report.html").unlink(missing_ok=True)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return out / "report.md"
+
+
+def read_report(path) -> dict:
+    """Load a ``report.json`` (or the one in a report directory) and check its schema."""
+    p = Path(path)
+    if p.is_dir():
+        p = p / "report.json"
+    try:
+        d = json.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise FileFormatError(f"report {str(p)!r} does not exist") from None
+    except ValueError as exc:
+        raise FileFormatError(f"report {str(p)!r} is not valid JSON: {exc}") from None
+    if not isinstance(d, dict) or d.get("schema") != SCHEMA:
+        got = d.get("schema") if isinstance(d, dict) else type(d).__name__
+        raise FileFormatError(f"report {str(p)!r} has schema {got!r}; expected {SCHEMA!r}")
+    return d
+
+
+# Collectors are appended below, one per family of analyses: (function, specs).
+_COLLECTORS: list[tuple[Callable, tuple]] = []
+
+
+# ---------------------------------------------------------------------------------------
+# collector: network summary and the force-network picture (no hypothesis test)
+# ---------------------------------------------------------------------------------------
+def _picture_frame(run: _Run, options: ReportOptions) -> int:
+    """Frame drawn as the force-network picture: the one nearest ref_p, else the last."""
+    p = np.array([s.pressure for s in run.frames])
+    hyd = run.hydrostatic_frames()
+    if run.deviatoric_frames():
+        return len(run) - 1
+    if hyd:
+        return int(hyd[int(np.argmin(np.abs(p[hyd] - options.ref_p)))])
+    return len(run) - 1
+
+
+def _network(ctx: _Context) -> None:
+    from forcenet import graph
+
+    run = ctx.run
+    k = _picture_frame(run, ctx.options)
+    s = run.frames[k]
+    net = {"frame": k, "pressure": _num(s.pressure), "n_contacts": len(s.contacts)}
+    if len(s.contacts):
+        dd = graph.degree_distribution(s)
+        dr = graph.degree_distribution(s, exclude_rattlers=True)
+        sd = graph.strength_distribution(s, ctx.options.which)
+        strong, _ = graph.strong_weak(s, ctx.options.which)
+        f = s.contacts.magnitude(ctx.options.which)
+        net.update(
+            {
+                "mean_degree": dd.mean,
+                "mean_degree_no_rattlers": dr.mean,
+                "rattler_fraction": float(np.mean(graph.rattlers(s))),
+                "max_degree": int(dd.k[-1]),
+                "mean_force": float(f.mean()),
+                "max_force_over_mean": float(f.max() / f.mean()) if f.mean() > 0 else None,
+                "strength_cv": float(sd.values.std() / sd.values.mean()),
+                "strong_contact_fraction": float(np.mean(strong)),
+                "strong_force_share": float(f[strong].sum() / f.sum()) if f.sum() > 0 else None,
+                "mean_weighted_clustering": float(
+                    np.mean(graph.weighted_clustering(s, ctx.options.which))
+                ),
+            }
+        )
+        for by in ("degree", "strength"):
+            try:
+                net[f"assortativity_{by}"] = graph.assortativity(s, by, ctx.options.which)
+            except DegenerateDataError:
+                net[f"assortativity_{by}"] = None
+        try:
+            ch = graph.force_chains(s)
+            net.update(
+                {
+                    "force_chains": int(ch.sizes.size),
+                    "force_chain_particle_fraction": ch.fraction,
+                    "force_chain_mean_length": float(ch.sizes.mean()) if ch.sizes.size else None,
+                }
+            )
+        except ForcenetError:
+            pass
+    ctx.network[run.label] = _clean(net)
+
+    def picture():
+        from forcenet import plot
+
+        return plot.force_network(s, which=ctx.options.which).figure
+
+    ctx.fig(
+        "force_network.png",
+        f"Force network of frame {k} (p = {s.pressure / 1e3:.3g} kN/m): line width and "
+        "colour proportional to |f|/<|f|>, in the manner of the photoelastic image of "
+        "the paper's Fig. 1.",
+        None,
+        picture,
+    )
+    if len(run) > 1:
+        info = _run_section(run).to_dict()
+
+        def states():
+            from forcenet import plot
+
+            return plot.report_states(info).figure
+
+        ctx.fig(
+            "states.png", "Measured stresses of the stored states (loading path).", None, states
+        )
+
+
+_COLLECTORS.append((_network, ()))
