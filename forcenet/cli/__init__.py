@@ -17,6 +17,7 @@ from forcenet.errors import ForcenetError
 
 # Commands, in the order ``forcenet --help`` lists them.
 COMMANDS: list[str] = [
+    "report",
 ]
 # Sub-commands of ``forcenet analyze``.
 ANALYSES: list[str] = []
