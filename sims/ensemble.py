@@ -1,0 +1,275 @@
+"""Ensembles: many seeds and parameter sets, locally or on a Dask cluster.
+
+Every member is one ``forcenet simulate`` run in its own process, writing its own
+trajectory ``<out>/<member>.gsd``. The same function, :func:`run_member`, runs a
+member everywhere: in a local pool of worker threads (each starting one
+``forcenet simulate`` subprocess, so a crash or a kill of one member never touches
+another) or as a task on a ``dask.distributed`` cluster (``scheduler`` given).
+Retries, placement and data locality on a cluster are Dask's.
+
+A member is *finished* when ``<member>.done.json`` exists and its trajectory opens
+with the number of frames recorded there; finished members are skipped, so an
+ensemble that was interrupted or had failures resumes by running it again. A member
+interrupted mid-run continues from its checkpoint (``simulate --resume``).
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from forcenet.errors import InputError
+
+__all__ = ["Member", "make_members", "run_member", "run_ensemble", "load_summary"]
+
+_NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
+
+
+@dataclass(frozen=True)
+class Member:
+    """One ensemble member: a preset run with a seed and parameter overrides.
+
+    Parameters
+    ----------
+    name : str
+        File-safe name; the trajectory is ``<out>/<name>.gsd``.
+    preset : str
+        A ``forcenet simulate`` preset, e.g. ``"quick-hydrostatic"``.
+    seed : int
+    n : int, optional
+        Number of particles (default: the preset's).
+    overrides : dict, optional
+        Parameter overrides passed as ``--set KEY=VALUE``.
+    threads : int
+        Threads of this member's engine (1 when members run side by side).
+    """
+
+    name: str
+    preset: str
+    seed: int
+    n: int | None = None
+    overrides: dict = field(default_factory=dict)
+    threads: int = 1
+
+    def __post_init__(self):
+        if not _NAME.match(self.name):
+            raise InputError(f"member name must match [A-Za-z0-9_.-]+, got {self.name!r}")
+        if int(self.seed) < 0:
+            raise InputError(f"seed must be >= 0, got {self.seed!r}")
+        if self.n is not None and int(self.n) < 2:
+            raise InputError(f"n must be >= 2, got {self.n!r}")
+        if int(self.threads) < 1:
+            raise InputError(f"threads must be >= 1, got {self.threads!r}")
+
+    def command(self, out: Path) -> list[str]:
+        cmd = [sys.executable, "-m", "forcenet", "simulate", "--preset", self.preset,
+               "--seed", str(int(self.seed)), "--out", str(out), "--threads",
+               str(int(self.threads)), "--resume", "--no-progress"]
+        if self.n is not None:
+            cmd += ["--n", str(int(self.n))]
+        for k, v in sorted(self.overrides.items()):
+            cmd += ["--set", f"{k}={v}"]
+        return cmd
+
+
+def make_members(preset: str, seeds, grid: dict | None = None, *, n=None,
+                 threads: int = 1) -> list[Member]:
+    """The Cartesian product of parameter ``grid`` values and ``seeds``.
+
+    Examples
+    --------
+    >>> ms = make_members("quick-hydrostatic", [1, 2], {"mu": [0.3, 0.5]})
+    >>> [m.name for m in ms]
+    ['quick-hydrostatic_mu0.3_s1', 'quick-hydrostatic_mu0.3_s2', 'quick-hydrostatic_mu0.5_s1', \
+'quick-hydrostatic_mu0.5_s2']
+    """
+    seeds = [int(s) for s in seeds]
+    if not seeds:
+        raise InputError("an ensemble needs at least one seed")
+    if len(set(seeds)) != len(seeds):
+        raise InputError(f"seeds must be distinct, got {seeds}")
+    grid = dict(grid or {})
+    for k, vals in grid.items():
+        if not isinstance(vals, list | tuple) or not vals:
+            raise InputError(f"grid values for {k!r} must be a non-empty list, got {vals!r}")
+    keys = sorted(grid)
+    out = []
+    for combo in itertools.product(*(grid[k] for k in keys)):
+        tag = "".join(f"_{k}{v}" for k, v in zip(keys, combo))
+        for s in seeds:
+            out.append(Member(f"{preset}{tag}_s{s}", preset, s, n, dict(zip(keys, combo)),
+                              threads))
+    return out
+
+
+def _done_path(out_dir: Path, name: str) -> Path:
+    return out_dir / f"{name}.done.json"
+
+
+def is_finished(member: Member, out_dir) -> bool:
+    """Whether ``member`` has a done marker and a trajectory with all its frames."""
+    out_dir = Path(out_dir)
+    marker = _done_path(out_dir, member.name)
+    traj = out_dir / f"{member.name}.gsd"
+    if not (marker.exists() and traj.exists()):
+        return False
+    try:
+        frames = json.loads(marker.read_text())["frames"]
+        import forcenet
+
+        with forcenet.open(traj) as t:
+            return len(t) == frames and frames > 0
+    except Exception:  # a damaged marker or file means: not finished, run it again
+        return False
+
+
+def run_member(member: Member | dict, out_dir, timeout: float | None = None) -> dict:
+    """Run one member to completion (or skip it if finished); never raises on failure.
+
+    Returns a dict with ``name``, ``status`` (``"done"``, ``"skipped"`` or
+    ``"failed"``), ``path``, ``frames``, ``seconds``, ``error`` and ``host``.
+    """
+    if isinstance(member, dict):
+        member = Member(**member)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    traj = out_dir / f"{member.name}.gsd"
+    base = {"name": member.name, "path": str(traj), "host": os.uname().nodename,
+            "member": asdict(member)}
+    if is_finished(member, out_dir):
+        frames = json.loads(_done_path(out_dir, member.name).read_text())["frames"]
+        return {**base, "status": "skipped", "frames": frames, "seconds": 0.0, "error": None}
+    t0 = time.perf_counter()
+    env = dict(os.environ)
+    # members running side by side must not oversubscribe the cores
+    env.update({"NUMBA_NUM_THREADS": str(member.threads), "OMP_NUM_THREADS": "1",
+                "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"})
+    log = out_dir / f"{member.name}.log"
+    with open(log, "w") as fh:
+        proc = subprocess.Popen(member.command(traj), stdout=fh, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL, env=env)
+        (out_dir / f"{member.name}.pid").write_text(str(proc.pid))
+        try:
+            rc = proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            rc = proc.wait()
+    (out_dir / f"{member.name}.pid").unlink(missing_ok=True)
+    seconds = time.perf_counter() - t0
+    if rc != 0:
+        if rc < 0:
+            err = f"killed by signal {signal.Signals(-rc).name}"
+        else:
+            tail = [ln for ln in log.read_text().splitlines() if ln.strip()]
+            err = tail[-1] if tail else f"exit status {rc}"
+        return {**base, "status": "failed", "frames": None, "seconds": seconds, "error": err}
+    import forcenet
+
+    with forcenet.open(traj) as t:
+        frames = len(t)
+    tmp = _done_path(out_dir, member.name).with_suffix(".tmp")
+    tmp.write_text(json.dumps({"frames": frames, "member": asdict(member)}))
+    os.replace(tmp, _done_path(out_dir, member.name))
+    return {**base, "status": "done", "frames": frames, "seconds": seconds, "error": None}
+
+
+def run_ensemble(members, out_dir, *, scheduler: str | None = None, workers: int = 2,
+                 progress: bool = True, timeout: float | None = None) -> dict:
+    """Run every member, locally (``workers`` at a time) or on a Dask cluster.
+
+    Parameters
+    ----------
+    members : list of Member
+    out_dir : path
+        One trajectory, log and done marker per member, plus ``ensemble.json``.
+    scheduler : str, optional
+        Address of a running ``dask.distributed`` scheduler (``tcp://HOST:PORT``), or a
+        ``distributed.Client``. Default: a local pool.
+    workers : int
+        Members run side by side locally.
+    timeout : float, optional
+        Wall-time limit per member, s.
+
+    Returns
+    -------
+    dict
+        ``{"members": [per-member dicts], "failed": [names], "done": n, "skipped": n}``,
+        also written to ``out_dir/ensemble.json``.
+    """
+    from tqdm.auto import tqdm
+
+    members = list(members)
+    if not members:
+        raise InputError("an ensemble needs at least one member")
+    names = [m.name for m in members]
+    if len(set(names)) != len(names):
+        raise InputError("member names must be unique")
+    if int(workers) < 1:
+        raise InputError(f"workers must be >= 1, got {workers!r}")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    results = {}
+    bar = tqdm(total=len(members), desc="ensemble", unit="member", disable=not progress)
+    if scheduler is None:
+        with ThreadPoolExecutor(max_workers=int(workers)) as pool:
+            futs = [pool.submit(run_member, m, out_dir, timeout) for m in members]
+            for f in as_completed(futs):
+                r = f.result()
+                results[r["name"]] = r
+                bar.set_postfix_str(f"{r['name']}: {r['status']}")
+                bar.update()
+    else:
+        try:
+            from distributed import Client, as_completed as das_completed
+        except ImportError as exc:  # pragma: no cover - depends on the extra
+            raise InputError("a Dask scheduler needs the [cluster] extra: "
+                             "pip install 'forcenet[cluster]'") from exc
+        own = not isinstance(scheduler, Client)
+        client = Client(scheduler) if own else scheduler
+        try:
+            futs = [client.submit(run_member, asdict(m), str(out_dir.resolve()), timeout,
+                                  key=f"forcenet-member-{m.name}", pure=False)
+                    for m in members]
+            by_key = {f.key: m for f, m in zip(futs, members)}
+            for f in das_completed(futs):
+                m = by_key[f.key]
+                try:
+                    r = f.result()
+                except Exception as exc:  # e.g. KilledWorker after Dask's retries
+                    r = {"name": m.name, "status": "failed", "frames": None, "seconds": None,
+                         "error": f"{type(exc).__name__}: {exc}".splitlines()[0],
+                         "path": str(out_dir / f"{m.name}.gsd"), "host": None,
+                         "member": asdict(m)}
+                results[r["name"]] = r
+                bar.set_postfix_str(f"{r['name']}: {r['status']}")
+                bar.update()
+        finally:
+            if own:
+                client.close()
+    bar.close()
+    ordered = [results[n] for n in names]
+    summary = {"members": ordered,
+               "failed": [r["name"] for r in ordered if r["status"] == "failed"],
+               "done": sum(r["status"] == "done" for r in ordered),
+               "skipped": sum(r["status"] == "skipped" for r in ordered)}
+    tmp = out_dir / "ensemble.json.tmp"
+    tmp.write_text(json.dumps(summary, indent=2))
+    os.replace(tmp, out_dir / "ensemble.json")
+    return summary
+
+
+def load_summary(out_dir) -> dict:
+    """The ``ensemble.json`` of a finished (or partly finished) ensemble."""
+    p = Path(out_dir) / "ensemble.json"
+    if not p.exists():
+        raise InputError(f"{out_dir} holds no ensemble.json; run the ensemble first")
+    return json.loads(p.read_text())

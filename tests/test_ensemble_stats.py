@@ -1,0 +1,69 @@
+"""Random-effects pooling: known answers, calibration, errors."""
+
+import warnings
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from forcenet.ensemble import pool, se_from_ci
+from forcenet.errors import DegenerateDataError, InputError
+
+
+def _trials(k, tau, n_trials, seed):
+    rng = np.random.default_rng(seed)
+    covered = 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for _ in range(n_trials):
+            se = rng.uniform(0.01, 0.03, k)
+            theta = 1.0 + rng.normal(0.0, tau, k)
+            y = theta + rng.normal(0.0, se)
+            r = pool(y, se)
+            covered += r.ci[0] <= 1.0 <= r.ci[1]
+    return covered / n_trials
+
+
+@pytest.mark.parametrize("k,tau", [(4, 0.0), (6, 0.02), (12, 0.01)])
+def test_ci_coverage_near_nominal(k, tau):
+    # 600 trials: binomial sd of the coverage is 0.009; modified HKSJ is slightly
+    # conservative by design, so accept [0.925, 0.99].
+    cov = _trials(k, tau, 600, seed=k)
+    assert 0.925 <= cov <= 0.99
+
+
+def test_identical_members_pool_to_common_value():
+    r = pool([1.1, 1.1, 1.1], [0.05, 0.05, 0.05], prediction=1.0)
+    assert_allclose(r.estimate, 1.1, rtol=0, atol=1e-12)
+    assert_allclose(r.tau2, 0.0, rtol=0, atol=1e-12)
+    assert r.k == 3 and len(r.members) == 3
+    d = r.to_dict()
+    assert d["ci"][0] < 1.1 < d["ci"][1]
+    assert "consistent" in r.verdict or "differs" in r.verdict
+
+
+def test_heterogeneity_detected():
+    rng = np.random.default_rng(3)
+    y = 1.0 + rng.normal(0, 0.2, 10)
+    r = pool(y, np.full(10, 0.01))
+    assert r.tau2 > 0.01
+    assert r.i2 > 0.9
+    assert r.q_pvalue < 1e-6
+
+
+def test_se_from_ci_inverts_normal_interval():
+    assert_allclose(se_from_ci((1 - 1.959963984540054, 1 + 1.959963984540054)), 1.0, rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "args,exc,match",
+    [
+        (([1.0], [0.1]), DegenerateDataError, "at least 2"),
+        (([1.0, 2.0], [0.1]), InputError, "standard errors"),
+        (([1.0, 2.0], [0.1, -0.1]), InputError, "> 0"),
+        (([1.0, np.nan], [0.1, 0.1]), InputError, "finite"),
+    ],
+)
+def test_bad_input(args, exc, match):
+    with pytest.raises(exc, match=match):
+        pool(*args)
