@@ -1,0 +1,698 @@
+"""Crash-safe GSD trajectories of :class:`~forcenet.snapshot.Snapshot` frames.
+
+A forcenet trajectory is a GSD file of the ``hoomd`` schema (version 1.4), so
+``gsd.hoomd.open`` and OVITO read its particles (float32 positions with ``z = 0``,
+diameters, a 2D box) and its contacts (as bonds). The exact float64 state of every
+frame lives beside it, in ``log/forcenet/...`` chunks of the versioned ``forcenet``
+schema (``docs/schema.md``): positions, radii, velocities, angular velocities,
+box, every :class:`~forcenet.contacts.ContactSet` field, stresses, step and time,
+JSON-encoded diagnostics and metadata, the ``Snapshot.extra`` arrays and a CRC-32
+checksum written last, which marks the frame as complete.
+
+Writing appends one frame per :meth:`TrajectoryWriter.append` and flushes it: a
+process killed at any moment leaves a file whose flushed frames all read back.
+
+Examples
+--------
+>>> import tempfile, os, forcenet
+>>> from forcenet.data import make_scaled_trajectory
+>>> path = os.path.join(tempfile.mkdtemp(), "t.gsd")
+>>> frames = make_scaled_trajectory([100.0, 200.0], n=30, seed=1)
+>>> with TrajectoryWriter(path) as w:
+...     for s in frames:
+...         w.append(s)
+>>> with forcenet.open(path) as traj:
+...     print(len(traj), traj[-1].pressure == frames[-1].pressure)
+2 True
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import operator
+import os
+import tempfile
+import warnings
+import zlib
+from collections.abc import Iterator, Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from forcenet.box import Box
+from forcenet.contacts import ContactSet
+from forcenet.errors import FileFormatError, InputError, SchemaError
+from forcenet.snapshot import Snapshot
+
+__all__ = [
+    "SCHEMA_NAME",
+    "SCHEMA_VERSION",
+    "Trajectory",
+    "TrajectoryView",
+    "TrajectoryWriter",
+    "open_trajectory",
+    "read_snapshot",
+    "write_trajectory",
+]
+
+#: Name of the forcenet schema stored in every frame (``log/forcenet/schema``).
+SCHEMA_NAME = "forcenet"
+#: (major, minor) version of the schema this module writes. Readers accept any minor
+#: version of the same major (minor versions only add chunks).
+SCHEMA_VERSION = (1, 0)
+#: The HOOMD schema version of the particle/bond part (float32 data).
+HOOMD_SCHEMA_VERSION = (1, 4)
+PREFIX = "log/forcenet/"
+
+# Contact fields: chunk suffix -> (dtype on file, trailing shape).
+_CONTACT_FIELDS = {
+    "i": (np.int64, ()),
+    "j": (np.int64, ()),
+    "image": (np.int64, (2,)),
+    "normal": (np.float64, (2,)),
+    "fn": (np.float64, ()),
+    "ft": (np.float64, ()),
+    "branch": (np.float64, (2,)),
+    "point": (np.float64, (2,)),
+    "overlap": (np.float64, ()),
+    "sliding": (np.uint8, ()),
+    "spring": (np.float64, ()),
+}
+# gsd chunk dtypes; bool is stored as uint8 and restored from the layout record.
+_GSD_DTYPES = {
+    np.dtype(t)
+    for t in (
+        np.uint8,
+        np.uint16,
+        np.uint32,
+        np.uint64,
+        np.int8,
+        np.int16,
+        np.int32,
+        np.int64,
+        np.float32,
+        np.float64,
+    )
+}
+
+
+def _gsd():
+    import gsd.fl
+
+    return gsd.fl
+
+
+# -- JSON <-> uint8 chunks ---------------------------------------------------------------
+def _json_default(obj):
+    if isinstance(obj, Mapping):
+        return dict(obj)
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, (set, frozenset)):
+        return sorted(obj)
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"{type(obj).__name__} is not JSON-serialisable")
+
+
+def _encode_json(value, what: str) -> np.ndarray:
+    try:
+        text = json.dumps(value, default=_json_default, sort_keys=True, allow_nan=True)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"snapshot {what} must be JSON-serialisable: {exc}") from None
+    return np.frombuffer(text.encode("utf-8"), dtype=np.uint8)
+
+
+def _decode_json(data: np.ndarray):
+    return json.loads(np.asarray(data, dtype=np.uint8).tobytes().decode("utf-8"))
+
+
+# -- frame encoding ---------------------------------------------------------------------
+def _encode_extra(name: str, arr: np.ndarray) -> tuple[np.ndarray, dict]:
+    a = np.asarray(arr)
+    kind = a.dtype
+    if kind == np.bool_:
+        data = a.astype(np.uint8)
+    elif kind in _GSD_DTYPES:
+        data = a
+    else:
+        raise InputError(
+            f"Snapshot.extra[{name!r}] has dtype {kind}; GSD stores only bool, (u)int8-64 and "
+            "float32/64"
+        )
+    shape = list(a.shape)
+    if data.ndim == 0:
+        data = data.reshape(1)
+    elif data.ndim > 2:
+        data = data.reshape(shape[0], -1)
+    return np.ascontiguousarray(data), {"dtype": kind.str, "shape": shape}
+
+
+def _forcenet_chunks(snap: Snapshot) -> dict[str, np.ndarray]:
+    """The ``log/forcenet/*`` chunks of one frame, without the checksum."""
+    c = snap.contacts
+    extra_layout = {}
+    chunks: dict[str, np.ndarray] = {}
+    for name, arr in snap.extra.items():
+        chunks[f"extra/{name}"], extra_layout[name] = _encode_extra(name, arr)
+    layout = {
+        "n": snap.n_particles,
+        "m": len(c),
+        "has_target_stress": snap.target_stress is not None,
+        "extra": extra_layout,
+    }
+    from forcenet import __version__
+
+    chunks.update(
+        {
+            "schema": _encode_json(
+                {
+                    "name": SCHEMA_NAME,
+                    "version": list(SCHEMA_VERSION),
+                    "writer": f"forcenet {__version__}",
+                },
+                "schema",
+            ),
+            "layout": _encode_json(layout, "layout"),
+            "step": np.array([snap.step], dtype=np.int64),
+            "time": np.array([snap.time], dtype=np.float64),
+            "box": np.array([snap.box.Lx, snap.box.Ly, snap.box.xy], dtype=np.float64),
+            "box_periodic": np.array(snap.box.periodic, dtype=np.uint8),
+            "particles/position": snap.positions,
+            "particles/radius": snap.radii,
+            "particles/velocity": snap.velocities,
+            "particles/omega": snap.omega,
+            "stress": snap.stress,
+            "diagnostics": _encode_json(snap.diagnostics, "diagnostics"),
+            "metadata": _encode_json(snap.metadata, "metadata"),
+        }
+    )
+    if snap.target_stress is not None:
+        chunks["target_stress"] = snap.target_stress
+    for name, (dtype, _) in _CONTACT_FIELDS.items():
+        chunks[f"contacts/{name}"] = np.asarray(getattr(c, name)).astype(dtype)
+    return {k: np.ascontiguousarray(v) for k, v in chunks.items()}
+
+
+def _checksum(chunks: Mapping[str, np.ndarray]) -> int:
+    crc = 0
+    for name in sorted(chunks):
+        a = np.ascontiguousarray(chunks[name])
+        crc = zlib.crc32(name.encode(), crc)
+        crc = zlib.crc32(a.tobytes(), crc)
+    return crc
+
+
+def _hoomd_chunks(snap: Snapshot) -> dict[str, np.ndarray]:
+    """HOOMD-schema chunks (float32, 3D, z = 0) so gsd.hoomd and OVITO read the frame."""
+    n, m = snap.n_particles, len(snap.contacts)
+    box = snap.box
+    images = box.image_of(snap.positions)
+    wrapped = snap.positions - box.shift(images)
+    pos3 = np.zeros((n, 3), np.float32)
+    pos3[:, :2] = wrapped
+    vel3 = np.zeros((n, 3), np.float32)
+    vel3[:, :2] = snap.velocities
+    img3 = np.zeros((n, 3), np.int32)
+    img3[:, :2] = images
+    return {
+        "configuration/step": np.array([snap.step], dtype=np.uint64),
+        "configuration/dimensions": np.array([2], dtype=np.uint8),
+        "configuration/box": np.array(box.to_hoomd(), dtype=np.float32),
+        "particles/N": np.array([n], dtype=np.uint32),
+        "particles/types": _type_names(["A"]),
+        "particles/typeid": np.zeros(n, np.uint32),
+        "particles/position": pos3,
+        "particles/diameter": (2.0 * snap.radii).astype(np.float32),
+        "particles/velocity": vel3,
+        "particles/image": img3,
+        "bonds/N": np.array([m], dtype=np.uint32),
+        "bonds/types": _type_names(["contact"]),
+        "bonds/typeid": np.zeros(m, np.uint32),
+        "bonds/group": np.stack([snap.contacts.i, snap.contacts.j], axis=1).astype(np.uint32),
+    }
+
+
+def _type_names(names: list[str]) -> np.ndarray:
+    wid = max(len(w) for w in names) + 1
+    b = np.array(names, dtype=np.dtype((bytes, wid)))
+    return b.view(np.int8).reshape(len(b), wid)
+
+
+def _validated_snapshot(snapshot) -> Snapshot:
+    if not isinstance(snapshot, Snapshot):
+        raise InputError(
+            f"TrajectoryWriter.append needs a forcenet.Snapshot, got {type(snapshot).__name__}"
+        )
+    return snapshot
+
+
+# -- reading ------------------------------------------------------------------------------
+def _open_gsd(path: str):
+    """Open ``path`` read-only with gsd.fl, turning gsd's errors into FileFormatError."""
+    if not os.path.exists(path):
+        raise FileFormatError(f"{path}: no such file")
+    if os.path.isdir(path):
+        raise FileFormatError(f"{path}: is a directory, expected a GSD trajectory file")
+    try:
+        f = _gsd().open(path, "r")
+    except RuntimeError as exc:
+        text = str(exc)
+        if text.startswith("Not a GSD file"):
+            raise FileFormatError(
+                f"{path}: not a GSD file (missing, bad or truncated GSD header)"
+            ) from None
+        if text.startswith("Corrupt GSD file"):
+            raise FileFormatError(
+                f"{path}: truncated or corrupt GSD file (its frame index points past the "
+                "data; a file copied or cut short, not one left by a killed writer)"
+            ) from None
+        raise FileFormatError(f"{path}: cannot read GSD file ({text})") from None
+    except OSError as exc:
+        raise FileFormatError(f"{path}: cannot open ({exc.strerror or exc})") from None
+    if f.schema != "hoomd":
+        f.close()
+        raise SchemaError(
+            f"{path}: GSD schema is {f.schema!r}, expected 'hoomd' with forcenet chunks"
+        )
+    return f
+
+
+def _check_schema(path: str, f, frame: int) -> tuple[int, int]:
+    name = PREFIX + "schema"
+    if not f.chunk_exists(frame, name):
+        raise SchemaError(
+            f"{path}: frame {frame} has no {name} chunk; not a forcenet trajectory "
+            "(a plain HOOMD/GSD file?)"
+        )
+    try:
+        info = _decode_json(f.read_chunk(frame, name))
+        got, version = info["name"], tuple(int(v) for v in info["version"])
+    except (ValueError, KeyError, TypeError, UnicodeDecodeError):
+        raise FileFormatError(f"{path}: frame {frame} has an unreadable {name} chunk") from None
+    if got != SCHEMA_NAME:
+        raise SchemaError(f"{path}: schema name is {got!r}, expected {SCHEMA_NAME!r}")
+    if len(version) != 2 or version[0] != SCHEMA_VERSION[0]:
+        raise SchemaError(
+            f"{path}: forcenet schema version {'.'.join(map(str, version))} is not supported; "
+            f"this forcenet reads {SCHEMA_VERSION[0]}.x"
+        )
+    return version
+
+
+def _complete(f, frame: int) -> bool:
+    return f.chunk_exists(frame, PREFIX + "checksum")
+
+
+def _read_frame(path: str, f, k: int) -> Snapshot:
+    _check_schema(path, f, k)
+    if not _complete(f, k):
+        raise FileFormatError(f"{path}: frame {k} is incomplete (no checksum chunk)")
+
+    def get(name):
+        full = PREFIX + name
+        if not f.chunk_exists(k, full):
+            raise FileFormatError(f"{path}: frame {k} lacks the {full} chunk")
+        return f.read_chunk(k, full)
+
+    try:
+        layout = _decode_json(get("layout"))
+        n, m = int(layout["n"]), int(layout["m"])
+        extra_layout = dict(layout.get("extra", {}))
+        has_target = bool(layout.get("has_target_stress", False))
+    except (ValueError, KeyError, TypeError, UnicodeDecodeError):
+        raise FileFormatError(f"{path}: frame {k} has an unreadable layout chunk") from None
+
+    names = [
+        "schema",
+        "layout",
+        "step",
+        "time",
+        "box",
+        "box_periodic",
+        "particles/position",
+        "particles/radius",
+        "particles/velocity",
+        "particles/omega",
+        "stress",
+        "diagnostics",
+        "metadata",
+    ]
+    names += [f"contacts/{c}" for c in _CONTACT_FIELDS]
+    names += [f"extra/{e}" for e in extra_layout]
+    if has_target:
+        names.append("target_stress")
+    raw = {name: get(name) for name in names}
+    stored = int(get("checksum")[0])
+    if _checksum(raw) != stored:
+        raise FileFormatError(
+            f"{path}: frame {k} is corrupt (CRC-32 checksum mismatch in log/forcenet chunks)"
+        )
+
+    def shaped(name, shape, dtype=np.float64):
+        a = np.asarray(raw[name])
+        if a.size != math.prod(shape) or a.dtype != np.dtype(dtype):
+            raise FileFormatError(
+                f"{path}: frame {k} chunk {PREFIX + name} has {a.size} {a.dtype} values, "
+                f"expected shape {shape} of {np.dtype(dtype).name}"
+            )
+        return a.reshape(shape)
+
+    try:
+        contacts = {}
+        for c, (dtype, trail) in _CONTACT_FIELDS.items():
+            contacts[c] = shaped(f"contacts/{c}", (m, *trail), dtype)
+        contacts["sliding"] = contacts["sliding"].astype(bool)
+        lx, ly, xy = shaped("box", (3,))
+        periodic = tuple(bool(p) for p in shaped("box_periodic", (2,), np.uint8))
+        extra = {}
+        for e, spec in extra_layout.items():
+            dtype = np.dtype(spec["dtype"])
+            ondisk = np.uint8 if dtype == np.bool_ else dtype
+            extra[e] = shaped(f"extra/{e}", tuple(spec["shape"]), ondisk).astype(dtype)
+        snap = Snapshot(
+            box=Box(lx, ly, xy, periodic),
+            positions=shaped("particles/position", (n, 2)),
+            radii=shaped("particles/radius", (n,)),
+            velocities=shaped("particles/velocity", (n, 2)),
+            omega=shaped("particles/omega", (n,)),
+            contacts=ContactSet(**contacts),
+            step=int(shaped("step", (1,), np.int64)[0]),
+            time=float(shaped("time", (1,))[0]),
+            stress=shaped("stress", (2, 2)),
+            target_stress=shaped("target_stress", (2, 2)) if has_target else None,
+            diagnostics=_decode_json(raw["diagnostics"]),
+            metadata=_decode_json(raw["metadata"]),
+            extra=extra,
+        )
+    except (InputError, KeyError, TypeError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise FileFormatError(f"{path}: frame {k} holds invalid data: {exc}") from None
+    return snap
+
+
+class Trajectory(Sequence):
+    """A forcenet GSD file as a lazy, read-only sequence of :class:`Snapshot`.
+
+    Frames are read (and their checksums verified) when indexed. Use
+    :func:`forcenet.open` to create one; close it (or use ``with``) when done.
+
+    Attributes
+    ----------
+    path : str
+    schema_version : tuple of int
+        ``(major, minor)`` forcenet schema version of the first frame.
+    incomplete_frames : int
+        Trailing frames without a checksum (a writer killed between writing a
+        frame's index entries), skipped with a warning. Normally 0.
+    """
+
+    def __init__(self, path):
+        self.path = os.fspath(path)
+        self._file = _open_gsd(self.path)
+        try:
+            nframes = int(self._file.nframes)
+            n_ok = nframes
+            while n_ok > 0 and not _complete(self._file, n_ok - 1):
+                n_ok -= 1
+            self.incomplete_frames = nframes - n_ok
+            if n_ok == 0 and nframes == 0:
+                app = str(self._file.application)
+                if not app.startswith("forcenet"):
+                    raise SchemaError(
+                        f"{self.path}: an empty GSD file written by {app!r}, not by forcenet"
+                    )
+                self.schema_version = SCHEMA_VERSION
+            else:
+                self.schema_version = _check_schema(self.path, self._file, 0)
+            if self.incomplete_frames:
+                warnings.warn(
+                    f"{self.path}: skipping {self.incomplete_frames} incomplete trailing "
+                    "frame(s) left by an interrupted writer",
+                    RuntimeWarning,
+                    stacklevel=3,
+                )
+        except BaseException:
+            self._file.close()
+            raise
+        self._n = n_ok
+
+    # -- sequence protocol --------------------------------------------------------------
+    def __len__(self) -> int:
+        return self._n
+
+    def _index(self, k) -> int:
+        if isinstance(k, bool):
+            k = None
+        try:
+            k = operator.index(k)
+        except TypeError:
+            raise TypeError(
+                f"trajectory indices must be int or slice, got {type(k).__name__}"
+            ) from None
+        if not -self._n <= k < self._n:
+            raise IndexError(f"frame {k} out of range for {self._n} frames in {self.path}")
+        return k % self._n
+
+    def __getitem__(self, key):
+        if isinstance(key, slice):
+            return TrajectoryView(self, range(self._n)[key])
+        return self.read(self._index(key))
+
+    def __iter__(self) -> Iterator[Snapshot]:
+        for k in range(self._n):
+            yield self.read(k)
+
+    def read(self, k: int) -> Snapshot:
+        """Frame ``k`` (0 <= k < len) as a Snapshot."""
+        if self._file is None:
+            raise FileFormatError(f"{self.path}: trajectory is closed")
+        return _read_frame(self.path, self._file, k)
+
+    @property
+    def metadata(self) -> Mapping:
+        """Metadata of the first frame ({} for an empty file)."""
+        if not self._n:
+            return {}
+        return _decode_json(self._file.read_chunk(0, PREFIX + "metadata"))
+
+    # -- life cycle -----------------------------------------------------------------------
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+    def __enter__(self) -> Trajectory:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self):  # pragma: no cover - best effort
+        try:
+            self.close()
+        except Exception:
+            pass
+
+    def __getstate__(self):
+        return {"path": self.path}
+
+    def __setstate__(self, state):
+        self.__init__(state["path"])
+
+    def __repr__(self) -> str:
+        v = ".".join(map(str, self.schema_version))
+        return f"Trajectory({self.path!r}, frames={self._n}, schema=forcenet {v})"
+
+
+class TrajectoryView(Sequence):
+    """A lazy slice of a :class:`Trajectory` (reads frames on access)."""
+
+    def __init__(self, trajectory: Trajectory, indices: range):
+        self._traj = trajectory
+        self._idx = indices
+
+    @property
+    def path(self) -> str:
+        return self._traj.path
+
+    def __len__(self) -> int:
+        return len(self._idx)
+
+    def __getitem__(self, key):
+        if isinstance(key, slice):
+            return TrajectoryView(self._traj, self._idx[key])
+        return self._traj.read(self._idx[key])
+
+    def __iter__(self) -> Iterator[Snapshot]:
+        for k in self._idx:
+            yield self._traj.read(k)
+
+    def __repr__(self) -> str:
+        return f"TrajectoryView({self.path!r}, {self._idx})"
+
+
+# -- writing --------------------------------------------------------------------------------
+class TrajectoryWriter:
+    """Append Snapshots to a forcenet GSD file, one flushed frame per call.
+
+    Parameters
+    ----------
+    path : str or path-like
+    mode : {"w", "x", "a"}
+        ``"w"`` creates or overwrites, ``"x"`` creates and fails if the file exists,
+        ``"a"`` appends to an existing forcenet trajectory (validated first; a missing
+        file is created), as used to resume an interrupted run.
+
+    Notes
+    -----
+    Each :meth:`append` ends the GSD frame and calls ``flush``, so the frame is in
+    the operating system's hands when ``append`` returns: a SIGKILL afterwards loses
+    nothing. (Surviving a power cut additionally needs the OS to sync the file.)
+    """
+
+    def __init__(self, path, mode: str = "w"):
+        from forcenet import __version__
+
+        if mode not in ("w", "x", "a"):
+            raise InputError(f"TrajectoryWriter mode must be 'w', 'x' or 'a', got {mode!r}")
+        self.path = os.fspath(path)
+        self.mode = mode
+        self._file = None
+        if mode == "x" and os.path.exists(self.path):
+            raise FileFormatError(f"{self.path}: already exists (mode 'x')")
+        if mode == "a" and os.path.exists(self.path):
+            with Trajectory(self.path) as t:  # raises on a bad or foreign file
+                if t.incomplete_frames:
+                    raise FileFormatError(
+                        f"{self.path}: has {t.incomplete_frames} incomplete trailing frame(s); "
+                        "repair it with forcenet.io.write_trajectory(new, forcenet.open(old)) "
+                        "before appending"
+                    )
+        parent = os.path.dirname(os.path.abspath(self.path))
+        if not os.path.isdir(parent):
+            raise FileFormatError(f"{self.path}: directory {parent} does not exist")
+        try:
+            self._file = _gsd().open(
+                self.path,
+                mode,
+                application=f"forcenet {__version__}",
+                schema="hoomd",
+                schema_version=list(HOOMD_SCHEMA_VERSION),
+            )
+        except FileExistsError:
+            raise FileFormatError(f"{self.path}: already exists (mode 'x')") from None
+        except RuntimeError as exc:
+            raise FileFormatError(f"{self.path}: cannot open for writing ({exc})") from None
+        except OSError as exc:
+            raise FileFormatError(f"{self.path}: cannot open for writing ({exc})") from None
+
+    def __len__(self) -> int:
+        """Number of frames in the file."""
+        return int(self._file.nframes) if self._file is not None else 0
+
+    def append(self, snapshot: Snapshot) -> None:
+        """Write ``snapshot`` as the next frame and flush it to the file."""
+        if self._file is None:
+            raise FileFormatError(f"{self.path}: writer is closed")
+        snap = _validated_snapshot(snapshot)
+        # Encode everything before writing anything, so a bad snapshot (say
+        # non-JSON metadata) leaves no partial frame behind.
+        chunks = _forcenet_chunks(snap)
+        hoomd = _hoomd_chunks(snap)
+        crc = np.array([_checksum(chunks)], dtype=np.uint32)
+        for name, data in hoomd.items():
+            self._file.write_chunk(name, data)
+        for name, data in chunks.items():
+            self._file.write_chunk(PREFIX + name, data)
+        self._file.write_chunk(PREFIX + "checksum", crc)  # last: marks the frame complete
+        self._file.end_frame()
+        self._file.flush()
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+    def __enter__(self) -> TrajectoryWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self):  # pragma: no cover - best effort
+        try:
+            self.close()
+        except Exception:
+            pass
+
+
+def open_trajectory(path, mode: str = "r"):
+    """Open a forcenet trajectory.
+
+    Parameters
+    ----------
+    path : str or path-like
+    mode : {"r", "w", "x", "a"}
+        ``"r"`` returns a :class:`Trajectory`; the others a :class:`TrajectoryWriter`.
+
+    Raises
+    ------
+    FileFormatError
+        Missing, truncated, corrupt or non-GSD file.
+    SchemaError
+        A GSD file that is not a forcenet trajectory, or of an unsupported version.
+    """
+    if mode == "r":
+        return Trajectory(path)
+    if mode in ("w", "x", "a"):
+        return TrajectoryWriter(path, mode)
+    raise InputError(f"mode must be 'r', 'w', 'x' or 'a', got {mode!r}")
+
+
+def read_snapshot(path, frame: int = -1) -> Snapshot:
+    """Read one frame (default the last) of a trajectory file."""
+    with Trajectory(path) as t:
+        if not len(t):
+            raise FileFormatError(f"{os.fspath(path)}: holds no frames")
+        return t[frame]
+
+
+def write_trajectory(path, snapshots, *, overwrite: bool = True) -> str:
+    """Write all ``snapshots`` to ``path`` atomically (temporary file, then rename).
+
+    Either the complete file appears at ``path`` or (on any error) nothing changes.
+
+    Parameters
+    ----------
+    path : str or path-like
+    snapshots : iterable of Snapshot
+        May be a :class:`Trajectory` (e.g. to repair a file with incomplete frames).
+    overwrite : bool
+        Replace an existing file (default); otherwise raise FileFormatError.
+
+    Returns
+    -------
+    str
+        The path written.
+    """
+    path = os.fspath(path)
+    if not overwrite and os.path.exists(path):
+        raise FileFormatError(f"{path}: already exists")
+    parent = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(parent):
+        raise FileFormatError(f"{path}: directory {parent} does not exist")
+    fd, tmp = tempfile.mkstemp(prefix=".forcenet-", suffix=".gsd.tmp", dir=parent)
+    os.close(fd)
+    try:
+        with TrajectoryWriter(tmp, "w") as w:
+            for s in snapshots:
+                w.append(s)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+    return path
