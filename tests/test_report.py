@@ -1,0 +1,279 @@
+"""Tests of forcenet.report: JSON keys, Markdown = JSON numbers, skips, bad inputs."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+from forcenet import report as R  # noqa: E402
+from forcenet.data import make_packing, make_scaled_trajectory, scaled_sequence  # noqa: E402
+from forcenet.errors import FileFormatError, InputError  # noqa: E402
+
+TEST_KEYS = {
+    "name",
+    "title",
+    "run",
+    "status",
+    "reason",
+    "hypothesis",
+    "equation",
+    "method",
+    "parameter",
+    "unit",
+    "n",
+    "estimate",
+    "ci",
+    "p_value",
+    "prediction",
+    "verdict",
+    "caveats",
+    "frames",
+    "paper",
+    "details",
+    "figures",
+}
+RUN_KEYS = {
+    "label",
+    "source",
+    "engine",
+    "preset",
+    "protocol",
+    "seed",
+    "params",
+    "equilibrium_criterion",
+    "n_particles",
+    "n_frames",
+    "box",
+    "porosity",
+    "coordination",
+    "states",
+    "metadata",
+}
+STATE_KEYS = {
+    "frame",
+    "step",
+    "kind",
+    "pressure",
+    "sigma_xx",
+    "sigma_yy",
+    "sigma_xy",
+    "q_over_p",
+    "target",
+    "n_contacts",
+    "sliding_fraction",
+    "porosity",
+    "z",
+    "z_no_rattlers",
+    "unbalanced_ratio",
+    "stress_error",
+    "relax_steps",
+    "equilibrium_reached",
+}
+
+FAST = dict(attachment=False, compare=False)
+
+
+@pytest.fixture(scope="module")
+def hydro():
+    """Hydrostatic synthetic path through the paper's 0.2 -> 0.21 kN/m increment."""
+    return make_scaled_trajectory(
+        [10.0, 200.0, 210.0, 300.0, 500.0, 1000.0], n=300, noise=0.03, seed=4
+    )
+
+
+@pytest.fixture(scope="module")
+def hydro_report(hydro, tmp_path_factory):
+    rep = R.build_report(hydro, label="hydro", **FAST)
+    out = tmp_path_factory.mktemp("rep")
+    R.write_report(rep, out, html=True)
+    return rep, out
+
+
+def test_json_schema_and_keys(hydro_report):
+    rep, out = hydro_report
+    d = json.loads((out / "report.json").read_text())
+    assert d["schema"] == "forcenet-report/1"
+    assert {
+        "schema",
+        "forcenet_version",
+        "title",
+        "created",
+        "run",
+        "runs",
+        "tests",
+        "network",
+        "figures",
+        "claims",
+        "notes",
+    } <= set(d)
+    assert set(d["run"]) == RUN_KEYS
+    assert d["runs"]["hydro"] == d["run"]
+    assert d["run"]["n_particles"] == 300 and d["run"]["n_frames"] == 6
+    for s in d["run"]["states"]:
+        assert set(s) == STATE_KEYS
+    assert set(d["run"]["porosity"]) == {"target", "reached", "deviation", "note"}
+    assert set(d["run"]["coordination"]) == {"with_rattlers", "without_rattlers"}
+    assert d["tests"], "no tests in the report"
+    for t in d["tests"]:
+        assert set(t) == TEST_KEYS, t["name"]
+        assert t["status"] in ("ok", "skipped", "error")
+        assert t["status"] != "error", (t["name"], t["reason"])
+        if t["ci"] is not None:
+            assert len(t["ci"]) == 2 and t["ci"][0] <= t["ci"][1]
+    for f in d["figures"]:
+        assert set(f) == {"file", "caption", "test", "run"}
+        assert (out / f["file"]).stat().st_size > 10_000
+    assert R.read_report(out)["schema"] == R.SCHEMA
+
+
+def test_numbers_in_markdown_equal_json(hydro_report):
+    rep, out = hydro_report
+    d = json.loads((out / "report.json").read_text())
+    md = (out / "report.md").read_text()
+    rows = _md_table(md, "| test | run | status |")
+    assert len(rows) == len(d["tests"])
+    for row, t in zip(rows, d["tests"]):
+        assert row[0] == t["name"] and row[2] == t["status"]
+        for cell, key in zip(row[3:8], ("n", "estimate", "ci", "p_value", "prediction")):
+            v = t[key]
+            if key == "ci":
+                want = "n/a" if v is None else f"[{R.fmt(v[0])}, {R.fmt(v[1])}]"
+                assert cell == want
+            else:
+                assert cell == R.fmt(v), (t["name"], key)
+                if v is not None and key != "n":
+                    assert float(cell) == pytest.approx(v, rel=0, abs=0)  # same digits
+    states = _md_table(md, "| frame | kind | p |")
+    for row, s in zip(states, d["run"]["states"]):
+        assert row[0] == R.fmt(s["frame"]) and row[2] == R.fmt(s["pressure"])
+        assert row[6] == R.fmt(s["n_contacts"]) and row[8] == R.fmt(s["z"])
+
+
+def _md_table(md: str, header_start: str) -> list[list[str]]:
+    lines = md.splitlines()
+    k = next(i for i, line in enumerate(lines) if line.startswith(header_start))
+    rows = []
+    for line in lines[k + 2 :]:
+        if not line.startswith("|"):
+            break
+        rows.append([c.strip() for c in line.strip()[1:-1].split(" | ")])
+    return rows
+
+
+def test_html_has_figures_inline(hydro_report):
+    rep, out = hydro_report
+    html = (out / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == len(rep.figures) >= 2
+    assert "<table>" in html
+
+
+def test_run_section_values(hydro, hydro_report):
+    rep, _ = hydro_report
+    run = rep.runs[0].to_dict()
+    assert run["engine"] == "synthetic" and run["seed"] == 4
+    assert run["porosity"]["reached"] == pytest.approx(hydro[0].porosity, rel=1e-3)
+    assert run["coordination"]["with_rattlers"] == pytest.approx(hydro[0].coordination(), rel=1e-3)
+    assert [s["kind"] for s in run["states"]] == ["hydrostatic"] * 6
+    p = [s["pressure"] for s in run["states"]]
+    assert p == pytest.approx([10.0, 200.0, 210.0, 300.0, 500.0, 1000.0], rel=1e-3)
+
+
+def test_one_frame_skips_growth_with_reason(tmp_path):
+    s = make_packing(200, seed=2, pressure=200.0)
+    rep = R.build_report([s], **FAST)
+    names = {t.name: t for t in rep.tests}
+    for name in (
+        "hydrostatic_growth",
+        "hydrostatic_collapse",
+        "deviatoric_growth_x",
+        "deviatoric_growth_y",
+        "growth_kernel",
+    ):
+        t = names[name]
+        assert t.status == "skipped", name
+        assert "frame" in t.reason, t.reason
+        assert t.estimate is None and t.ci is None
+    md = R.write_report(rep, tmp_path).read_text()
+    assert "skipped; reason:" in md
+
+
+def test_hydrostatic_only_skips_deviatoric(hydro_report):
+    rep, _ = hydro_report
+    t = rep.test("deviatoric_growth_x")
+    assert t.status == "skipped" and "deviatoric" in t.reason
+
+
+def test_exact_scaling_gives_slope_one(hydro):
+    exact = make_scaled_trajectory([200.0, 210.0], n=200, seed=3)
+    rep = R.build_report(exact, figures=False, **FAST)
+    t = rep.test("hydrostatic_growth")
+    assert t.status == "ok"
+    assert t.estimate == pytest.approx(1.0, abs=1e-3)
+    assert t.ci[0] <= 1.0 <= t.ci[1]
+    assert t.prediction == 1.0
+    assert t.frames == (0, 1)
+
+
+def test_deviatoric_increment_found():
+    s = make_packing(300, seed=5, pressure=1000.0)
+    path = scaled_sequence(
+        s, [(1000.0, 1000.0), (950.0, 1050.0), (900.0, 1100.0), (890.0, 1110.0)], noise=0.02, rng=1
+    )
+    rep = R.build_report(path, figures=False, **FAST)
+    for axis in "xy":
+        t = rep.test(f"deviatoric_growth_{axis}")
+        assert t.status == "ok", t.reason
+        assert t.frames == (2, 3)
+        assert t.ci[0] <= 1.0 <= t.ci[1]
+
+
+def test_bad_inputs(tmp_path):
+    with pytest.raises(FileFormatError, match="does not exist"):
+        R.build_report(tmp_path / "missing.gsd")
+    with pytest.raises(InputError, match="expected a trajectory"):
+        R.build_report(42)
+    with pytest.raises(InputError, match="Snapshots"):
+        R.build_report(["not a snapshot", 3])
+    with pytest.raises(InputError, match="ref_p"):
+        R.ReportOptions(ref_p=-1.0)
+    with pytest.raises(InputError, match="which"):
+        R.ReportOptions(which="tangential")
+    with pytest.raises(InputError, match="Report"):
+        R.write_report({"not": "a report"}, tmp_path)
+    bad = tmp_path / "bad.gsd"
+    bad.write_bytes(b"this is not a gsd file")
+    with pytest.raises(FileFormatError):
+        R.build_report(bad)
+    f = tmp_path / "file"
+    f.write_text("x")
+    rep = R.build_report([make_packing(50, seed=1)], figures=False, **FAST)
+    with pytest.raises(InputError, match="not a directory"):
+        R.write_report(rep, f)
+    with pytest.raises(FileFormatError, match="schema"):
+        (tmp_path / "r.json").write_text(json.dumps({"schema": "other/9"}))
+        R.read_report(tmp_path / "r.json")
+
+
+def test_write_is_atomic_and_replaces_stale_figures(tmp_path, hydro):
+    rep = R.build_report(hydro, **FAST)
+    R.write_report(rep, tmp_path)
+    (tmp_path / "keep.txt").write_text("user file")
+    one = R.build_report([hydro[0]], **FAST)
+    R.write_report(one, tmp_path)
+    d = json.loads((tmp_path / "report.json").read_text())
+    pngs = sorted(p.name for p in tmp_path.glob("*.png"))
+    assert pngs == sorted(f["file"] for f in d["figures"])
+    assert (tmp_path / "keep.txt").read_text() == "user file"
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".report-tmp")]
+
+
+def test_rounding_is_stable():
+    assert R._num(0.123456789) == 0.1235
+    assert R._num(float("nan")) is None
+    assert R.fmt(R._num(12345.678)) == "1.235e+04"
+    assert R._clean({"a": np.float64(1.0) / 3, "b": [np.int64(2)]}) == {"a": 0.3333, "b": [2]}
