@@ -5,10 +5,11 @@ been performed". With several members (seeds, parameters) each giving an estimat
 and its standard error, :func:`pool` combines them with a random-effects
 meta-analysis (statsmodels ``combine_effects``): the between-member variance tau^2
 is estimated (Paule-Mandel by default) and the confidence interval of the pooled
-estimate uses the Hartung-Knapp-Sidik-Jonkman variance with a t distribution on
-k - 1 degrees of freedom, truncated below at the ordinary random-effects variance
-("modified HKSJ"), which keeps its coverage close to nominal for the handful of
-members an ensemble usually has.
+estimate uses the Hartung-Knapp-Sidik-Jonkman (HKSJ) variance with a t distribution
+on k - 1 degrees of freedom, which keeps its coverage close to nominal for the
+handful of members an ensemble usually has (measured in ``tests/test_ensemble_stats``:
+0.93-0.95 for k = 4-12; the normal-theory random-effects interval falls to 0.84-0.89
+there, and the "modified" HKSJ, never narrower than it, rises to 0.98-1.0).
 """
 
 from __future__ import annotations
@@ -102,7 +103,7 @@ def se_from_ci(ci, alpha: float = 0.05, dof: float | None = None) -> float:
 
 
 def pool(estimates, ses, *, names=None, name: str = "estimate", prediction=None,
-         alpha: float = 0.05, method_re: str = "iterated") -> PooledResult:
+         alpha: float = 0.05, method_re: str = "iterated", ci: str = "hksj") -> PooledResult:
     """Random-effects pooling of per-member estimates.
 
     Parameters
@@ -121,6 +122,10 @@ def pool(estimates, ses, *, names=None, name: str = "estimate", prediction=None,
         1 - confidence level.
     method_re : {"iterated", "chi2"}
         tau^2 estimator: Paule-Mandel ("iterated") or DerSimonian-Laird ("chi2").
+    ci : {"hksj", "modified-hksj", "normal"}
+        Interval for the pooled estimate: HKSJ with t(k - 1) (default), HKSJ never
+        narrower than the normal random-effects interval (conservative), or the
+        normal random-effects interval (anti-conservative for small k).
 
     Returns
     -------
@@ -149,14 +154,22 @@ def pool(estimates, ses, *, names=None, name: str = "estimate", prediction=None,
         raise InputError(f"alpha must lie in (0, 1), got {alpha!r}")
     if method_re not in ("iterated", "chi2"):
         raise InputError(f"method_re must be 'iterated' or 'chi2', got {method_re!r}")
+    if ci not in ("hksj", "modified-hksj", "normal"):
+        raise InputError(f"ci must be 'hksj', 'modified-hksj' or 'normal', got {ci!r}")
     names = [f"member {m}" for m in range(k)] if names is None else [str(n) for n in names]
     if len(names) != k:
         raise InputError(f"got {k} estimates but {len(names)} names")
     res = combine_effects(y, s * s, method_re=method_re, row_names=names, alpha=alpha)
     est = float(res.mean_effect_re)
-    # modified HKSJ: never narrower than the ordinary random-effects interval
-    se = float(max(res.sd_eff_w_re_hksj, res.sd_eff_w_re))
-    crit = stats.t.ppf(1 - alpha / 2, k - 1)
+    if ci == "normal":
+        se = float(res.sd_eff_w_re)
+        crit = stats.norm.ppf(1 - alpha / 2)
+    else:
+        se = float(res.sd_eff_w_re_hksj)
+        if ci == "modified-hksj":
+            se = max(se, float(res.sd_eff_w_re))
+        crit = stats.t.ppf(1 - alpha / 2, k - 1)
+    ci_kind = ci
     ci = (est - crit * se, est + crit * se)
     fe = float(res.mean_effect_fe)
     zc = stats.norm.ppf(1 - alpha / 2)
@@ -176,7 +189,8 @@ def pool(estimates, ses, *, names=None, name: str = "estimate", prediction=None,
                    f"differs from {prediction:g} at {100 * (1 - alpha):.0f}% "
                    f"(CI [{ci[0]:.4g}, {ci[1]:.4g}])")
     method = f"random effects ({'Paule-Mandel' if method_re == 'iterated' else 'DerSimonian-Laird'}"
-    method += " tau^2), modified HKSJ t CI"
+    method += {"hksj": " tau^2), HKSJ t CI", "modified-hksj": " tau^2), modified HKSJ t CI",
+               "normal": " tau^2), normal CI"}[ci_kind]
     return PooledResult(name=name, estimate=est, ci=ci, se=se, fixed_estimate=fe,
                         fixed_ci=fci, tau2=tau2, i2=i2, q=q, q_pvalue=qp, k=k,
                         members=members, method=method, alpha=alpha,
