@@ -102,8 +102,17 @@ def se_from_ci(ci, alpha: float = 0.05, dof: float | None = None) -> float:
     return (hi - lo) / (2.0 * crit)
 
 
-def pool(estimates, ses, *, names=None, name: str = "estimate", prediction=None,
-         alpha: float = 0.05, method_re: str = "iterated", ci: str = "hksj") -> PooledResult:
+def pool(
+    estimates,
+    ses,
+    *,
+    names=None,
+    name: str = "estimate",
+    prediction=None,
+    alpha: float = 0.05,
+    method_re: str = "iterated",
+    ci: str = "hksj",
+) -> PooledResult:
     """Random-effects pooling of per-member estimates.
 
     Parameters
@@ -179,20 +188,91 @@ def pool(estimates, ses, *, names=None, name: str = "estimate", prediction=None,
     tau2 = float(max(res.tau2, 0.0))
     i2 = float(min(max(res.i2, 0.0), 1.0)) if np.isfinite(res.i2) else 0.0
     w = np.asarray(res.weights_rel_re, dtype=float)
-    members = [{"name": n, "estimate": float(a), "se": float(b), "weight": float(c)}
-               for n, a, b, c in zip(names, y, s, w)]
+    members = [
+        {"name": n, "estimate": float(a), "se": float(b), "weight": float(c)}
+        for n, a, b, c in zip(names, y, s, w)
+    ]
     if prediction is None:
         verdict = "no prediction given"
     else:
         inside = ci[0] <= prediction <= ci[1]
-        verdict = (f"consistent with {prediction:g} at {100 * (1 - alpha):.0f}%" if inside else
-                   f"differs from {prediction:g} at {100 * (1 - alpha):.0f}% "
-                   f"(CI [{ci[0]:.4g}, {ci[1]:.4g}])")
+        verdict = (
+            f"consistent with {prediction:g} at {100 * (1 - alpha):.0f}%"
+            if inside
+            else f"differs from {prediction:g} at {100 * (1 - alpha):.0f}% "
+            f"(CI [{ci[0]:.4g}, {ci[1]:.4g}])"
+        )
     method = f"random effects ({'Paule-Mandel' if method_re == 'iterated' else 'DerSimonian-Laird'}"
-    method += {"hksj": " tau^2), HKSJ t CI", "modified-hksj": " tau^2), modified HKSJ t CI",
-               "normal": " tau^2), normal CI"}[ci_kind]
-    return PooledResult(name=name, estimate=est, ci=ci, se=se, fixed_estimate=fe,
-                        fixed_ci=fci, tau2=tau2, i2=i2, q=q, q_pvalue=qp, k=k,
-                        members=members, method=method, alpha=alpha,
-                        prediction=None if prediction is None else float(prediction),
-                        verdict=verdict)
+    method += {
+        "hksj": " tau^2), HKSJ t CI",
+        "modified-hksj": " tau^2), modified HKSJ t CI",
+        "normal": " tau^2), normal CI",
+    }[ci_kind]
+    return PooledResult(
+        name=name,
+        estimate=est,
+        ci=ci,
+        se=se,
+        fixed_estimate=fe,
+        fixed_ci=fci,
+        tau2=tau2,
+        i2=i2,
+        q=q,
+        q_pvalue=qp,
+        k=k,
+        members=members,
+        method=method,
+        alpha=alpha,
+        prediction=None if prediction is None else float(prediction),
+        verdict=verdict,
+    )
+
+
+def pool_tests(tests, *, alpha: float = 0.05, min_members: int = 2) -> list[PooledResult]:
+    """Pool every test that several ensemble members share.
+
+    Parameters
+    ----------
+    tests : iterable of mapping or objects with ``to_dict()``
+        Per-member test results as in ``report.json`` (keys ``name``, ``run``,
+        ``status``, ``estimate``, ``ci``, ``prediction``); e.g. the ``tests`` of a
+        :func:`forcenet.report.build_report` over an ensemble directory.
+    alpha : float
+        1 - confidence level of the members' intervals and of the pooled one.
+    min_members : int
+        Tests present (status ``ok``, finite CI) in fewer members are left out.
+
+    Returns
+    -------
+    list of PooledResult
+        One per test name, in the order the names first appear.
+    """
+    groups: dict[str, list[dict]] = {}
+    for t in tests:
+        d = t.to_dict() if hasattr(t, "to_dict") else dict(t)
+        ci = d.get("ci")
+        est = d.get("estimate")
+        if d.get("status", "ok") != "ok" or ci is None or est is None:
+            continue
+        if not all(isinstance(v, int | float) and math.isfinite(v) for v in (*ci, est)):
+            continue
+        if not ci[1] > ci[0]:
+            continue
+        groups.setdefault(d["name"], []).append(d)
+    out = []
+    for name, rows in groups.items():
+        if len(rows) < min_members:
+            continue
+        ests = [r["estimate"] for r in rows]
+        ses = [se_from_ci(r["ci"], alpha) for r in rows]
+        out.append(
+            pool(
+                ests,
+                ses,
+                names=[r.get("run", f"member {m}") for m, r in enumerate(rows)],
+                name=name,
+                prediction=rows[0].get("prediction"),
+                alpha=alpha,
+            )
+        )
+    return out

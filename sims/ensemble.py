@@ -71,9 +71,22 @@ class Member:
             raise InputError(f"threads must be >= 1, got {self.threads!r}")
 
     def command(self, out: Path) -> list[str]:
-        cmd = [sys.executable, "-m", "forcenet", "simulate", "--preset", self.preset,
-               "--seed", str(int(self.seed)), "--out", str(out), "--threads",
-               str(int(self.threads)), "--resume", "--no-progress"]
+        cmd = [
+            sys.executable,
+            "-m",
+            "forcenet",
+            "simulate",
+            "--preset",
+            self.preset,
+            "--seed",
+            str(int(self.seed)),
+            "--out",
+            str(out),
+            "--threads",
+            str(int(self.threads)),
+            "--resume",
+            "--no-progress",
+        ]
         if self.n is not None:
             cmd += ["--n", str(int(self.n))]
         for k, v in sorted(self.overrides.items()):
@@ -81,8 +94,9 @@ class Member:
         return cmd
 
 
-def make_members(preset: str, seeds, grid: dict | None = None, *, n=None,
-                 threads: int = 1) -> list[Member]:
+def make_members(
+    preset: str, seeds, grid: dict | None = None, *, n=None, threads: int = 1
+) -> list[Member]:
     """The Cartesian product of parameter ``grid`` values and ``seeds``.
 
     Examples
@@ -106,8 +120,7 @@ def make_members(preset: str, seeds, grid: dict | None = None, *, n=None,
     for combo in itertools.product(*(grid[k] for k in keys)):
         tag = "".join(f"_{k}{v}" for k, v in zip(keys, combo))
         for s in seeds:
-            out.append(Member(f"{preset}{tag}_s{s}", preset, s, n, dict(zip(keys, combo)),
-                              threads))
+            out.append(Member(f"{preset}{tag}_s{s}", preset, s, n, dict(zip(keys, combo)), threads))
     return out
 
 
@@ -143,20 +156,35 @@ def run_member(member: Member | dict, out_dir, timeout: float | None = None) -> 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     traj = out_dir / f"{member.name}.gsd"
-    base = {"name": member.name, "path": str(traj), "host": os.uname().nodename,
-            "member": asdict(member)}
+    base = {
+        "name": member.name,
+        "path": str(traj),
+        "host": os.uname().nodename,
+        "member": asdict(member),
+    }
     if is_finished(member, out_dir):
         frames = json.loads(_done_path(out_dir, member.name).read_text())["frames"]
         return {**base, "status": "skipped", "frames": frames, "seconds": 0.0, "error": None}
     t0 = time.perf_counter()
     env = dict(os.environ)
     # members running side by side must not oversubscribe the cores
-    env.update({"NUMBA_NUM_THREADS": str(member.threads), "OMP_NUM_THREADS": "1",
-                "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"})
+    env.update(
+        {
+            "NUMBA_NUM_THREADS": str(member.threads),
+            "OMP_NUM_THREADS": "1",
+            "OPENBLAS_NUM_THREADS": "1",
+            "MKL_NUM_THREADS": "1",
+        }
+    )
     log = out_dir / f"{member.name}.log"
     with open(log, "w") as fh:
-        proc = subprocess.Popen(member.command(traj), stdout=fh, stderr=subprocess.STDOUT,
-                                stdin=subprocess.DEVNULL, env=env)
+        proc = subprocess.Popen(
+            member.command(traj),
+            stdout=fh,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            env=env,
+        )
         (out_dir / f"{member.name}.pid").write_text(str(proc.pid))
         try:
             rc = proc.wait(timeout=timeout)
@@ -182,8 +210,15 @@ def run_member(member: Member | dict, out_dir, timeout: float | None = None) -> 
     return {**base, "status": "done", "frames": frames, "seconds": seconds, "error": None}
 
 
-def run_ensemble(members, out_dir, *, scheduler: str | None = None, workers: int = 2,
-                 progress: bool = True, timeout: float | None = None) -> dict:
+def run_ensemble(
+    members,
+    out_dir,
+    *,
+    scheduler: str | None = None,
+    workers: int = 2,
+    progress: bool = True,
+    timeout: float | None = None,
+) -> dict:
     """Run every member, locally (``workers`` at a time) or on a Dask cluster.
 
     Parameters
@@ -231,24 +266,39 @@ def run_ensemble(members, out_dir, *, scheduler: str | None = None, workers: int
         try:
             from distributed import Client, as_completed as das_completed
         except ImportError as exc:  # pragma: no cover - depends on the extra
-            raise InputError("a Dask scheduler needs the [cluster] extra: "
-                             "pip install 'forcenet[cluster]'") from exc
+            raise InputError(
+                "a Dask scheduler needs the [cluster] extra: pip install 'forcenet[cluster]'"
+            ) from exc
         own = not isinstance(scheduler, Client)
         client = Client(scheduler) if own else scheduler
         try:
-            futs = [client.submit(run_member, asdict(m), str(out_dir.resolve()), timeout,
-                                  key=f"forcenet-member-{m.name}", pure=False)
-                    for m in members]
+            futs = [
+                client.submit(
+                    run_member,
+                    asdict(m),
+                    str(out_dir.resolve()),
+                    timeout,
+                    key=f"forcenet-member-{m.name}",
+                    pure=False,
+                )
+                for m in members
+            ]
             by_key = {f.key: m for f, m in zip(futs, members)}
             for f in das_completed(futs):
                 m = by_key[f.key]
                 try:
                     r = f.result()
                 except Exception as exc:  # e.g. KilledWorker after Dask's retries
-                    r = {"name": m.name, "status": "failed", "frames": None, "seconds": None,
-                         "error": f"{type(exc).__name__}: {exc}".splitlines()[0],
-                         "path": str(out_dir / f"{m.name}.gsd"), "host": None,
-                         "member": asdict(m)}
+                    r = {
+                        "name": m.name,
+                        "status": "failed",
+                        "frames": None,
+                        "seconds": None,
+                        "error": f"{type(exc).__name__}: {exc}".splitlines()[0],
+                        "path": str(out_dir / f"{m.name}.gsd"),
+                        "host": None,
+                        "member": asdict(m),
+                    }
                 results[r["name"]] = r
                 bar.set_postfix_str(f"{r['name']}: {r['status']}")
                 bar.update()
@@ -257,10 +307,12 @@ def run_ensemble(members, out_dir, *, scheduler: str | None = None, workers: int
                 client.close()
     bar.close()
     ordered = [results[n] for n in names]
-    summary = {"members": ordered,
-               "failed": [r["name"] for r in ordered if r["status"] == "failed"],
-               "done": sum(r["status"] == "done" for r in ordered),
-               "skipped": sum(r["status"] == "skipped" for r in ordered)}
+    summary = {
+        "members": ordered,
+        "failed": [r["name"] for r in ordered if r["status"] == "failed"],
+        "done": sum(r["status"] == "done" for r in ordered),
+        "skipped": sum(r["status"] == "skipped" for r in ordered),
+    }
     tmp = out_dir / "ensemble.json.tmp"
     tmp.write_text(json.dumps(summary, indent=2))
     os.replace(tmp, out_dir / "ensemble.json")
