@@ -264,7 +264,8 @@ def run_ensemble(
                 bar.update()
     else:
         try:
-            from distributed import Client, as_completed as das_completed
+            from distributed import Client
+            from distributed import as_completed as das_completed
         except ImportError as exc:  # pragma: no cover - depends on the extra
             raise InputError(
                 "a Dask scheduler needs the [cluster] extra: pip install 'forcenet[cluster]'"
