@@ -1,0 +1,116 @@
+"""Smoke tests of examples/: each script runs with short settings and its outputs are sane.
+
+The scripts run in a subprocess (as a user runs them) on a synthetic trajectory, or on
+the shipped ``data/quick-hydrostatic.gsd`` when it exists.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+EX = ROOT / "examples"
+SHIPPED = ROOT / "data" / "quick-hydrostatic.gsd"
+
+
+def run_example(name: str, out: Path, *extra: str) -> str:
+    src = ["--trajectory", str(SHIPPED)] if SHIPPED.exists() else ["--synthetic", "--n", "300"]
+    env = dict(os.environ, MPLBACKEND="Agg")
+    proc = subprocess.run(
+        [sys.executable, str(EX / name), "--out", str(out), *src, *extra],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
+        cwd=ROOT,
+    )
+    assert proc.returncode == 0, f"{name} failed:\n{proc.stdout}\n{proc.stderr}"
+    return proc.stdout
+
+
+def _png_ok(path: Path) -> None:
+    assert path.exists(), path
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000, path
+
+
+def test_every_example_has_a_smoke_test():
+    names = sorted(p.name for p in EX.glob("[0-9][0-9]_*.py"))
+    covered = {
+        "01_load_trajectory.py",
+        "02_graphs.py",
+        "03_growth_tests.py",
+        "04_tails.py",
+        "05_report.py",
+    }
+    assert set(names) <= covered | set(_EXTRA), (
+        f"examples without a smoke test: {sorted(set(names) - covered - set(_EXTRA))}"
+    )
+
+
+_EXTRA: dict = {}
+
+
+def test_01_load_trajectory(tmp_path):
+    stdout = run_example("01_load_trajectory.py", tmp_path)
+    rows = list(csv.DictReader(open(tmp_path / "states.csv")))
+    assert len(rows) >= 2
+    p = [float(r["p_N_per_m"]) for r in rows]
+    assert all(x > 0 for x in p)
+    assert all(2.0 < float(r["z"]) < 7.0 for r in rows)
+    info = json.loads((tmp_path / "frame0.json").read_text())
+    assert info["n_frames"] == len(rows) and info["n_particles"] > 100
+    assert "frame 0" in stdout
+
+
+def test_02_graphs(tmp_path):
+    run_example("02_graphs.py", tmp_path)
+    d = json.loads((tmp_path / "network.json").read_text())
+    assert d["networkx_nodes"] == d["n_particles"]
+    assert d["networkx_edges"] == d["n_contacts"]
+    assert 2.0 < d["mean_degree"] <= d["mean_degree_no_rattlers"] < 7.0
+    assert 0.2 < d["strong_fraction"] < 0.6  # f > <f> is a minority of contacts
+    _png_ok(tmp_path / "force_network.png")
+    _png_ok(tmp_path / "distributions.png")
+
+
+@pytest.mark.skipif(not (EX / "03_growth_tests.py").exists(), reason="example not written")
+def test_03_growth_tests(tmp_path):
+    run_example("03_growth_tests.py", tmp_path)
+    d = json.loads((tmp_path / "growth.json").read_text())
+    eq4 = d["hydrostatic_growth"]
+    assert 0.5 < eq4["fit"]["slope"] < 1.5
+    assert eq4["fit"]["ci"][0] < eq4["fit"]["slope"] < eq4["fit"]["ci"][1]
+    for name in d["figures"]:
+        _png_ok(tmp_path / name)
+
+
+@pytest.mark.skipif(not (EX / "04_tails.py").exists(), reason="example not written")
+def test_04_tails(tmp_path):
+    run_example("04_tails.py", tmp_path)
+    d = json.loads((tmp_path / "tails.json").read_text())
+    assert d["n"] > 100 and d["best"]
+    for name in d["figures"]:
+        _png_ok(tmp_path / name)
+
+
+def test_05_report(tmp_path):
+    stdout = run_example("05_report.py", tmp_path, "--quick")
+    rep = tmp_path / "report"
+    d = json.loads((rep / "report.json").read_text())
+    assert d["schema"] == "forcenet-report/1"
+    eq4 = next(t for t in d["tests"] if t["name"] == "hydrostatic_growth")
+    assert eq4["status"] == "ok" and eq4["n"] > 100
+    assert eq4["ci"][0] <= eq4["estimate"] <= eq4["ci"][1]
+    assert (rep / "report.md").read_text().count("hydrostatic_growth") >= 2
+    assert "data:image/png;base64," in (rep / "report.html").read_text()
+    for f in d["figures"]:
+        _png_ok(rep / f["file"])
+    assert "report:" in stdout
