@@ -1897,3 +1897,84 @@ _COLLECTORS += [
     (_deviatoric, (_EQ6["x"], _EQ6["y"])),
     (_path, (_PATH,)),
 ]
+
+
+# ---------------------------------------------------------------------------------------
+# collector: preferential attachment of new contacts
+# ---------------------------------------------------------------------------------------
+_ATTACH = {
+    by: _Spec(
+        f"attachment_{by}",
+        f"Preferential attachment of new contacts by {by}",
+        f"A particle gains new contacts at a rate that grows with its current {by} "
+        f"({'k' if by == 'degree' else 's'}), as in growing complex networks; alpha = 0 is "
+        "no preference, alpha = 1 the linear (Barabasi-Albert) kernel.",
+        f"A({'k' if by == 'degree' else 's'}) ~ {'k' if by == 'degree' else 's'}^alpha  "
+        "(prediction for linear preferential attachment: alpha = 1)",
+        "Maximum likelihood of a conditional logit over the contacts born between "
+        "consecutive frames (forcenet.attachment.fit_kernel, PAFit idea), "
+        "profile-likelihood 95% interval; the p-value is the likelihood-ratio test of "
+        "alpha = 0 (no preference).",
+        1.0,
+        "attachment exponent alpha",
+        "dimensionless",
+    )
+    for by in ("degree", "strength")
+}
+
+
+def _attachment(ctx: _Context) -> None:
+    from forcenet import attachment
+
+    run = ctx.run
+    if not ctx.options.attachment:
+        for spec in _ATTACH.values():
+            _skip(ctx, spec, "disabled (ReportOptions.attachment=False)")
+        return
+    if len(run) < 2:
+        raise DegenerateDataError(
+            f"attachment needs contact births between frames; the trajectory has {len(run)} frame"
+        )
+    for by, spec in _ATTACH.items():
+        try:
+            fit = attachment.fit_kernel(run.frames, by, which=ctx.options.which)
+        except ForcenetError as exc:
+            _skip(ctx, spec, str(exc).splitlines()[0])
+            continue
+        pref = (
+            "preferential (alpha = 0 rejected"
+            if fit.p_uniform < 0.05
+            else "no significant preference (alpha = 0 not rejected"
+        )
+        lin = "inside" if fit.covers(1.0) else "outside"
+        verdict = f"{pref}, p = {fit.p_uniform:.3g}); alpha = 1 {lin} the 95% CI"
+        cav = [
+            f"{fit.n_events} attachment events in {fit.n_groups} frame pairs; events of "
+            "one frame pair are treated as independent draws"
+        ]
+        if fit.n_zero_dropped:
+            cav.append(f"{fit.n_zero_dropped:g} node entries with value 0 never chosen (dropped)")
+        if by == "strength":
+            cav.append("A(s) uses strengths in N; alpha does not depend on the unit")
+        _ok(
+            ctx,
+            spec,
+            n=fit.n_events,
+            estimate=fit.alpha,
+            ci=fit.ci,
+            p_value=fit.p_uniform,
+            verdict=verdict,
+            caveats=cav,
+            frames=range(len(run)),
+            details={
+                "se_wald": fit.se,
+                "log_a0": fit.log_a0,
+                "loglik": fit.loglik,
+                "loglik_uniform": fit.loglik_uniform,
+                "n_groups": fit.n_groups,
+                "ci_method": fit.method,
+            },
+        )
+
+
+_COLLECTORS.append((_attachment, tuple(_ATTACH.values())))
