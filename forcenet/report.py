@@ -471,6 +471,7 @@ def _equilibrium_criterion(md: Mapping) -> dict:
 
 
 def _state_row(k: int, s, kind: str, crit: Mapping) -> dict:
+    crit = _equilibrium_criterion(s.metadata) or crit
     c = s.contacts
     m = len(c)
     d = dict(s.diagnostics)
@@ -646,10 +647,15 @@ def _verdict_from_ci(ci, prediction, level: str = "95%") -> str:
     return f"rejected: CI lies {side} {fmt(_num(prediction))}"
 
 
-def _equilibrium_caveats(run: _Run, frames: Sequence[int]) -> list[str]:
+def _equilibrium_caveats(
+    run: _Run, frames: Sequence[int], rel_increment: float | None = None
+) -> list[str]:
     """Caveats on equilibrium quality, sliding and engine of the frames a test used."""
     out = []
-    crit = _equilibrium_criterion(run.metadata)
+    frames = list(frames)
+    crit = _equilibrium_criterion(run.frames[frames[-1]].metadata) or _equilibrium_criterion(
+        run.metadata
+    )
     ubs, ses = [], []
     for k in frames:
         d = run.frames[k].diagnostics
@@ -689,18 +695,36 @@ def _equilibrium_caveats(run: _Run, frames: Sequence[int]) -> list[str]:
         + ", ".join(map(str, frames))
     )
     if run.engine.lower().startswith("pymunk"):
-        corr = [run.frames[k].diagnostics.get("indeterminacy_correlation") for k in frames]
-        corr = [c for c in corr if c is not None]
+        d = [run.frames[k].diagnostics for k in frames]
+        r_cold = [
+            x.get("indeterminacy_r_cold") for x in d if x.get("indeterminacy_r_cold") is not None
+        ]
+        eps = [
+            x.get("indeterminacy_eps_equal")
+            for x in d
+            if x.get("indeterminacy_eps_equal") is not None
+        ]
         msg = (
             "pymunk contacts are rigid: the force network of a given geometry is not "
             "unique (impulse solver with warm starting)"
         )
-        if corr:
+        if r_cold:
             msg += (
-                f"; re-solving from cold impulses correlates at r = "
-                f"{min(float(c) for c in corr):.3g} with the recorded forces"
+                f"; re-solving the geometry from cold impulses correlates at r = "
+                f"{min(float(c) for c in r_cold):.3g} with the recorded forces"
             )
-        out.append(msg + "; growth slopes may reflect solver history, not mechanics")
+        if eps:
+            e = max(float(x) for x in eps)
+            msg += f"; solver noise equals the growth signal at dp/p = {e:.3g}"
+            if rel_increment is not None and abs(rel_increment) < 3 * e:
+                msg += (
+                    f", and this test's relative increment {abs(rel_increment):.3g} is "
+                    "NOT well above it: the slope measures solver history, not the "
+                    "packing"
+                )
+        elif not r_cold:
+            msg += "; no indeterminacy diagnostic recorded"
+        out.append(msg)
     return out
 
 
@@ -1505,8 +1529,8 @@ def _growth(ctx: _Context) -> None:
     run, opt = ctx.run, ctx.options
     a, b = _hydrostatic_pair(run, opt)
     ref, cur = run.frames[a], run.frames[b]
-    cav = _equilibrium_caveats(run, (a, b))
     res = growth.hydrostatic_growth(ref, cur, which=opt.which)
+    cav = _equilibrium_caveats(run, (a, b), res.dp / res.p_ref)
     fit = res.fit
     det = {
         "p_ref": res.p_ref,
@@ -1762,7 +1786,8 @@ def _deviatoric(ctx: _Context) -> None:
     run = ctx.run
     a, b = _deviatoric_pair(run, ctx.options)
     res = growth.deviatoric_growth(run.frames[a], run.frames[b])
-    cav = _equilibrium_caveats(run, (a, b))
+    rel = min(abs(d.dsigma / d.sigma) for d in res.directions)
+    cav = _equilibrium_caveats(run, (a, b), rel)
     if not res.opposite_signs:
         cav.append(
             "the principal stress increments have the same sign (not the paper's "
