@@ -217,6 +217,12 @@ def _verdict(ci, slope, prediction, alpha, what="slope") -> str:
     )
 
 
+def _floor(se, estimate) -> float:
+    """A standard error no smaller than the rounding error of the estimate itself, so
+    exact data (zero residuals) give a vanishing interval that still holds the truth."""
+    return max(float(se), 64 * np.finfo(float).eps * abs(float(estimate)))
+
+
 def _clean_xy(x, y, name_x="x", name_y="y"):
     x = np.asarray(x, dtype=np.float64).ravel()
     y = np.asarray(y, dtype=np.float64).ravel()
@@ -283,8 +289,8 @@ def fit_proportional(x, y, *, prediction: float = 1.0, alpha: float = 0.05) -> S
     res0 = sm.OLS(y, x[:, None]).fit()
     rob0 = res0.get_robustcov_results("HC3", use_t=True)
     b = float(res0.params[0])
-    se = float(rob0.bse[0])
-    se_c = float(res0.bse[0])
+    se = _floor(rob0.bse[0], b)
+    se_c = _floor(res0.bse[0], b)
     tcrit = float(stats.t.ppf(1 - alpha / 2, n - 1))
     ci = (b - tcrit * se, b + tcrit * se)
     ci_c = (b - tcrit * se_c, b + tcrit * se_c)
@@ -299,8 +305,8 @@ def fit_proportional(x, y, *, prediction: float = 1.0, alpha: float = 0.05) -> S
     rob1 = res1.get_robustcov_results("HC3", use_t=True)
     t1 = float(stats.t.ppf(1 - alpha / 2, n - 2))
     b1, a1 = float(res1.params[1]), float(res1.params[0])
-    se1, sea = float(rob1.bse[1]), float(rob1.bse[0])
-    se1_c = float(res1.bse[1])
+    se1, sea = _floor(rob1.bse[1], b1), _floor(rob1.bse[0], a1)
+    se1_c = _floor(res1.bse[1], b1)
     out = dict(
         n=n,
         slope=b,
@@ -1182,7 +1188,7 @@ def fit_kernel(
     s = w * e / (1 - h)
     meat = (J * (s * s)[:, None]).T @ J
     cov = bread @ meat @ bread
-    se_c, se_a = (float(math.sqrt(max(v, 0.0))) for v in np.diag(cov))
+    se_c, se_a = (_floor(math.sqrt(max(v, 0.0)), est) for v, est in zip(np.diag(cov), (c, a)))
     t = float(stats.t.ppf(1 - alpha / 2, n - 2))
     ci = (a - t * se_a, a + t * se_a)
     if se_a > 0:

@@ -1,0 +1,419 @@
+"""Tests of forcenet.growth: known answers, calibration, degenerate input."""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from scipy import stats
+
+from forcenet.contacts import ContactSet
+from forcenet.data import make_packing, make_scaled_trajectory, scaled_sequence
+from forcenet.errors import DegenerateDataError, InputError
+from forcenet.growth import (
+    binned_means,
+    collapse,
+    deviatoric_growth,
+    fit_kernel,
+    fit_proportional,
+    growth_kernel,
+    growth_path,
+    hydrostatic_growth,
+    principal_frame,
+    strength_growth,
+)
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+
+
+@pytest.fixture(scope="module")
+def packing():
+    return make_packing(400, seed=5, pressure=200.0)
+
+
+def _with_forces(s, fn, ft=None, stress=None, **kw):
+    c = s.contacts
+    arrays = {**c.arrays(), "fn": fn}
+    if ft is not None:
+        arrays["ft"] = ft
+    return s.with_(
+        contacts=ContactSet(**arrays), stress=s.stress if stress is None else stress, **kw
+    )
+
+
+def _binomial_band(p, n, level=0.999):
+    """Central ``level`` acceptance band of an observed coverage for true coverage p."""
+    lo, hi = stats.binom.interval(level, n, p)
+    return lo / n, hi / n
+
+
+# ---------------------------------------------------------------------------------------
+# known answers
+@pytest.mark.parametrize("which", ["total", "normal"])
+def test_exact_proportional_scaling_gives_slope_1_and_r2_1(packing, which):
+    a, b = scaled_sequence(packing, [200.0, 210.0])
+    r = hydrostatic_growth(a, b, which=which)
+    assert_allclose(r.fit.slope, 1.0, rtol=0, atol=1e-12)
+    assert_allclose(r.fit.slope_free, 1.0, rtol=0, atol=1e-9)
+    assert_allclose(r.fit.r2, 1.0, rtol=0, atol=1e-12)
+    assert_allclose(r.fit.r2_free, 1.0, rtol=0, atol=1e-12)
+    assert r.fit.ci[1] - r.fit.ci[0] < 1e-9
+    assert r.n == len(packing.contacts) and r.match["persisting_fraction_ref"] == 1.0
+    assert_allclose(r.dp / r.p_ref, 0.05, rtol=1e-12, atol=0)
+    assert_allclose(r.bins.ratio_mean, 1.0, rtol=0, atol=1e-9)
+    assert r.fit.consistent and r.verdict.startswith("consistent with slope 1")
+    assert r.which == which
+
+
+def test_normal_only_differs_from_total_when_ft_grows_differently(packing):
+    a = packing
+    c = a.contacts
+    # normal forces grow by dp/p, tangential ones do not at all
+    b = _with_forces(a, c.fn * 1.1, c.ft, stress=a.stress * 1.1)
+    rn = hydrostatic_growth(a, b, which="normal")
+    rt = hydrostatic_growth(a, b, which="total")
+    assert_allclose(rn.fit.slope, 1.0, rtol=0, atol=1e-12)
+    assert rt.fit.slope < 1.0 - 1e-3
+
+
+def test_uses_measured_not_target_stress(packing):
+    a, b = scaled_sequence(packing, [200.0, 220.0])
+    b = b.with_(target_stress=np.eye(2) * 1e6)
+    r = hydrostatic_growth(a, b)
+    assert_allclose(r.p_cur, 220.0, rtol=1e-12, atol=0)
+    assert_allclose(r.fit.slope, 1.0, rtol=0, atol=1e-12)
+
+
+def test_unloading_gives_negative_dp_and_slope_1(packing):
+    a, b = scaled_sequence(packing, [200.0, 180.0])
+    r = hydrostatic_growth(a, b)
+    assert r.dp < 0
+    assert_allclose(r.fit.slope, 1.0, rtol=0, atol=1e-12)
+    k = growth_kernel(a, b)
+    assert_allclose(k.exponent, 1.0, rtol=0, atol=1e-6)
+    assert k.amplitude < 0
+
+
+def test_known_slope_other_than_1_is_recovered_and_rejected(packing):
+    a = packing
+    f = a.contacts.fn
+    b = _with_forces(a, f * (1 + 0.8 * 0.1), stress=a.stress * 1.1)
+    r = hydrostatic_growth(a, b, which="normal")
+    assert_allclose(r.fit.slope, 0.8, rtol=0, atol=1e-10)
+    assert not r.fit.consistent and "rejected" in r.verdict
+
+
+def test_weak_contact_deviation_shows_in_bins_and_split_fits(packing):
+    a = packing
+    f = a.contacts.fn
+    # weak contacts (below the mean force) grow at 0.5 of the rate, strong ones at 1
+    rate = np.where(f < f.mean(), 0.5, 1.0)
+    b = _with_forces(a, f * (1 + rate * 0.05), stress=a.stress * 1.05)
+    r = hydrostatic_growth(a, b, which="normal", n_bins=8)
+    assert_allclose(r.fit_weak.slope, 0.5, rtol=0, atol=1e-10)
+    assert_allclose(r.fit_strong.slope, 1.0, rtol=0, atol=1e-10)
+    assert r.bins.ratio_mean[0] == pytest.approx(0.5, abs=1e-9)
+    assert r.bins.ratio_mean[-1] == pytest.approx(1.0, abs=1e-9)
+    assert 0.5 < r.fit.slope < 1.0
+
+
+def test_strength_growth_exact_and_json(packing):
+    a, b = scaled_sequence(packing, [200.0, 230.0])
+    r = strength_growth(a, b)
+    assert r.level == "particle" and r.match is None
+    assert_allclose(r.fit.slope, 1.0, rtol=0, atol=1e-12)
+    assert r.n == np.count_nonzero(a.contacts.strength(a.n_particles) > 0)
+    json.dumps(r.to_dict())
+    assert "particle" in r.summary()
+
+
+def test_deviatoric_opposite_signed_increments_slope_1_both_axes(packing):
+    # the paper's isobaric case: q/p = 0.1 at p = const, then d sigma_y = -d sigma_x
+    ref = packing.with_(stress=np.diag([180.0, 220.0]))
+    a, b = scaled_sequence(ref, [(180.0, 220.0), (178.0, 222.0)])
+    r = deviatoric_growth(a, b)
+    assert r.opposite_signs and r.frame_source == "stress"
+    assert [d.label for d in r.directions] == ["x", "y"]
+    assert_allclose(r.q_over_p_ref, 0.1, rtol=1e-12, atol=0)
+    for d in r.directions:
+        assert_allclose(d.fit.slope, 1.0, rtol=0, atol=1e-10)
+        assert_allclose(d.fit.r2, 1.0, rtol=0, atol=1e-10)
+    assert r.directions[0].dsigma < 0 < r.directions[1].dsigma
+    assert r.verdict.startswith("consistent")
+    json.dumps(r.to_dict())
+    d = r.to_dict(include_data=True)
+    assert len(d["directions"][0]["x"]) == r.n
+
+
+def test_deviatoric_in_a_rotated_principal_frame(packing):
+    # rotate the whole packing by 30 degrees: the stress and the growth rotate too
+    th = math.radians(30.0)
+    rot = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])
+    c = packing.contacts
+    f0 = c.forces()
+    # forces of a state whose principal stresses are (180, 220) along rot's columns
+    sig0 = rot @ np.diag([180.0, 220.0]) @ rot.T
+    sig1 = rot @ np.diag([170.0, 230.0]) @ rot.T
+    scale = rot @ np.diag([170.0 / 180.0, 230.0 / 220.0]) @ rot.T
+    f1 = f0 @ scale.T
+
+    def state(f, sig):
+        fn = np.einsum("ca,ca->c", f, c.normal)
+        ft = np.einsum("ca,ca->c", f, c.tangent)
+        ok = fn >= 0
+        return ok, (fn, ft, sig)
+
+    ok0, s0 = state(f0, sig0)
+    ok1, s1 = state(f1, sig1)
+    keep = ok0 & ok1
+    a = _with_forces(packing.with_(contacts=c.select(keep)), s0[0][keep], s0[1][keep], s0[2])
+    b = _with_forces(packing.with_(contacts=c.select(keep)), s1[0][keep], s1[1][keep], s1[2])
+    r = deviatoric_growth(a, b)
+    assert_allclose([d.angle_deg for d in r.directions], [30.0, -60.0], rtol=0, atol=1e-9)
+    assert [d.label for d in r.directions] == ["e1", "e2"]
+    for d in r.directions:
+        assert_allclose(d.fit.slope, 1.0, rtol=0, atol=1e-9)
+    # the x-y frame is the wrong one here
+    rx = deviatoric_growth(a, b, frame="axes")
+    assert max(abs(d.fit.slope - 1.0) for d in rx.directions) > 0.05
+
+
+def test_principal_frame_isotropic_falls_back_to_increment():
+    e, src = principal_frame(np.eye(2) * 5.0, [[1.0, 0.0], [0.0, -1.0]])
+    assert src == "increment"
+    assert_allclose(np.abs(e), np.eye(2), rtol=0, atol=1e-12)
+    e, src = principal_frame(np.eye(2) * 5.0)
+    assert src == "axes"
+
+
+def test_collapse_exact_and_persisting_fraction():
+    traj = make_scaled_trajectory([200.0, 400.0, 600.0, 800.0, 1000.0], n=300, seed=4)
+    r = collapse(traj, ref=0)
+    assert len(r.states) == 4
+    for s in r.states:
+        assert_allclose([s.ratio_median, s.ratio_q25, s.ratio_q75], 1.0, rtol=0, atol=1e-12)
+        assert s.persisting_fraction_ref == 1.0
+    assert_allclose(r.fit.slope, 1.0, rtol=0, atol=1e-12)
+    assert r.tracked_f.shape == (5, 5)
+    # the inset contacts grow linearly with p (Eq. 5)
+    assert_allclose(
+        r.tracked_f / r.tracked_f[:, :1], np.tile(r.tracked_p / r.p0, (5, 1)), rtol=1e-12, atol=0
+    )
+    assert r.tracked_f0.tolist() == sorted(r.tracked_f0.tolist())
+    json.dumps(r.to_dict())
+
+
+def test_collapse_counts_lost_contacts_per_state():
+    traj = make_scaled_trajectory([200.0, 300.0, 400.0], n=300, seed=4)
+    rng = np.random.default_rng(3)
+    m = len(traj[0].contacts)
+    keep1 = rng.random(m) > 0.05
+    keep2 = keep1 & (rng.random(m) > 0.05)
+    t = [
+        traj[0],
+        traj[1].with_(contacts=traj[1].contacts.select(keep1)),
+        traj[2].with_(contacts=traj[2].contacts.select(keep2)),
+    ]
+    r = collapse(t)
+    assert_allclose(
+        [s.persisting_fraction_ref for s in r.states],
+        [keep1.mean(), keep2.mean()],
+        rtol=0,
+        atol=1e-12,
+    )
+    assert r.n_always == keep2.sum()
+    assert_allclose(r.persisting_fraction_min, keep2.mean(), rtol=0, atol=1e-12)
+
+
+def test_collapse_reference_in_the_middle():
+    traj = make_scaled_trajectory([200.0, 400.0, 600.0], n=200, seed=8)
+    r = collapse(traj, ref=1)
+    assert r.p0 == pytest.approx(400.0, rel=1e-12)
+    assert [s.index for s in r.states] == [0, 2]
+    assert_allclose([s.p_ratio for s in r.states], [0.5, 1.5], rtol=1e-12, atol=0)
+
+
+def test_growth_path_hydrostatic_and_isobaric_segments(packing):
+    ref = packing.with_(stress=np.diag([200.0, 200.0]))
+    seq = scaled_sequence(ref, [(200.0, 200.0), (210.0, 210.0), (205.0, 215.0), (200.0, 220.0)])
+    c = seq[3].contacts
+    sliding = np.zeros(len(c), bool)
+    sliding[: len(c) // 10] = True
+    seq[3] = seq[3].with_(contacts=ContactSet(**{**c.arrays(), "sliding": sliding}))
+    r = growth_path(seq)
+    assert len(r.points) == 3
+    assert_allclose(r.points[0].eq4.slope, 1.0, rtol=0, atol=1e-12)
+    # the last two pairs keep p constant: Eq. 4 is skipped, Eq. 6 is exact
+    for pt in r.points[1:]:
+        assert pt.eq4 is None and "dp" in pt.note
+        for _, _dsig, ft in pt.eq6:
+            assert ft is not None
+            assert_allclose(ft.slope, 1.0, rtol=0, atol=1e-9)
+    assert r.points[0].sliding_share == 0.0
+    assert_allclose(r.points[2].sliding_share, sliding.mean(), rtol=0, atol=1e-12)
+    assert all(p.change_share == 0.0 for p in r.points)
+    assert r.n_tested_eq4 == 1 and r.n_consistent_eq4 == 1
+    json.dumps(r.to_dict())
+    assert "growth along a path" in r.summary()
+
+
+# ---------------------------------------------------------------------------------------
+# calibration on seeded synthetic data
+def _slope_trial(rng, n, slope):
+    f = rng.exponential(1.0, n)
+    x = 0.05 * f
+    # heteroscedastic: scatter proportional to x plus a floor
+    y = slope * x + (0.3 * x + 0.003) * rng.standard_normal(n)
+    return x, y
+
+
+def test_hc3_slope_ci_calibrated_1000_trials():
+    rng = np.random.default_rng(20261213)
+    trials, n, slope = 1000, 300, 0.97
+    hit = hit_c = hit_free = 0
+    for _ in range(trials):
+        x, y = _slope_trial(rng, n, slope)
+        r = fit_proportional(x, y, prediction=slope)
+        hit += r.ci[0] <= slope <= r.ci[1]
+        hit_c += r.ci_classical[0] <= slope <= r.ci_classical[1]
+        hit_free += r.ci_free[0] <= slope <= r.ci_free[1]
+    cov, cov_c, cov_free = hit / trials, hit_c / trials, hit_free / trials
+    assert 0.93 <= cov <= 0.97, cov
+    assert 0.93 <= cov_free <= 0.97, cov_free
+    # the classical interval ignores the heteroscedasticity and under-covers badly
+    assert cov_c < 0.85, cov_c
+
+
+def test_kernel_exponent_ci_calibrated():
+    rng = np.random.default_rng(7)
+    trials, n, a_true = 1000, 300, 1.3
+    hit = 0
+    est = []
+    for _ in range(trials):
+        f = rng.exponential(1.0, n)
+        mu = -0.05 * f**a_true  # decreasing forces: every mean increment negative
+        y = mu + (0.5 * np.abs(mu) + 0.005) * rng.standard_normal(n)
+        r = fit_kernel(f, y)
+        hit += r.ci[0] <= a_true <= r.ci[1]
+        est.append(r.exponent)
+    cov = hit / trials
+    assert 0.93 <= cov <= 0.97, cov
+    assert abs(np.mean(est) - a_true) < 0.01
+
+
+def test_snapshot_level_coverage_with_multiplicative_noise(packing):
+    rng = np.random.default_rng(9)
+    trials = 200
+    hit = 0
+    for _ in range(trials):
+        a, b = scaled_sequence(packing, [200.0, 210.0], noise=0.01, rng=rng)
+        r = hydrostatic_growth(a, b)
+        hit += r.fit.ci[0] <= 1.0 <= r.fit.ci[1]
+    lo, hi = _binomial_band(0.95, trials)
+    assert lo <= hit / trials <= hi, hit / trials
+
+
+def test_kernel_on_linear_growth_consistent_with_1(packing):
+    rng = np.random.default_rng(12)
+    a, b = scaled_sequence(packing, [200.0, 210.0], noise=0.02, rng=rng)
+    k = growth_kernel(a, b)
+    assert k.ci[0] < k.exponent < k.ci[1]
+    assert abs(k.exponent - 1.0) < 5 * k.se
+    assert "exponent" in k.summary()
+    json.dumps(k.to_dict())
+
+
+# ---------------------------------------------------------------------------------------
+# degenerate input: clear errors, never NaN
+def test_dp_zero_raises(packing):
+    with pytest.raises(DegenerateDataError, match="dp = 0"):
+        hydrostatic_growth(packing, packing)
+    with pytest.raises(DegenerateDataError, match="dp = 0"):
+        strength_growth(packing, packing)
+
+
+def test_fewer_than_3_persisting_contacts_raises(packing):
+    a, b = scaled_sequence(packing, [200.0, 210.0])
+    b2 = b.with_(contacts=b.contacts.select(np.arange(2)))
+    with pytest.raises(DegenerateDataError, match="at least 3 persisting"):
+        hydrostatic_growth(a, b2)
+    with pytest.raises(DegenerateDataError, match="3 persisting"):
+        deviatoric_growth(a, b2)
+
+
+def test_different_systems_raise(packing):
+    other = make_packing(401, seed=5, pressure=210.0)
+    with pytest.raises(InputError, match="particle numbers"):
+        hydrostatic_growth(packing, other)
+    same_n = make_packing(400, seed=6, pressure=210.0)
+    with pytest.raises(InputError, match="different systems"):
+        hydrostatic_growth(packing, same_n)
+    with pytest.raises(InputError, match="different systems"):
+        collapse([packing, same_n])
+
+
+def test_deviatoric_zero_increment_along_one_axis_raises(packing):
+    ref = packing.with_(stress=np.diag([180.0, 220.0]))
+    a, b = scaled_sequence(ref, [(180.0, 220.0), (180.0, 225.0)])
+    with pytest.raises(DegenerateDataError, match="d sigma = 0 along x"):
+        deviatoric_growth(a, b)
+
+
+def test_fit_proportional_degenerate_inputs():
+    with pytest.raises(DegenerateDataError, match="at least 3"):
+        fit_proportional([1.0, 2.0], [1.0, 2.0])
+    with pytest.raises(DegenerateDataError, match="no spread"):
+        fit_proportional([0.0, 0.0, 0.0], [1.0, 2.0, 3.0])
+    with pytest.raises(DegenerateDataError, match="no spread"):
+        fit_proportional([1.0, 2.0, 3.0], [1.0, 1.0, 1.0])
+    with pytest.raises(DegenerateDataError, match="leverage"):
+        fit_proportional([0.0, 0.0, 5.0], [0.1, -0.1, 5.0])
+    with pytest.raises(InputError, match="finite"):
+        fit_proportional([1.0, np.nan, 3.0], [1.0, 2.0, 3.0])
+    with pytest.raises(InputError, match="same length"):
+        fit_proportional([1.0, 2.0, 3.0], [1.0, 2.0])
+    with pytest.raises(InputError, match="alpha"):
+        fit_proportional([1.0, 2.0, 3.0], [1.0, 2.0, 3.5], alpha=1.5)
+
+
+def test_fit_kernel_degenerate_inputs():
+    with pytest.raises(DegenerateDataError, match=">= 5"):
+        fit_kernel([1.0, 2.0, 3.0], [1.0, 2.0, 3.0])
+    with pytest.raises(DegenerateDataError, match="no spread"):
+        fit_kernel(np.ones(20), np.arange(20.0))
+    with pytest.raises(DegenerateDataError, match="no spread"):
+        fit_kernel(np.arange(1.0, 21.0), np.ones(20))
+
+
+def test_results_never_contain_nan(packing):
+    a, b = scaled_sequence(packing, [200.0, 210.0], noise=0.05, rng=1)
+    for r in (hydrostatic_growth(a, b), strength_growth(a, b), growth_kernel(a, b)):
+        txt = json.dumps(r.to_dict())
+        assert "NaN" not in txt and "Infinity" not in txt
+
+
+def test_binned_means_input_checks():
+    with pytest.raises(DegenerateDataError):
+        binned_means([0.0, 0.0, 1.0], [1.0, 1.0, 1.0], [1.0, 1.0, 1.0])
+    with pytest.raises(InputError, match="n_bins"):
+        binned_means([1.0, 2.0], [1.0, 2.0], [1.0, 2.0], n_bins=0)
+
+
+# ---------------------------------------------------------------------------------------
+# engine output (produced by the DEM runs; skipped until the file exists)
+@pytest.mark.skipif(
+    not (DATA / "quick-hydrostatic.gsd").exists(),
+    reason="data/quick-hydrostatic.gsd not generated yet",
+)
+def test_quick_hydrostatic_increment_slope_near_1():
+    import forcenet
+
+    traj = forcenet.open(DATA / "quick-hydrostatic.gsd")
+    p = np.array([s.pressure for s in traj])
+    k = int(np.argmin(np.abs(p - 200.0)))
+    k2 = int(np.argmin(np.abs(p - 210.0)))
+    assert abs(p[k] - 200.0) < 5.0 and abs(p[k2] - 210.0) < 5.0 and k2 != k
+    r = hydrostatic_growth(traj[k], traj[k2])
+    assert 0.95 <= r.fit.slope <= 1.05, r.summary()
