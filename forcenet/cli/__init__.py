@@ -18,6 +18,7 @@ from forcenet.errors import ForcenetError
 # Commands, in the order ``forcenet --help`` lists them.
 COMMANDS: list[str] = [
     "report",
+    "reproduce",
 ]
 # Sub-commands of ``forcenet analyze``.
 ANALYSES: list[str] = []

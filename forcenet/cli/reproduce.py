@@ -1,0 +1,42 @@
+"""``forcenet reproduce --preset quick|paper --out DIR``: simulate, report, compare."""
+
+from __future__ import annotations
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "reproduce",
+        help="simulate the paper's hydrostatic and isobaric paths, report, compare claims",
+        description="Run the {preset}-hydrostatic and {preset}-isobaric simulations, then the "
+        "report on both, and print each claim of the paper next to our number with its 95%% "
+        "CI. Rerunning skips finished stages (finished trajectories, an up-to-date report) "
+        "and continues an interrupted simulation from its checkpoint.",
+    )
+    p.add_argument(
+        "--preset",
+        choices=("quick", "paper"),
+        default="quick",
+        help="quick: N = 1000, a few minutes; paper: N = 5000 as in the paper",
+    )
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument("--seed", type=int, default=1, help="simulation seed (default 1)")
+    p.add_argument("--threads", type=int, default=None, help="engine threads")
+    p.add_argument("--html", action="store_true", help="also write report.html")
+    p.add_argument("--force", action="store_true", help="redo every stage")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from forcenet.reproduce import reproduce
+
+    reproduce(
+        args.preset,
+        args.out,
+        seed=args.seed,
+        html=args.html,
+        progress=not args.no_progress,
+        force=args.force,
+        threads=args.threads,
+    )
+    return 0

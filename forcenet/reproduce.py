@@ -1,0 +1,411 @@
+"""Reproduce the paper from nothing: simulate its two loading paths, report, compare.
+
+:func:`reproduce` runs the ``{preset}-hydrostatic`` and ``{preset}-isobaric`` presets of
+:mod:`sims.presets` (imported lazily: forcenet never imports sims at import time), then
+builds one :class:`~forcenet.report.Report` over both trajectories and puts each of the
+paper's claims next to our number with its 95% CI (:func:`paper_claims`). Output in
+``DIR``:
+
+- ``{preset}-hydrostatic.gsd``, ``{preset}-isobaric.gsd``: the trajectories;
+- ``report.md``, ``report.json``, ``*.png`` (and ``report.html`` with ``html=True``):
+  the report, with the claim-by-claim table first;
+- ``reproduce.json``: the stage ledger that makes reruns resumable.
+
+Resuming: a simulation stage is skipped when its trajectory is finished (the ledger
+records its frame count after a successful run and the file still has them, valid);
+an unfinished one is continued from its checkpoint (``simulate --resume``). The report
+stage is skipped when ``report.json`` exists and was built from the same trajectory
+files (size and modification time in the ledger).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from forcenet.errors import FileFormatError, InputError
+
+__all__ = ["PRESETS", "CLAIMS", "paper_claims", "reproduce", "claims_table"]
+
+#: Preset families: ``{family}-hydrostatic`` and ``{family}-isobaric`` in sims.presets.
+PRESETS = ("quick", "paper")
+
+#: The paper's claims: (claim, the paper's number, test name, run label, kind).
+CLAIMS: tuple[tuple[str, str, str, str], ...] = (
+    (
+        "Eq. 4 slope, hydrostatic increment at p = 0.2 -> 0.21 kN/m (Fig. 2)",
+        "1 (binned means near the 1-to-1 line, slight deviation)",
+        "hydrostatic_growth",
+        "hydrostatic",
+    ),
+    (
+        "Eq. 5 collapse f/f0 = p/p0 from p0 = 0.2 kN/m (Fig. 3), pooled slope",
+        "1 (collapse onto the 1-to-1 line)",
+        "hydrostatic_collapse",
+        "hydrostatic",
+    ),
+    (
+        "Persisting contacts over the hydrostatic path from p0 = 0.2 kN/m (Fig. 3)",
+        "~0.92",
+        "persisting_fraction",
+        "hydrostatic",
+    ),
+    (
+        "Growth kernel exponent a in df = c f^a (Eq. 1; not in the paper)",
+        "1 (implied by Eq. 1)",
+        "growth_kernel",
+        "hydrostatic",
+    ),
+    (
+        "Eq. 6 slope along x, isobaric increment at q/p = 0.1 (Fig. 4 top)",
+        "1.0 +/- 0.066",
+        "deviatoric_growth_x",
+        "isobaric",
+    ),
+    (
+        "Eq. 6 slope along y, isobaric increment at q/p = 0.1 (Fig. 4 bottom)",
+        "1.0 +/- 0.028",
+        "deviatoric_growth_y",
+        "isobaric",
+    ),
+    (
+        "Exponential (not power-law) tail of strong forces, Vuong z (Discussion)",
+        "exponential decay",
+        "force_tail",
+        "isobaric",
+    ),
+)
+
+_POROSITY = (
+    ("hydrostatic", "0.167 (loose, p = 0.01 kN/m)"),
+    ("isobaric", "0.151 (dense, p = 1 kN/m)"),
+)
+
+
+def paper_claims(report) -> list[dict]:
+    """Each claim of the paper next to our number, from a two-run report.
+
+    Parameters
+    ----------
+    report : forcenet.report.Report
+        With runs labelled ``hydrostatic`` and ``isobaric``.
+
+    Returns
+    -------
+    list of dict
+        ``claim``, ``paper``, ``ours``, ``ci``, ``test``, ``run``, ``verdict``.
+    """
+    out = []
+    runs = {r.label: r.to_dict() for r in report.runs}
+    for claim, paper, test, run in CLAIMS:
+        try:
+            t = report.test(test, run)
+        except KeyError:
+            out.append(
+                {
+                    "claim": claim,
+                    "paper": paper,
+                    "ours": None,
+                    "ci": None,
+                    "test": test,
+                    "run": run,
+                    "verdict": f"not computed (no run {run!r})",
+                }
+            )
+            continue
+        ci = None if t.ci is None else [t.ci[0], t.ci[1]]
+        verdict = t.verdict if t.status == "ok" else f"{t.status}: {t.reason}"
+        if test.startswith("deviatoric_growth") and t.status == "ok":
+            hw = t.details.get("halfwidth")
+            if hw is not None:
+                verdict = f"ours {t.estimate:.4g} +/- {hw:.2g}; " + verdict
+        out.append(
+            {
+                "claim": claim,
+                "paper": paper,
+                "ours": t.estimate,
+                "ci": ci,
+                "test": test,
+                "run": run,
+                "verdict": verdict,
+            }
+        )
+    for run, paper in _POROSITY:
+        r = runs.get(run)
+        if r is None:
+            out.append(
+                {
+                    "claim": f"Porosity of the {run} sample",
+                    "paper": paper,
+                    "ours": None,
+                    "ci": None,
+                    "test": None,
+                    "run": run,
+                    "verdict": f"not computed (no run {run!r})",
+                }
+            )
+            continue
+        por = r["porosity"]
+        target = por.get("target")
+        note = por.get("note") or ""
+        verdict = (
+            f"target {target}, reached {por['reached']}"
+            if target is not None
+            else f"reached {por['reached']} (no target recorded)"
+        )
+        if note and note not in verdict:
+            verdict += f"; {note}"
+        out.append(
+            {
+                "claim": f"Porosity of the {run} sample, first state",
+                "paper": paper,
+                "ours": por["reached"],
+                "ci": None,
+                "test": None,
+                "run": run,
+                "verdict": verdict,
+            }
+        )
+    return out
+
+
+def claims_table(claims: Sequence[dict]) -> str:
+    """Plain-text table of :func:`paper_claims` for the terminal."""
+    from forcenet.report import _fmt_ci, fmt
+
+    rows = [("claim", "paper", "ours", "95% CI")]
+    rows += [(c["claim"], c["paper"], fmt(c["ours"]), _fmt_ci(c["ci"])) for c in claims]
+    w = [min(max(len(r[k]) for r in rows), 72) for k in range(4)]
+    lines = []
+    for k, r in enumerate(rows):
+        lines.append("  ".join(str(x)[: w[i]].ljust(w[i]) for i, x in enumerate(r)))
+        if k == 0:
+            lines.append("  ".join("-" * x for x in w))
+    for c in claims:
+        lines.append("")
+        lines.append(f"* {c['claim']}: {c['verdict']}")
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------------
+# stages
+# ---------------------------------------------------------------------------------------
+def _ledger_path(out: Path) -> Path:
+    return out / "reproduce.json"
+
+
+def _load_ledger(out: Path) -> dict:
+    p = _ledger_path(out)
+    if not p.exists():
+        return {}
+    try:
+        d = json.loads(p.read_text())
+        return d if isinstance(d, dict) else {}
+    except ValueError:
+        return {}  # a damaged ledger only means: redo the stages
+
+
+def _save_ledger(out: Path, ledger: dict) -> None:
+    tmp = _ledger_path(out).with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(ledger, indent=2) + "\n")
+    os.replace(tmp, _ledger_path(out))
+
+
+def _file_id(path: Path) -> list[int]:
+    st = path.stat()
+    return [int(st.st_size), int(st.st_mtime_ns)]
+
+
+def _n_frames(path: Path) -> int | None:
+    """Frames of a valid trajectory, or None if the file is missing or unreadable."""
+    import forcenet
+
+    if not path.exists():
+        return None
+    try:
+        with forcenet.open(path) as t:
+            return len(t) if not t.incomplete_frames else None
+    except (FileFormatError, OSError, ValueError):
+        return None
+
+
+def _finished(entry: dict | None, path: Path) -> bool:
+    if not entry or not entry.get("done"):
+        return False
+    n = _n_frames(path)
+    return n is not None and n == entry.get("frames") and n > 0
+
+
+def _simulate(preset: str, seed: int, path: Path, progress: bool, threads: int | None) -> dict:
+    """Run one preset to completion into ``path`` (resuming a checkpoint if there is one)."""
+    try:
+        from sims import presets as _presets
+    except ImportError as exc:  # pragma: no cover - sims ships with forcenet
+        raise InputError(
+            f"forcenet reproduce needs the sims package ({exc}); install "
+            "forcenet with the [sims] extra"
+        ) from None
+    return _presets.run_preset(
+        preset, seed=seed, out=path, resume=True, progress=progress, threads=threads
+    )
+
+
+def reproduce(
+    preset: str = "quick",
+    out="runs/quick",
+    *,
+    seed: int = 1,
+    html: bool = False,
+    progress: bool = True,
+    force: bool = False,
+    threads: int | None = None,
+    echo=print,
+) -> dict[str, Any]:
+    """Simulate the paper's two loading paths, report on them, compare with the paper.
+
+    Parameters
+    ----------
+    preset : {"quick", "paper"}
+        ``quick``: N = 1000, minutes; ``paper``: N = 5000 as in the paper.
+    out : path
+        Output directory (created).
+    seed : int
+        Seed of both simulations (stored in the trajectories).
+    html : bool
+        Also write ``report.html`` with the figures inline.
+    progress : bool
+        tqdm progress bars.
+    force : bool
+        Redo every stage even if finished.
+    threads : int, optional
+        Engine threads (default: the preset's).
+    echo : callable
+        Where the stage messages and the claims table go (``print``; None for silence).
+
+    Returns
+    -------
+    dict
+        ``report`` (path of report.md), ``claims`` (list of dict), ``trajectories``,
+        ``stages`` (what ran and what was skipped).
+    """
+    from forcenet.report import SCHEMA, build_report, write_report
+
+    if preset not in PRESETS:
+        raise InputError(f"preset must be one of {', '.join(PRESETS)}, got {preset!r}")
+    if not isinstance(seed, int) or seed < 0:
+        raise InputError(f"seed must be an int >= 0, got {seed!r}")
+    say = echo or (lambda *a, **k: None)
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {str(out)!r} exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    ledger = {} if force else _load_ledger(out)
+    if ledger and (ledger.get("preset"), ledger.get("seed")) != (preset, seed):
+        say(
+            f"{out}: earlier stages used preset {ledger.get('preset')!r} seed "
+            f"{ledger.get('seed')!r}; redoing them for preset {preset!r} seed {seed}"
+        )
+        ledger = {}
+    ledger.update({"preset": preset, "seed": seed})
+    ledger.setdefault("stages", {})
+    stages = ledger["stages"]
+    paths = {kind: out / f"{preset}-{kind}.gsd" for kind in ("hydrostatic", "isobaric")}
+    done_now: dict[str, str] = {}
+
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=3, desc=f"reproduce {preset}", unit="stage", position=0)
+    try:
+        for kind, path in paths.items():
+            name = f"{preset}-{kind}"
+            if bar is not None:
+                bar.set_postfix_str(f"simulate {name}")
+            if _finished(stages.get(kind), path):
+                done_now[kind] = "skipped (finished trajectory)"
+                say(f"[skip] {name}: {path} is finished ({stages[kind]['frames']} frames)")
+            else:
+                if force and path.exists():
+                    path.unlink()
+                say(f"[run ] {name} seed {seed} -> {path}")
+                t0 = time.perf_counter()
+                _simulate(name, seed, path, progress, threads)
+                n = _n_frames(path)
+                if not n:
+                    raise FileFormatError(
+                        f"{path}: the simulation ended without a valid trajectory"
+                    )
+                stages[kind] = {
+                    "done": True,
+                    "frames": n,
+                    "path": path.name,
+                    "seconds": round(time.perf_counter() - t0, 1),
+                }
+                stages.pop("report", None)
+                _save_ledger(out, ledger)
+                done_now[kind] = f"ran ({n} frames, {stages[kind]['seconds']} s)"
+            if bar is not None:
+                bar.update()
+
+        inputs = {p.name: _file_id(p) for p in paths.values()}
+        rep_entry = stages.get("report") or {}
+        rj = out / "report.json"
+        fresh = False
+        if (
+            rep_entry.get("inputs") == inputs
+            and rep_entry.get("html", False) >= html
+            and rj.exists()
+        ):
+            try:
+                fresh = json.loads(rj.read_text()).get("schema") == SCHEMA
+            except ValueError:
+                fresh = False
+        if bar is not None:
+            bar.set_postfix_str("report")
+        if fresh:
+            claims = json.loads(rj.read_text())["claims"]
+            done_now["report"] = "skipped (report up to date)"
+            say(f"[skip] report: {rj} is up to date")
+        else:
+            say(f"[run ] report on {', '.join(p.name for p in paths.values())}")
+            rep = build_report(
+                {k: p for k, p in paths.items()},
+                progress=progress,
+                title=f"forcenet reproduction of 'Preferential growth of force "
+                f"network in granular media' ({preset} presets, seed "
+                f"{seed})",
+            )
+            claims = paper_claims(rep)
+            rep = rep.with_claims(
+                claims,
+                notes=(
+                    f"Produced by `forcenet reproduce --preset {preset} --seed {seed}`: "
+                    f"{preset}-hydrostatic and {preset}-isobaric simulated by forcenet's own "
+                    "engine (sims), then every applicable test on each trajectory.",
+                ),
+            )
+            write_report(rep, out, html=html)
+            stages["report"] = {"done": True, "inputs": inputs, "html": bool(html)}
+            _save_ledger(out, ledger)
+            claims = json.loads(rj.read_text())["claims"]
+            done_now["report"] = "ran"
+        if bar is not None:
+            bar.update()
+    finally:
+        if bar is not None:
+            bar.close()
+    say("")
+    say(claims_table(claims))
+    say("")
+    say(f"report: {out / 'report.md'}")
+    return {
+        "report": out / "report.md",
+        "claims": claims,
+        "trajectories": {k: str(p) for k, p in paths.items()},
+        "stages": done_now,
+    }

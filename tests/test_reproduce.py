@@ -1,0 +1,141 @@
+"""Tests of forcenet.reproduce: stages, resumability, the claim table.
+
+The default tests replace the engine by seeded synthetic trajectories (forcenet.data)
+written through the same trajectory writer, so they check the pipeline (stages, ledger,
+skip/resume, the claim table, report files) in seconds. The real quick preset end to end
+is the ``slow`` test.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+from forcenet import reproduce as RP  # noqa: E402
+from forcenet.data import make_packing, make_scaled_trajectory, scaled_sequence  # noqa: E402
+from forcenet.errors import InputError  # noqa: E402
+from forcenet.io import write_trajectory  # noqa: E402
+
+
+def _fake_simulate(calls):
+    def sim(preset, seed, path, progress, threads):
+        calls.append(preset)
+        if preset.endswith("hydrostatic"):
+            frames = make_scaled_trajectory(
+                [10.0, 200.0, 210.0, 400.0, 1000.0], n=250, noise=0.03, seed=seed
+            )
+        else:
+            s = make_packing(250, seed=seed, pressure=1000.0)
+            frames = scaled_sequence(
+                s,
+                [
+                    (1000.0, 1000.0),
+                    (950.0, 1050.0),
+                    (910.0, 1090.0),
+                    (900.0, 1100.0),
+                    (890.0, 1110.0),
+                ],
+                noise=0.03,
+                rng=seed,
+            )
+        write_trajectory(path, frames)
+        return {}
+
+    return sim
+
+
+@pytest.fixture
+def fake_engine(monkeypatch):
+    calls = []
+    monkeypatch.setattr(RP, "_simulate", _fake_simulate(calls))
+    return calls
+
+
+def test_pipeline_claims_and_resume(tmp_path, fake_engine, capsys):
+    res = RP.reproduce("quick", tmp_path, seed=3, progress=False)
+    assert fake_engine == ["quick-hydrostatic", "quick-isobaric"]
+    assert res["report"] == tmp_path / "report.md"
+    d = json.loads((tmp_path / "report.json").read_text())
+    assert set(d["runs"]) == {"hydrostatic", "isobaric"}
+    claims = {c["test"]: c for c in d["claims"] if c["test"]}
+    assert claims["hydrostatic_growth"]["run"] == "hydrostatic"
+    for name in ("hydrostatic_growth", "deviatoric_growth_x", "deviatoric_growth_y"):
+        c = claims[name]
+        assert c["ours"] is not None and c["ci"][0] <= c["ours"] <= c["ci"][1]
+        t = next(t for t in d["tests"] if t["name"] == name and t["run"] == c["run"])
+        assert (c["ours"], c["ci"]) == (t["estimate"], t["ci"])  # same numbers everywhere
+    por = [c for c in d["claims"] if c["claim"].startswith("Porosity")]
+    assert len(por) == 2 and all(c["ours"] is not None for c in por)
+    md = (tmp_path / "report.md").read_text()
+    assert "## The paper's claims next to our numbers" in md
+    assert "1.0 +/- 0.066" in md and "~0.92" in md
+    out = capsys.readouterr().out
+    assert "claim" in out and f"report: {tmp_path / 'report.md'}" in out
+
+    # rerun: every stage is skipped
+    res2 = RP.reproduce("quick", tmp_path, seed=3, progress=False)
+    assert fake_engine == ["quick-hydrostatic", "quick-isobaric"]
+    assert res2["stages"] == {
+        "hydrostatic": "skipped (finished trajectory)",
+        "isobaric": "skipped (finished trajectory)",
+        "report": "skipped (report up to date)",
+    }
+    assert res2["claims"] == d["claims"]
+
+
+def test_damaged_trajectory_is_redone(tmp_path, fake_engine):
+    RP.reproduce("quick", tmp_path, seed=2, progress=False, echo=None)
+    iso = tmp_path / "quick-isobaric.gsd"
+    iso.write_bytes(iso.read_bytes()[:200])  # truncated: no longer a finished trajectory
+    res = RP.reproduce("quick", tmp_path, seed=2, progress=False, echo=None)
+    assert fake_engine == ["quick-hydrostatic", "quick-isobaric", "quick-isobaric"]
+    assert res["stages"]["hydrostatic"].startswith("skipped")
+    assert res["stages"]["isobaric"].startswith("ran")
+    assert res["stages"]["report"] == "ran"  # its input changed
+
+
+def test_new_seed_redoes_everything(tmp_path, fake_engine):
+    RP.reproduce("quick", tmp_path, seed=1, progress=False, echo=None)
+    RP.reproduce("quick", tmp_path, seed=2, progress=False, echo=None)
+    assert fake_engine.count("quick-hydrostatic") == 2
+    d = json.loads((tmp_path / "reproduce.json").read_text())
+    assert d["seed"] == 2
+
+
+def test_bad_arguments(tmp_path):
+    with pytest.raises(InputError, match="preset"):
+        RP.reproduce("huge", tmp_path)
+    with pytest.raises(InputError, match="seed"):
+        RP.reproduce("quick", tmp_path, seed=-1)
+    f = tmp_path / "file"
+    f.write_text("x")
+    with pytest.raises(InputError, match="not a directory"):
+        RP.reproduce("quick", f)
+
+
+def test_cli_reproduce_registered():
+    from forcenet.cli import build_parser
+
+    args = build_parser().parse_args(["reproduce", "--preset", "quick", "--out", "x"])
+    assert args.preset == "quick" and args.seed == 1
+
+
+@pytest.mark.slow
+def test_quick_preset_end_to_end(tmp_path):
+    """The real engine: quick presets, report, claims (a few minutes)."""
+    pytest.importorskip("sims.presets")
+    res = RP.reproduce("quick", tmp_path, seed=1, progress=False, echo=None)
+    d = json.loads((tmp_path / "report.json").read_text())
+    eq4 = next(t for t in d["tests"] if t["name"] == "hydrostatic_growth")
+    assert eq4["status"] == "ok", eq4["reason"]
+    assert 0.9 < eq4["estimate"] < 1.1
+    for name in ("deviatoric_growth_x", "deviatoric_growth_y"):
+        t = next(t for t in d["tests"] if t["name"] == name)
+        assert t["status"] == "ok", t["reason"]
+    for f in d["figures"]:
+        assert (tmp_path / f["file"]).stat().st_size > 10_000
+    assert res["stages"]["report"] == "ran"
