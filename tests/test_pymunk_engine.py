@@ -1,0 +1,234 @@
+"""Tests of the rigid-disc pymunk engine with pressure-controlled walls."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose, assert_array_equal
+
+pytest.importorskip("pymunk")
+
+from forcenet.box import Box  # noqa: E402
+from forcenet.errors import InputError  # noqa: E402
+from sims.base import Equilibrium, StressTarget  # noqa: E402
+from sims.pymunk_engine import (  # noqa: E402
+    PymunkEngine,
+    PymunkParams,
+    prepare,
+    random_gas,
+    sample_radii,
+)
+
+P = 1000.0  # N/m
+N = 120
+
+
+def _wall_forces(snap):
+    ex = snap.extra
+    n = ex["wall_normal"]
+    t = np.stack([-n[:, 1], n[:, 0]], axis=1)
+    return ex["wall_fn"][:, None] * n + ex["wall_ft"][:, None] * t
+
+
+@pytest.fixture(scope="module")
+def packed():
+    eng = prepare(N, P, seed=3, params=PymunkParams(indeterminacy=False))
+    return eng, eng.snapshot()
+
+
+def test_wall_stress_equals_target(packed):
+    _, s = packed
+    assert_allclose(s.extra["wall_stress"], P, rtol=1e-4, atol=0)
+    assert s.diagnostics["stress_error"] <= 1e-4
+    assert s.diagnostics["unbalanced_ratio"] <= 1e-5
+    assert_allclose(s.target_stress, [[P, 0.0], [0.0, P]], rtol=0, atol=0)
+
+
+def test_love_weber_with_walls_equals_wall_stress(packed):
+    _, s = packed
+    d = s.diagnostics
+    assert_allclose(s.stress[0, 0], d["wall_sxx"], rtol=1e-3, atol=0)
+    assert_allclose(s.stress[1, 1], d["wall_syy"], rtol=1e-3, atol=0)
+    # the boundary form (wall forces x contact points) gives the same full tensor
+    assert_allclose(s.stress, s.extra["stress_walls"], rtol=0, atol=1e-3 * P)
+    # disc-disc contacts alone miss the wall contacts' share
+    assert s.extra["stress_contacts"][0, 0] < 0.99 * s.stress[0, 0]
+
+
+def test_per_disc_force_balance(packed):
+    _, s = packed
+    c = s.contacts
+    net = c.net_force(s.n_particles)
+    np.add.at(net, s.extra["wall_particle"], -_wall_forces(s))
+    fmean = np.mean(
+        np.concatenate([c.magnitude(), np.hypot(s.extra["wall_fn"], s.extra["wall_ft"])])
+    )
+    assert np.max(np.linalg.norm(net, axis=1)) < 1e-3 * fmean
+    assert np.mean(np.linalg.norm(net, axis=1)) < 1e-5 * fmean
+
+
+def test_contact_conventions(packed):
+    _, s = packed
+    c = s.contacts
+    assert np.all(c.i < c.j) and np.all(c.fn >= 0)
+    branch = s.positions[c.j] - s.positions[c.i]
+    assert_allclose(c.branch, branch, rtol=0, atol=1e-12)
+    assert_allclose(c.normal, branch / np.linalg.norm(branch, axis=1)[:, None], rtol=0, atol=1e-12)
+    # rigid contacts: overlaps stay at the solver's slop, far below a radius
+    assert np.max(c.overlap) < 1e-3 * s.radii.mean()
+    # discs stay inside the walls
+    lo = s.positions - s.radii[:, None]
+    hi = s.positions + s.radii[:, None]
+    half = np.array([s.box.Lx, s.box.Ly]) / 2
+    assert np.all(lo > -half - 1e-3 * s.radii.mean())
+    assert np.all(hi < half + 1e-3 * s.radii.mean())
+
+
+def test_friction_cone_and_frictionless_walls(packed):
+    _, s = packed
+    c = s.contacts
+    assert np.all(np.abs(c.ft) <= 0.5 * c.fn * (1 + 1e-9) + 1e-12)
+    assert np.any(np.abs(c.ft) > 0.05 * c.fn)  # friction is active
+    assert_allclose(s.extra["wall_ft"], 0.0, rtol=0, atol=1e-9 * P * s.radii.mean())
+
+
+def test_friction_saturates_at_mu():
+    # low friction + compaction: contacts slide, and sit exactly on the cone
+    mu = 0.1
+    eng = prepare(
+        80,
+        P,
+        seed=5,
+        params=PymunkParams(mu=mu, wall_mu=0.05, indeterminacy=False),
+        criterion=Equilibrium(unbalanced_ratio=1e-3, stress_tolerance=1e-2),
+    )
+    s = eng.snapshot()
+    c = s.contacts
+    ratio = np.abs(c.ft) / c.fn
+    assert np.all(ratio <= mu * (1 + 1e-9))
+    ex = s.extra
+    assert np.all(np.abs(ex["wall_ft"]) <= 0.05 * ex["wall_fn"] * (1 + 1e-9) + 1e-12)
+    # the cone bound is mu itself (not sqrt(mu) nor mu^2): the largest ratio reaches it
+    assert ratio.max() > 0.9 * mu
+
+
+def test_two_disc_chain_between_walls():
+    # two discs in a row between the x walls; y walls held still, far away
+    r = 1e-3
+    box = Box(4 * r, 10 * r, periodic=(False, False))
+    pos = [[-r, 0.0], [r, 0.0]]
+    s_xx = 500.0
+    eng = PymunkEngine(
+        box,
+        pos,
+        [r, r],
+        PymunkParams(mu=0.5, indeterminacy=False),
+        target=StressTarget(s_xx, None, 0.0),
+    )
+    eng.relax(Equilibrium(min_steps=100))
+    s = eng.snapshot()
+    c = s.contacts
+    assert len(c) == 1 and c.i[0] == 0 and c.j[0] == 1
+    ly = s.box.Ly
+    assert_allclose(c.fn[0], s_xx * ly, rtol=1e-6, atol=0)
+    assert_allclose(c.normal[0], [1.0, 0.0], rtol=0, atol=1e-6)
+    assert_allclose(c.forces()[0], [s_xx * ly, 0.0], rtol=1e-6, atol=1e-9)
+    # wall contacts: disc 0 on the left wall (id 0), disc 1 on the right wall (id 1)
+    order = np.argsort(s.extra["wall_id"])
+    assert_array_equal(s.extra["wall_particle"][order], [0, 1])
+    assert_allclose(s.extra["wall_normal"][order], [[-1, 0], [1, 0]], rtol=0, atol=0)
+    assert_allclose(s.extra["wall_fn"], s_xx * ly, rtol=1e-6, atol=0)
+    assert_allclose(s.stress[0, 0], s_xx, rtol=1e-3, atol=0)
+    assert_allclose(s.box.Lx, 4 * r, rtol=1e-3, atol=0)
+
+
+def test_deterministic_same_seed():
+    kw = dict(
+        params=PymunkParams(indeterminacy=False),
+        criterion=Equilibrium(unbalanced_ratio=1e-4, stress_tolerance=1e-3),
+    )
+    a = prepare(60, P, seed=11, **kw).snapshot()
+    b = prepare(60, P, seed=11, **kw).snapshot()
+    c = prepare(60, P, seed=12, **kw).snapshot()
+    assert a.step == b.step
+    assert_array_equal(a.positions, b.positions)
+    assert_array_equal(a.contacts.i, b.contacts.i)
+    assert_array_equal(a.contacts.fn, b.contacts.fn)
+    assert_array_equal(a.contacts.ft, b.contacts.ft)
+    assert a.positions.shape != c.positions.shape or not np.array_equal(a.positions, c.positions)
+
+
+def test_state_dict_resume_is_exact(packed):
+    eng, _ = packed
+    state = eng.state_dict()
+    eng.set_target(StressTarget(1.05 * P, 0.95 * P, 0.0))
+    eng.step(300)
+    ref = eng.snapshot()
+    other = PymunkEngine.from_state_dict(state)
+    other.set_target(StressTarget(1.05 * P, 0.95 * P, 0.0))
+    other.step(300)
+    got = other.snapshot()
+    assert_array_equal(got.positions, ref.positions)
+    assert_array_equal(got.contacts.fn, ref.contacts.fn)
+    # put the shared engine back to its prepared state for the other tests
+    eng.load_state_dict(state)
+
+
+def test_indeterminacy_diagnostic(packed):
+    eng, s0 = packed
+    res = eng.indeterminacy(Equilibrium())
+    assert res.unbalanced_cold <= 1e-5 and res.unbalanced_iterations <= 1e-5
+    assert res.n_contacts >= len(s0.contacts)
+    assert -1 <= res.r_cold <= 1 and -1 <= res.r_iterations <= 1
+    assert res.noise == res.eps_equal and res.noise >= 0
+    # a hyperstatic rigid packing: the cold re-solve is a different force set
+    assert res.r_cold < 0.9999
+    d = res.diagnostics()
+    assert d["indeterminacy_r_cold"] == res.r_cold
+    assert "r(warm, cold)" in res.summary()
+    # the engine's own state is untouched by the diagnostic
+    s1 = eng.snapshot()
+    assert_array_equal(s1.contacts.fn, s0.contacts.fn)
+
+
+def test_relax_records_indeterminacy():
+    eng = prepare(
+        50,
+        P,
+        seed=2,
+        params=PymunkParams(indeterminacy_steps=500),
+        criterion=Equilibrium(unbalanced_ratio=1e-4, stress_tolerance=1e-3),
+    )
+    s = eng.snapshot()
+    assert "indeterminacy_r_cold" in s.diagnostics
+    assert s.metadata["engine"] == "pymunk" and s.metadata["rigid"] is True
+
+
+def test_gas_and_radii():
+    r = sample_radii(20000, 0.75e-3, 1.2e-3, rng=1)
+    assert r.min() >= 0.75e-3 and r.max() <= 1.2e-3
+    # uniform by (disc) mass: the area-weighted radius histogram is flat
+    h, _ = np.histogram(r, bins=5, weights=r**2)
+    assert_allclose(h / h.mean(), 1.0, rtol=0, atol=0.05)
+    box, pos, rad = random_gas(200, packing_fraction=0.3, rng=4)
+    d = np.linalg.norm(pos[:, None] - pos[None], axis=2) - rad[:, None] - rad[None]
+    np.fill_diagonal(d, 1.0)
+    assert d.min() >= 0
+    assert_allclose(np.pi * np.sum(rad**2) / box.area, 0.3, rtol=1e-9, atol=0)
+
+
+def test_bad_input():
+    with pytest.raises(InputError, match="periodic"):
+        PymunkEngine(Box(1.0, 1.0), [[0, 0], [0.5, 0]], [0.1, 0.1])
+    eng = PymunkEngine(
+        Box(1.0, 1.0, periodic=(False, False)),
+        [[0, 0], [0.3, 0]],
+        [0.1, 0.1],
+        PymunkParams(indeterminacy=False),
+    )
+    with pytest.raises(InputError, match="sxy"):
+        eng.set_target(StressTarget(1.0, 1.0, 0.5))
+    with pytest.raises(InputError, match="wall_mu"):
+        PymunkParams(mu=0.0, wall_mu=0.2)
+    with pytest.raises(InputError, match="dt"):
+        PymunkParams(dt=-1.0)
