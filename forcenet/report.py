@@ -1572,7 +1572,7 @@ def _growth(ctx: _Context) -> None:
     if fit.r2 < 0.5:
         cav.append(f"R^2 = {fit.r2:.2f}: the increment is dominated by scatter")
     figs = []
-    if _has_plot("growth_fig2"):
+    if _has_plot("growth_scatter"):
         figs.append(
             ctx.fig(
                 "fig2_hydrostatic_growth.png",
@@ -1581,7 +1581,7 @@ def _growth(ctx: _Context) -> None:
                 "kN/m, 1-to-1 line (Eq. 4) and binned means with standard "
                 "errors.",
                 _EQ4.name,
-                lambda: _plot_fig("growth_fig2", res),
+                lambda: _plot_fig("growth_scatter", res),
             )
         )
     _ok(
@@ -1644,6 +1644,8 @@ def _plot_fig(name: str, result, **kw):
     from forcenet import plot
 
     out = getattr(plot, name)(result, **kw)
+    if isinstance(out, np.ndarray):  # functions drawing several panels return their Axes
+        out = out.ravel()[0]
     return getattr(out, "figure", out)
 
 
@@ -1710,7 +1712,7 @@ def _collapse(ctx: _Context) -> None:
             f"{opt.ref_p:.4g} N/m (nearest stored hydrostatic state)"
         )
     figs = []
-    if _has_plot("growth_fig3"):
+    if _has_plot("collapse_cloud"):
         figs.append(
             ctx.fig(
                 "fig3_collapse.png",
@@ -1718,7 +1720,7 @@ def _collapse(ctx: _Context) -> None:
                 f"from p0 = {res.p0 / 1e3:.3g} kN/m, 1-to-1 line (Eq. 5), binned "
                 "means; inset: f(p) of five contacts persisting throughout.",
                 _EQ5.name,
-                lambda: _plot_fig("growth_fig3", res),
+                lambda: _plot_fig("collapse_cloud", res),
             )
         )
     _ok(
@@ -1798,7 +1800,7 @@ def _deviatoric(ctx: _Context) -> None:
             f"principal frame taken from the {res.frame_source} (reference stress isotropic)"
         )
     figs = []
-    if _has_plot("growth_fig4"):
+    if _has_plot("deviatoric_panels"):
         figs.append(
             ctx.fig(
                 "fig4_deviatoric_growth.png",
@@ -1806,7 +1808,7 @@ def _deviatoric(ctx: _Context) -> None:
                 f"(top) and y (bottom) principal directions, q/p = "
                 f"{res.q_over_p_ref:.3g}, 1-to-1 line (Eq. 6), binned means.",
                 "deviatoric_growth_x",
-                lambda: _plot_fig("growth_fig4", res),
+                lambda: _plot_fig("deviatoric_panels", res),
             )
         )
     for k, axis in enumerate("xy"):
