@@ -781,8 +781,11 @@ SUMMARY_COLUMNS = (
 
 
 def _summary_rows(report: Report) -> list[list[str]]:
+    """Rows of the summary table: the tests that ran (status ok or error)."""
     rows = []
     for t in report.tests:
+        if t.status == "skipped":
+            continue
         d = t.to_dict()
         rows.append(
             [
@@ -946,6 +949,13 @@ def _markdown(report: Report) -> str:
     L += ["## Summary of tests", ""]
     L += _table(SUMMARY_COLUMNS, _summary_rows(report))
     L.append("")
+    skipped = [t for t in d["tests"] if t["status"] == "skipped"]
+    if skipped:
+        L += ["Tests that do not apply to these trajectories:", ""]
+        L += _table(
+            ["test", "run", "reason"], [[t["name"], t["run"], t["reason"]] for t in skipped]
+        )
+        L.append("")
     for label, run in d["runs"].items():
         L += [f"## Run `{label}`", ""] + _run_md(run) + [""]
         net = d["network"].get(label)

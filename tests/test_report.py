@@ -136,8 +136,12 @@ def test_numbers_in_markdown_equal_json(hydro_report):
     d = json.loads((out / "report.json").read_text())
     md = (out / "report.md").read_text()
     rows = _md_table(md, "| test | run | status |")
-    assert len(rows) == len(d["tests"])
-    for row, t in zip(rows, d["tests"]):
+    ran = [t for t in d["tests"] if t["status"] != "skipped"]
+    assert len(rows) == len(ran) >= 5
+    skipped = _md_table(md, "| test | run | reason |")
+    assert [r[0] for r in skipped] == [t["name"] for t in d["tests"] if t["status"] == "skipped"]
+    assert [r[2] for r in skipped] == [t["reason"] for t in d["tests"] if t["status"] == "skipped"]
+    for row, t in zip(rows, ran):
         assert row[0] == t["name"] and row[2] == t["status"]
         for cell, key in zip(row[3:8], ("n", "estimate", "ci", "p_value", "prediction")):
             v = t[key]
@@ -200,6 +204,7 @@ def test_one_frame_skips_growth_with_reason(tmp_path):
         assert t.estimate is None and t.ci is None
     md = R.write_report(rep, tmp_path).read_text()
     assert "skipped; reason:" in md
+    assert "Tests that do not apply" in md
 
 
 def test_hydrostatic_only_skips_deviatoric(hydro_report):
