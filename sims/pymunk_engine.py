@@ -29,8 +29,10 @@ Examples
 
 from __future__ import annotations
 
+import json
 import math
 import pickle
+import time as _time
 from dataclasses import asdict, dataclass, replace
 
 import numpy as np
@@ -40,12 +42,12 @@ from forcenet.contacts import ContactSet
 from forcenet.errors import BlowUpError, InputError, SimulationError
 from forcenet.snapshot import Snapshot, love_weber_stress
 from sims.base import Engine, Equilibrium, StressTarget
+from sims.grading import radii_uniform_by_mass
 
 __all__ = [
     "PymunkParams",
     "PymunkEngine",
     "IndeterminacyResult",
-    "sample_radii",
     "random_gas",
     "prepare",
 ]
@@ -228,48 +230,12 @@ class IndeterminacyResult:
 # initial states
 
 
-def sample_radii(
-    n: int, rmin: float = 0.75e-3, rmax: float = 1.2e-3, *, weighting: str = "area", rng=None
-) -> np.ndarray:
-    """Radii uniformly distributed *by mass* between ``rmin`` and ``rmax``.
-
-    Parameters
-    ----------
-    n : int
-        Number of discs, >= 1.
-    rmin, rmax : float, m
-        Smallest and largest radius, ``0 < rmin <= rmax``.
-    weighting : {"area", "volume"}
-        Mass of a disc taken as proportional to ``r^2`` (2D discs) or ``r^3``
-        (spheres, YADE's convention for a by-mass grading). The number density is
-        then ``~ r^-2`` or ``~ r^-3``.
-    rng : int, Generator or None
-
-    Returns
-    -------
-    (n,) ndarray of float64, m
-    """
-    rng = np.random.default_rng(rng)
-    if int(n) != n or n < 1:
-        raise InputError(f"n must be an integer >= 1, got {n!r}")
-    if not (0 < rmin <= rmax and np.isfinite(rmax)):
-        raise InputError(f"need 0 < rmin <= rmax, got rmin={rmin!r}, rmax={rmax!r}")
-    u = rng.random(int(n))
-    if rmin == rmax:
-        return np.full(int(n), float(rmin))
-    if weighting == "area":  # CDF ~ 1/rmin - 1/r
-        return 1.0 / (1.0 / rmin - u * (1.0 / rmin - 1.0 / rmax))
-    if weighting == "volume":  # CDF ~ rmin^-2 - r^-2
-        return (rmin**-2 - u * (rmin**-2 - rmax**-2)) ** -0.5
-    raise InputError(f"weighting must be 'area' or 'volume', got {weighting!r}")
-
-
 def random_gas(
     n: int,
     *,
     rmin: float = 0.75e-3,
     rmax: float = 1.2e-3,
-    weighting: str = "area",
+    weighting: str = "r3",
     packing_fraction: float = 0.35,
     aspect: float = 1.0,
     rng=None,
@@ -281,8 +247,9 @@ def random_gas(
     n : int
         Number of discs, >= 2.
     rmin, rmax : float, m
-    weighting : {"area", "volume"}
-        See :func:`sample_radii`.
+    weighting : {"r3", "r2"}
+        Mass ~ r^3 (YADE's by-mass grading, the paper presets) or r^2; see
+        :func:`sims.grading.radii_uniform_by_mass`.
     packing_fraction : float
         Disc area / box area, in (0, 0.5].
     aspect : float
@@ -304,7 +271,7 @@ def random_gas(
     if not (np.isfinite(aspect) and aspect > 0):
         raise InputError(f"aspect must be > 0, got {aspect!r}")
     n = int(n)
-    radii = sample_radii(n, rmin, rmax, weighting=weighting, rng=rng)
+    radii = radii_uniform_by_mass(n, rmin, rmax, weighting=weighting, rng=rng)
     radii = np.sort(radii)[::-1].copy()  # place large discs first (RSA fills better)
     area = np.pi * np.sum(radii**2) / packing_fraction
     ly = math.sqrt(area / aspect)
@@ -351,11 +318,11 @@ class PymunkEngine(Engine):
 
     Parameters
     ----------
+    positions : (N, 2) array_like, m
+    radii : (N,) array_like, m
     box : Box
         Walled box (``periodic=(False, False)``), centred on the origin; the inner
         faces of the walls are at ``-L/2, +L/2``.
-    positions : (N, 2) array_like, m
-    radii : (N,) array_like, m
     params : PymunkParams, optional
     target : StressTarget, optional
         Initial target (default: hydrostatic ``p_ref``).
@@ -365,6 +332,8 @@ class PymunkEngine(Engine):
     velocities : (N, 2) array_like, m/s, optional
     seed : int, optional
         Recorded in the metadata (the engine itself draws no random numbers).
+    metadata : dict, optional
+        Merged into every snapshot's metadata (preset, ...).
 
     Notes
     -----
@@ -386,15 +355,16 @@ class PymunkEngine(Engine):
 
     def __init__(
         self,
-        box: Box,
         positions,
         radii,
+        box: Box,
         params: PymunkParams | None = None,
         *,
         target: StressTarget | None = None,
         p_ref: float | None = None,
         velocities=None,
         seed: int | None = None,
+        metadata: dict | None = None,
     ):
         pm = _pymunk()
         self.params = params or PymunkParams()
@@ -420,6 +390,7 @@ class PymunkEngine(Engine):
         if not (np.isfinite(p_ref) and p_ref > 0):
             raise InputError(f"p_ref must be > 0 N/m, got {p_ref!r}")
         self.seed = seed
+        self.metadata = dict(metadata or {})
         self.n = pos.shape[0]
         self._radii = rad
         # internal units: length d_mean, mass m_mean, stress p_ref
@@ -429,11 +400,12 @@ class PymunkEngine(Engine):
         self.T0 = math.sqrt(self.M0 / self.S0)
         self.F0 = self.S0 * self.L0
         self._pm = pm
-        self.step_count = 0
-        self.time = 0.0  # internal units
+        self._step = 0
+        self._t_int = 0.0  # internal time units
         self._target = None
         self._last_diag: dict = {}
         self._indet: IndeterminacyResult | None = None
+        self._criterion: Equilibrium | None = None
         self._build_space(pos, rad, box, velocities)
         self.set_target(target or StressTarget.hydrostatic(self.S0))
 
@@ -504,7 +476,7 @@ class PymunkEngine(Engine):
         params: PymunkParams | None = None,
         rmin: float = 0.75e-3,
         rmax: float = 1.2e-3,
-        weighting: str = "area",
+        weighting: str = "r3",
         packing_fraction: float = 0.35,
         aspect: float = 1.0,
         target: StressTarget | None = None,
@@ -526,7 +498,7 @@ class PymunkEngine(Engine):
             aspect=aspect,
             rng=rng,
         )
-        eng = cls(box, pos, rad, params, target=target, seed=seed)
+        eng = cls(pos, rad, box, params, target=target, seed=seed)
         if gas_speed > 0:
             v = rng.normal(size=(eng.n, 2)) * gas_speed / math.sqrt(2.0)
             for b, vk in zip(eng._discs, v):
@@ -636,15 +608,30 @@ class PymunkEngine(Engine):
                 b.position = (0.0, pos[1])
 
     # -- stepping ------------------------------------------------------------------------------
-    def step(self, n: int = 1) -> None:
+    @property
+    def radii(self) -> np.ndarray:
+        """(N,) ndarray of float64, m."""
+        return self._radii.copy()
+
+    @property
+    def step(self) -> int:
+        """Number of time steps taken."""
+        return self._step
+
+    @property
+    def time(self) -> float:
+        """Simulated time, s."""
+        return self._t_int * self.T0
+
+    def run(self, n: int = 1) -> None:
         """Advance ``n`` time steps."""
         space = self.space
         dt = self._dt
         for _ in range(int(n)):
             self._servo_walls()
             space.step(dt)
-        self.step_count += int(n)
-        self.time += int(n) * dt
+        self._step += int(n)
+        self._t_int += int(n) * dt
         self._indet = None
 
     # -- reading the state -------------------------------------------------------------------
@@ -817,21 +804,22 @@ class PymunkEngine(Engine):
         if not isinstance(crit, Equilibrium):
             raise InputError(f"criterion must be an Equilibrium, got {type(crit).__name__}")
         p = self.params
-        start = self.step_count
+        start = self._step
+        t0 = _time.perf_counter()
         while True:
-            self.step(p.check_every)
+            self.run(p.check_every)
             m = self._measure()
             d = self._diagnostics(m)
-            done = self.step_count - start
+            done = self._step - start
             d["steps"] = done
-            d["step"] = self.step_count
+            d["step"] = self._step
             self._last_diag = d
             if not np.all(np.isfinite(m["pos"])):
-                raise BlowUpError(f"pymunk engine: non-finite positions at step {self.step_count}")
+                raise BlowUpError(f"pymunk engine: non-finite positions at step {self._step}")
             if d["max_overlap"] > 0.1 * self.L0:
                 raise BlowUpError(
                     f"pymunk engine: overlap {d['max_overlap']:.3g} m exceeds 0.1 mean "
-                    f"diameters at step {self.step_count}; lower dt or wall_speed"
+                    f"diameters at step {self._step}; lower dt or wall_speed"
                 )
             if progress is not None:
                 progress(_public(d))
@@ -850,6 +838,9 @@ class PymunkEngine(Engine):
                     f"{d['ke_ratio']:.3g} > {p.ke_tolerance:g})"
                 )
         self._criterion = crit
+        d["relax_steps"] = done
+        d["relax_seconds"] = _time.perf_counter() - t0
+        d["contacts"] = d["n_contacts"]
         out = _public(d)
         if p.indeterminacy:
             self._indet = self.indeterminacy(crit)
@@ -1029,11 +1020,7 @@ class PymunkEngine(Engine):
         # boundary form: sigma = -(1/A) sum over wall contacts of F(wall on disc) x_c
         s_walls = np.einsum("ca,cb->ab", fw, wpoint) / box.area
         wall_stress = d["_wall_stress"] * self.S0
-        diag = (
-            _public(self._last_diag)
-            if self._last_diag.get("step") == self.step_count
-            else _public(d)
-        )
+        diag = _public(self._last_diag) if self._last_diag.get("step") == self._step else _public(d)
         diag.update({k: v for k, v in _public(d).items() if k not in diag})
         diag["lw_wall_mismatch"] = float(
             max(abs(stress[0, 0] - diag["wall_sxx"]), abs(stress[1, 1] - diag["wall_syy"]))
@@ -1052,14 +1039,17 @@ class PymunkEngine(Engine):
             "dt": self._dt * self.T0,
             "rigid": True,
             "walls": list(WALL_NAMES),
+            **self.metadata,
         }
+        if getattr(self, "_criterion", None) is not None:
+            meta["equilibrium"] = self._criterion.to_dict()
         return Snapshot(
             box=box,
             positions=pos,
             radii=self._radii,
             contacts=contacts,
-            step=self.step_count,
-            time=self.time * self.T0,
+            step=self._step,
+            time=self.time,
             velocities=m["vel"] * (L0 / self.T0),
             omega=m["omega"] / self.T0,
             stress=stress,
@@ -1082,19 +1072,30 @@ class PymunkEngine(Engine):
 
     # -- checkpoints ------------------------------------------------------------------------
     def state_dict(self) -> dict:
-        """Everything needed to resume bit-for-bit (the pickled Chipmunk space, with its
-        cached contact impulses, plus counters and target)."""
+        """Everything needed to resume: the pickled Chipmunk space (bodies, shapes and
+        the cached contact impulses of the warm start), counters and target.
+
+        A resumed run matches an uninterrupted one to rounding (about 1e-10 of the mean
+        force), not bit for bit: Chipmunk's per-body bias velocities (its overlap
+        correction carried to the next step) are opaque to Python and restart at 0.
+
+        The space is stored as a pickle (pymunk's own format): load states only from
+        files you trust.
+        """
         t = self._target
         return {
             "space": np.frombuffer(pickle.dumps(self.space, protocol=4), dtype=np.uint8).copy(),
             "radii": self._radii.copy(),
-            "step": self.step_count,
-            "time": self.time,
-            "target": [np.nan if t.sxx is None else t.sxx, np.nan if t.syy is None else t.syy],
+            "step": self._step,
+            "time": self._t_int,
+            "target": np.array(
+                [np.nan if t.sxx is None else t.sxx, np.nan if t.syy is None else t.syy]
+            ),
             "p_ref": self.S0,
             "L0": self.L0,
             "M0": self.M0,
-            "params": self.params.to_dict(),
+            "params_json": json.dumps(self.params.to_dict()),
+            "meta_json": json.dumps(self.metadata),
             "seed": -1 if self.seed is None else int(self.seed),
             "n_discs": self.n,
         }
@@ -1116,7 +1117,7 @@ class PymunkEngine(Engine):
 
     def _restore(self, state: dict) -> None:
         self._pm = _pymunk()
-        params = PymunkParams(**dict(state["params"]))
+        params = PymunkParams(**json.loads(str(state["params_json"])))
         space = pickle.loads(np.asarray(state["space"], dtype=np.uint8).tobytes())
         self._radii = np.array(state["radii"], dtype=np.float64)
         self.L0, self.M0, self.S0 = (float(state[k]) for k in ("L0", "M0", "p_ref"))
@@ -1131,16 +1132,21 @@ class PymunkEngine(Engine):
         bodies = list(space.bodies)
         self.params = params
         self.seed = None if int(state["seed"]) < 0 else int(state["seed"])
+        self.metadata = json.loads(str(state["meta_json"]))
         self.space = space
         self._wall_radius = 1.0
         self._attach(bodies[: self.n], bodies[self.n : self.n + 4])
-        self.step_count = int(state["step"])
-        self.time = float(state["time"])
+        self._step = int(state["step"])
+        self._t_int = float(state["time"])
         self._target = None
         self._last_diag = {}
         self._indet = None
+        self._criterion = None
         sxx, syy = (None if not np.isfinite(v) else float(v) for v in state["target"])
+        masses = [b.mass for b in self._walls]
         self.set_target(StressTarget(sxx, syy, 0.0))
+        for b, m in zip(self._walls, masses):  # as pickled (set_target uses current lengths)
+            b.mass = m
 
 
 # --------------------------------------------------------------------------------------
@@ -1189,7 +1195,7 @@ def prepare(
     prep_mu: float | None = None,
     rmin: float = 0.75e-3,
     rmax: float = 1.2e-3,
-    weighting: str = "area",
+    weighting: str = "r3",
     packing_fraction: float = 0.35,
     aspect: float = 1.0,
     gas_speed: float = 0.0,
