@@ -503,10 +503,12 @@ class GrowthResult(_Result):
         ):
             if ft is not None:
                 lines.append(f"  {name}: slope {ft.slope:.4g} HC3 CI {_ci_text(ft.ci)}, n = {ft.n}")
-        if self.bins.count.size:
+        b = self.bins
+        if b.count.size:
             lines.append(
-                f"  binned mean of df/x: {self.bins.ratio_mean[0]:.3g} in the "
-                f"weakest bin -> {self.bins.ratio_mean[-1]:.3g} in the strongest"
+                f"  binned mean of df/x: {b.ratio_mean[0]:.3g} +/- {b.ratio_se[0]:.2g} "
+                f"(n = {b.count[0]}) in the weakest bin, {b.ratio_mean[-1]:.3g} +/- "
+                f"{b.ratio_se[-1]:.2g} (n = {b.count[-1]}) in the strongest"
             )
         return "\n".join(lines)
 

@@ -21,7 +21,9 @@ COMMANDS: list[str] = [
     "reproduce",
 ]
 # Sub-commands of ``forcenet analyze``.
-ANALYSES: list[str] = []
+ANALYSES: list[str] = [
+    "growth",
+]
 
 
 class _Parser(argparse.ArgumentParser):

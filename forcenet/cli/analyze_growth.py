@@ -1,0 +1,205 @@
+"""``forcenet analyze growth FILE``: the paper's preferential-growth tests on a trajectory.
+
+Frames are chosen by index (``--ref K --to K2``) or by measured pressure in N/m
+(``--ref-p P --to-p P2``, nearest frame). Between the two frames the command runs
+Eq. 4 (with the growth kernel and the particle-level strength test) for a mainly
+hydrostatic increment or Eq. 6 for a mainly deviatoric one (``--test`` forces a
+choice); ``--test collapse`` runs Eq. 5 over the frames from ``--ref`` to ``--to``,
+and ``--path`` the slope profile over every consecutive pair in that range.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from forcenet.errors import DegenerateDataError, InputError
+
+TESTS = ("auto", "hydrostatic", "deviatoric", "collapse")
+
+
+def register_analyze(subparsers) -> None:
+    p = subparsers.add_parser(
+        "growth",
+        help="preferential-growth tests (Eqs. 4-6 of the paper) between frames or along a path",
+        description="Test df/f = dp/p (Eq. 4), f = f0 p/p0 (Eq. 5) and df_i/f_i = "
+        "d sigma_i/sigma_i (Eq. 6) on the persisting contacts of a forcenet trajectory, "
+        "with OLS slopes, HC3 and classical 95%% intervals and binned means. Pressures are "
+        "the frames' measured stresses (N/m, compression positive).",
+    )
+    p.add_argument("file", help="trajectory file (.gsd)")
+    sel = p.add_argument_group(
+        "frame selection (default: --ref 0 --to 1; whole file for --path and collapse)"
+    )
+    sel.add_argument("--ref", type=int, metavar="K", help="reference frame index")
+    sel.add_argument("--to", type=int, metavar="K2", help="later frame index")
+    sel.add_argument(
+        "--ref-p",
+        type=float,
+        metavar="P",
+        help="reference frame: the one whose measured p is nearest P (N/m)",
+    )
+    sel.add_argument(
+        "--to-p",
+        type=float,
+        metavar="P2",
+        help="later frame: the one whose measured p is nearest P2 (N/m)",
+    )
+    p.add_argument(
+        "--test",
+        choices=TESTS,
+        default="auto",
+        help="which test (auto: Eq. 4 if |dp| >= |dq| between the frames, else Eq. 6)",
+    )
+    p.add_argument(
+        "--path",
+        action="store_true",
+        help="slopes for every consecutive pair of frames from --ref to --to",
+    )
+    p.add_argument(
+        "--normal-only",
+        action="store_true",
+        help="use the normal force fn instead of the total magnitude |f|",
+    )
+    p.add_argument("--alpha", type=float, default=0.05, help="1 - confidence level (0.05)")
+    p.add_argument("--bins", type=int, default=10, help="log-spaced bins of f (10)")
+    p.add_argument("--json", metavar="OUT", help="write the results as JSON to OUT")
+    p.add_argument(
+        "--plot",
+        metavar="PNG",
+        help="write the figure (Fig. 2, 3 or 4 style, or the path profile) to PNG",
+    )
+    p.set_defaults(func=run)
+
+
+def _nearest(pressures: np.ndarray, target: float, what: str) -> int:
+    if not np.isfinite(target):
+        raise InputError(f"{what} must be a finite pressure in N/m, got {target!r}")
+    return int(np.argmin(np.abs(pressures - target)))
+
+
+def _select(args, traj, whole: bool) -> tuple[int, int, dict]:
+    n = len(traj)
+    if n < 2:
+        raise DegenerateDataError(f"{args.file} holds {n} frame(s); growth tests need >= 2")
+    if args.ref is not None and args.ref_p is not None:
+        raise InputError("give either --ref or --ref-p, not both")
+    if args.to is not None and args.to_p is not None:
+        raise InputError("give either --to or --to-p, not both")
+    info: dict = {}
+    pressures = None
+    if args.ref_p is not None or args.to_p is not None:
+        pressures = np.array([s.pressure for s in traj])
+    if args.ref_p is not None:
+        k0 = _nearest(pressures, args.ref_p, "--ref-p")
+        info["ref_p_requested"] = args.ref_p
+    else:
+        k0 = 0 if args.ref is None else args.ref
+    if args.to_p is not None:
+        k1 = _nearest(pressures, args.to_p, "--to-p")
+        info["to_p_requested"] = args.to_p
+    else:
+        k1 = (n - 1 if whole else k0 + 1) if args.to is None else args.to
+    for name, k in (("reference", k0), ("later", k1)):
+        if not -n <= k < n:
+            raise InputError(f"{name} frame {k} out of range for {n} frames in {args.file}")
+    k0, k1 = k0 % n, k1 % n
+    if k0 == k1:
+        raise InputError(f"reference and later frame are the same (frame {k0}); choose two")
+    return k0, k1, info
+
+
+def _kind(a, b) -> str:
+    dp = abs(b.pressure - a.pressure)
+
+    def q(s):
+        w = np.linalg.eigvalsh(0.5 * (s.stress + s.stress.T))
+        return 0.5 * (w[1] - w[0])
+
+    return "hydrostatic" if dp >= abs(q(b) - q(a)) else "deviatoric"
+
+
+def run(args) -> int:
+    import forcenet
+    from forcenet import growth
+    from forcenet.matching import match_contacts
+
+    which = "normal" if args.normal_only else "total"
+    if not 0 < args.alpha < 1:
+        raise InputError(f"--alpha must lie in (0, 1), got {args.alpha!r}")
+    out: dict = {"file": str(args.file), "which": which, "results": {}}
+    figure = None
+    with forcenet.open(args.file) as traj:
+        whole = args.path or args.test == "collapse"
+        k0, k1, info = _select(args, traj, whole)
+        out["frames"] = {"ref": k0, "to": k1, **info}
+        res = out["results"]
+        texts = []
+        if args.path or args.test == "collapse":
+            lo, hi = sorted((k0, k1))
+            if args.path:
+                r = growth.growth_path(traj, start=lo, stop=hi + 1, which=which, alpha=args.alpha)
+                res["path"] = r.to_dict()
+                texts.append(r.summary())
+                figure = ("path", r)
+            if args.test == "collapse":
+                r = growth.collapse(
+                    traj, ref=k0, start=lo, stop=hi + 1, which=which, alpha=args.alpha
+                )
+                res["collapse"] = r.to_dict()
+                texts.append(r.summary())
+                figure = figure or ("collapse", r)
+        else:
+            a, b = traj[k0], traj[k1]
+            test = _kind(a, b) if args.test == "auto" else args.test
+            out["test"] = test
+            if test == "hydrostatic":
+                m = match_contacts(a, b)
+                r = growth.hydrostatic_growth(
+                    a, b, which=which, n_bins=args.bins, alpha=args.alpha, match=m
+                )
+                res["eq4"] = r.to_dict()
+                texts.append(r.summary())
+                figure = ("eq4", r)
+                for key, fn in (
+                    ("kernel", growth.growth_kernel),
+                    ("strength", growth.strength_growth),
+                ):
+                    try:
+                        kw = {"match": m} if key == "kernel" else {"n_bins": args.bins}
+                        extra = fn(a, b, which=which, alpha=args.alpha, **kw)
+                    except DegenerateDataError as exc:
+                        res[key] = {"error": str(exc)}
+                        texts.append(f"{key}: not computed ({exc})")
+                    else:
+                        res[key] = extra.to_dict()
+                        texts.append(extra.summary())
+            else:
+                r = growth.deviatoric_growth(a, b, n_bins=args.bins, alpha=args.alpha)
+                res["eq6"] = r.to_dict()
+                texts.append(r.summary())
+                figure = ("eq6", r)
+    print(f"{args.file}: frames {k0} -> {k1}")
+    print("\n\n".join(texts))
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(out, fh, indent=2, allow_nan=False)
+        print(f"wrote {args.json}")
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        from forcenet import plot
+
+        kind, r = figure
+        draw = {
+            "eq4": plot.growth_scatter,
+            "eq6": plot.deviatoric_panels,
+            "collapse": plot.collapse_cloud,
+            "path": plot.growth_path_profile,
+        }[kind]
+        axes = np.atleast_1d(draw(r))
+        plot.save(axes[0], args.plot)
+        print(f"wrote {args.plot}")
+    return 0
