@@ -81,13 +81,18 @@ def test_02_graphs(tmp_path):
     _png_ok(tmp_path / "distributions.png")
 
 
-@pytest.mark.skipif(not (EX / "03_growth_tests.py").exists(), reason="example not written")
 def test_03_growth_tests(tmp_path):
     run_example("03_growth_tests.py", tmp_path)
     d = json.loads((tmp_path / "growth.json").read_text())
     eq4 = d["hydrostatic_growth"]
     assert 0.5 < eq4["fit"]["slope"] < 1.5
     assert eq4["fit"]["ci"][0] < eq4["fit"]["slope"] < eq4["fit"]["ci"][1]
+    assert {"fig2.png", "fig3.png", "path.png"} <= set(d["figures"])
+    assert 0.5 < d["collapse"]["fit"]["slope"] < 1.5
+    if not SHIPPED.exists() or SHIPPED.with_name("quick-isobaric.gsd").exists():
+        assert "fig4.png" in d["figures"]
+        for axis in d["deviatoric_growth"]["directions"]:
+            assert axis["label"] in ("x", "y")
     for name in d["figures"]:
         _png_ok(tmp_path / name)
 
