@@ -85,7 +85,7 @@ class Box:
             raise ShapeError(f"cell matrix must have shape (2, 2), got {h.shape}")
         if abs(h[1, 0]) > 1e-12 * max(abs(h[0, 0]), 1.0):
             raise InputError(
-                f"cell matrix must be upper triangular (a1 along x), got h[1,0]={h[1, 0]!r}"
+                f"cell matrix must be upper triangular (a1 along x), got h[1,0]={float(h[1, 0])!r}"
             )
         return cls(h[0, 0], h[1, 1], h[0, 1] / h[1, 1], periodic)
 

@@ -81,7 +81,7 @@ class ContactSet:
             raise InputError(f"contacts must have i < j, got i={i[k]}, j={j[k]} at contact {k}")
         if m and np.any(fn < 0):
             k = int(np.argmin(fn))
-            raise InputError(f"contacts.fn must be >= 0 N, got {fn[k]!r} at contact {k}")
+            raise InputError(f"contacts.fn must be >= 0 N, got {float(fn[k])!r} at contact {k}")
         set_("i", i)
         set_("j", j)
         set_("fn", fn)

@@ -120,7 +120,7 @@ def _json_default(obj):
 
 def _encode_json(value, what: str) -> np.ndarray:
     try:
-        text = json.dumps(value, default=_json_default, sort_keys=True, allow_nan=True)
+        text = json.dumps(value, default=_json_default, allow_nan=True)
     except (TypeError, ValueError) as exc:
         raise InputError(f"snapshot {what} must be JSON-serialisable: {exc}") from None
     return np.frombuffer(text.encode("utf-8"), dtype=np.uint8)
@@ -404,6 +404,8 @@ class Trajectory(Sequence):
     path : str
     schema_version : tuple of int
         ``(major, minor)`` forcenet schema version of the first frame.
+    writer : str
+        Program that wrote the first frame, e.g. ``"forcenet 0.1.0"``.
     incomplete_frames : int
         Trailing frames without a checksum (a writer killed between writing a
         frame's index entries), skipped with a warning. Normally 0.
@@ -425,8 +427,11 @@ class Trajectory(Sequence):
                         f"{self.path}: an empty GSD file written by {app!r}, not by forcenet"
                     )
                 self.schema_version = SCHEMA_VERSION
+                self.writer = app
             else:
                 self.schema_version = _check_schema(self.path, self._file, 0)
+                info = _decode_json(self._file.read_chunk(0, PREFIX + "schema"))
+                self.writer = str(info.get("writer", "unknown"))
             if self.incomplete_frames:
                 warnings.warn(
                     f"{self.path}: skipping {self.incomplete_frames} incomplete trailing "

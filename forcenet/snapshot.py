@@ -149,7 +149,7 @@ class Snapshot:
             raise ShapeError("positions must hold at least one particle, got 0")
         radii = _validate.array(self.radii, "radii", (n,))
         if np.any(radii <= 0):
-            raise InputError(f"radii must be > 0 m, got min {radii.min()!r}")
+            raise InputError(f"radii must be > 0 m, got min {float(radii.min())!r}")
         self.contacts.check_ids(n)
         set_("positions", pos)
         set_("radii", radii)

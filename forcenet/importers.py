@@ -1,0 +1,843 @@
+"""Snapshots from other codes' output: LAMMPS granular dumps and CSV tables.
+
+LAMMPS
+------
+forcenet reads two text dumps written at the same time steps of a 2D granular run
+(``dimension 2``, ``atom_style sphere``, a ``gran/*`` or ``granular`` pair style):
+
+* an **atom dump** (``dump custom``) with at least ``id``, a position pair (``x y``,
+  ``xu yu``, ``xs ys`` or ``xsu ysu``) and ``radius`` (or ``diameter``); ``vx vy`` and
+  ``omegaz`` are read when present::
+
+      dump atoms all custom 1000 atoms.dump id type x y radius vx vy omegaz
+
+* a **pair dump** (``dump local``) of ``compute property/local patom1 patom2`` and
+  ``compute pair/local force fx fy p1 p2``, both with ``cutoff radius`` so that only
+  touching pairs are listed and the rows of the two computes line up::
+
+      compute prop all property/local patom1 patom2 cutoff radius
+      compute pair all pair/local force fx fy p1 p2 cutoff radius
+      dump pairs all local 1000 pairs.dump index c_prop[1] c_prop[2] &
+           c_pair[1] c_pair[2] c_pair[3] c_pair[4] c_pair[5]
+
+  For the granular pair styles ``force`` is the normal force (positive when
+  repulsive), ``fx fy`` its components on atom 1 (the first id) and ``p1 p2`` the
+  tangential force components on atom 1 (LAMMPS ``compute pair/local`` and
+  ``pair_style granular`` docs). The column roles of this command are the default
+  ``pair_columns``; other layouts are read by passing the role of every column.
+
+Both files may hold many time steps; :func:`read_lammps` returns one Snapshot per
+time step found in both. The box comes from ``ITEM: BOX BOUNDS`` (orthogonal or
+tilted; ``p`` = periodic, anything else = walls) and is re-centred on the origin as
+forcenet's :class:`~forcenet.box.Box` requires. LAMMPS ``units si`` gives forcenet's
+units directly; otherwise pass ``length_scale``, ``force_scale`` and ``time_scale``.
+
+CSV
+---
+A directory with ``particles.csv``, ``contacts.csv`` and (optionally) ``frame.json``,
+the layout ``forcenet export --csv`` writes (:func:`write_csv`):
+
+* ``particles.csv``: ``id, x, y, radius`` required (``id`` = 0..N-1 in any order),
+  optional ``vx, vy, omega``;
+* ``contacts.csv``: ``i, j, fn`` required, optional ``ft, nx, ny, image_x, image_y,
+  branch_x, branch_y, point_x, point_y, overlap, sliding, spring`` (missing geometry
+  is derived from the positions with the minimum image, as in
+  :meth:`Snapshot.from_arrays`);
+* ``frame.json``: ``box`` (``{"Lx", "Ly", "xy", "periodic"}``), ``step``, ``time``,
+  ``stress``, ``target_stress``, ``diagnostics``, ``metadata``, ``extra``. Without
+  it pass ``box=``.
+
+Values are written with 17 significant digits, so export followed by import is exact.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass
+
+import numpy as np
+
+from forcenet.box import Box
+from forcenet.contacts import ContactSet
+from forcenet.errors import FileFormatError, InputError
+from forcenet.snapshot import Snapshot
+
+__all__ = [
+    "LAMMPS_PAIR_COLUMNS",
+    "read_lammps",
+    "read_lammps_dump",
+    "read_csv",
+    "write_csv",
+]
+
+#: Roles of the columns of the documented ``dump local`` command (see module docs).
+LAMMPS_PAIR_COLUMNS = ("index", "id1", "id2", "force", "fx", "fy", "ftx", "fty")
+_PAIR_ROLES = {"id1", "id2", "force", "fx", "fy", "ftx", "fty"}
+_POSITION_COLUMNS = (
+    ("x", "y", False),
+    ("xu", "yu", False),
+    ("xs", "ys", True),
+    ("xsu", "ysu", True),
+)
+
+
+# -- generic LAMMPS dump parsing --------------------------------------------------------------
+@dataclass(frozen=True)
+class DumpFrame:
+    """One time step of a LAMMPS text dump (atom or local).
+
+    Attributes
+    ----------
+    step : int
+    time : float or None
+        From ``ITEM: TIME`` when present (``dump_modify time yes``), LAMMPS time units.
+    box : Box
+        Centred on the origin (LAMMPS length units).
+    origin : (2,) ndarray
+        Lower corner ``(xlo, ylo)`` of the LAMMPS box, to re-centre positions.
+    columns : tuple of str
+    data : (rows, columns) ndarray of float64
+    """
+
+    step: int
+    time: float | None
+    box: Box
+    origin: np.ndarray
+    columns: tuple[str, ...]
+    data: np.ndarray
+
+    def column(self, name: str) -> np.ndarray:
+        return self.data[:, self.columns.index(name)]
+
+
+def _parse_box(path, lineno, header: str, lines: list[str]) -> tuple[Box, np.ndarray]:
+    words = header.split()[3:]  # after "ITEM: BOX BOUNDS"
+    tilted = len(words) >= 3 and words[:3] == ["xy", "xz", "yz"]
+    flags = words[3:] if tilted else words
+    if len(flags) < 2:
+        flags = ["pp", "pp", "pp"]
+    try:
+        rows = [[float(v) for v in ln.split()] for ln in lines]
+    except ValueError:
+        raise FileFormatError(f"{path}:{lineno}: BOX BOUNDS lines are not numbers") from None
+    if len(rows) != 3 or any(len(r) != (3 if tilted else 2) for r in rows):
+        raise FileFormatError(
+            f"{path}:{lineno}: expected 3 BOX BOUNDS lines of {3 if tilted else 2} numbers"
+        )
+    if tilted:
+        (xlo_b, xhi_b, xy), (ylo_b, yhi_b, xz), (_, _, yz) = rows
+        xlo = xlo_b - min(0.0, xy, xz, xy + xz)
+        xhi = xhi_b - max(0.0, xy, xz, xy + xz)
+        ylo = ylo_b - min(0.0, yz)
+        yhi = yhi_b - max(0.0, yz)
+    else:
+        (xlo, xhi), (ylo, yhi) = rows[0], rows[1]
+        xy = 0.0
+    lx, ly = xhi - xlo, yhi - ylo
+    periodic = tuple(f[:1] == "p" for f in flags[:2])
+    try:
+        box = Box(lx, ly, xy / ly if ly > 0 else 0.0, periodic)
+    except InputError as exc:
+        raise FileFormatError(f"{path}:{lineno}: invalid box ({exc})") from None
+    # The cell centre is origin + (a1 + a2) / 2 with a1 = (lx, 0), a2 = (xy, ly).
+    centre = np.array([xlo + 0.5 * (lx + xy), ylo + 0.5 * ly])
+    return box, centre
+
+
+def read_lammps_dump(path) -> list[DumpFrame]:
+    """Parse every time step of a LAMMPS text dump (``dump custom`` or ``dump local``).
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Returns
+    -------
+    list of DumpFrame
+
+    Raises
+    ------
+    FileFormatError
+        Missing file, not a LAMMPS dump, truncated time step or non-numeric data,
+        with the file name and line number.
+    """
+    path = os.fspath(path)
+    try:
+        with open(path, encoding="utf-8") as fh:
+            lines = fh.read().splitlines()
+    except FileNotFoundError:
+        raise FileFormatError(f"{path}: no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise FileFormatError(f"{path}: cannot read as text ({exc})") from None
+    frames: list[DumpFrame] = []
+    k, n_lines = 0, len(lines)
+
+    def need(cond, msg):
+        if not cond:
+            raise FileFormatError(f"{path}:{k + 1}: {msg}")
+
+    def value(cast, what):
+        need(k + 1 < n_lines, f"file ends after ITEM: {what} (truncated)")
+        try:
+            return cast(lines[k + 1].split()[0])
+        except (ValueError, IndexError):
+            raise FileFormatError(
+                f"{path}:{k + 2}: ITEM: {what} value must be {cast.__name__}, got "
+                f"{lines[k + 1][:40]!r}"
+            ) from None
+
+    step = time = count = box = centre = None
+    while k < n_lines:
+        item = lines[k].strip()
+        if not item:
+            k += 1
+            continue
+        need(
+            item.startswith("ITEM:"),
+            f"expected an 'ITEM:' line, got {item[:40]!r}; not a LAMMPS text dump?",
+        )
+        if item.startswith("ITEM: TIMESTEP"):
+            step = value(int, "TIMESTEP")
+            k += 2
+        elif item.startswith("ITEM: TIME"):  # dump_modify time yes (written before TIMESTEP)
+            time = value(float, "TIME")
+            k += 2
+        elif item.startswith("ITEM: NUMBER OF"):
+            count = value(int, item[6:])
+            need(count >= 0, f"negative count {count}")
+            k += 2
+        elif item.startswith("ITEM: BOX BOUNDS"):
+            need(k + 3 < n_lines, "file ends inside BOX BOUNDS (truncated)")
+            box, centre = _parse_box(path, k + 1, item, lines[k + 1 : k + 4])
+            k += 4
+        elif item.startswith("ITEM: ATOMS") or item.startswith("ITEM: ENTRIES"):
+            columns = tuple(item.split()[2:])
+            need(columns, f"{item} lists no columns")
+            need(step is not None, "no ITEM: TIMESTEP before the data")
+            need(count is not None, "no ITEM: NUMBER OF ATOMS/ENTRIES before the data")
+            need(box is not None, "no ITEM: BOX BOUNDS before the data")
+            rows = lines[k + 1 : k + 1 + count]
+            if len(rows) < count or (rows and not rows[-1].strip()):
+                got = len([r for r in rows if r.strip()])
+                k = n_lines - 1
+                need(
+                    False,
+                    f"time step {step} announces {count} rows but the file ends "
+                    f"after {got} (truncated)",
+                )
+            try:
+                data = np.array([[float(v) for v in r.split()] for r in rows], float)
+            except ValueError:
+                bad = next(i for i, r in enumerate(rows) if not _is_numeric_row(r))
+                k = k + 1 + bad
+                need(False, f"non-numeric value in {rows[bad][:60]!r}")
+            if count and (data.ndim != 2 or data.shape[1] != len(columns)):
+                widths = sorted({len(r.split()) for r in rows})
+                need(
+                    False, f"rows have {widths} values but the header lists {len(columns)} columns"
+                )
+            data = data.reshape(count, len(columns))
+            frames.append(DumpFrame(step, time, box, centre, columns, data))
+            k += 1 + count
+            step = time = count = box = centre = None
+        else:
+            need(False, f"unknown dump item {item[:50]!r}")
+    if step is not None or count is not None:
+        raise FileFormatError(
+            f"{path}: the last time step has no ITEM: ATOMS/ENTRIES section (truncated)"
+        )
+    if not frames:
+        raise FileFormatError(f"{path}: empty file, expected a LAMMPS text dump")
+    return frames
+
+
+def _is_numeric_row(row: str) -> bool:
+    try:
+        [float(v) for v in row.split()]
+    except ValueError:
+        return False
+    return True
+
+
+# -- LAMMPS granular -> Snapshot ----------------------------------------------------------------
+def _pair_roles(frame: DumpFrame, pair_columns, path) -> dict[str, int]:
+    cols = frame.columns
+    if isinstance(pair_columns, dict):
+        roles = {}
+        for role, name in pair_columns.items():
+            if role not in _PAIR_ROLES:
+                raise InputError(
+                    f"unknown pair column role {role!r}; roles are {sorted(_PAIR_ROLES)}"
+                )
+            if name not in cols:
+                raise InputError(
+                    f"{path}: has no column {name!r} (for {role}); columns are {' '.join(cols)}"
+                )
+            roles[role] = cols.index(name)
+    else:
+        by_name = {c: i for i, c in enumerate(cols) if c in _PAIR_ROLES}
+        if pair_columns is None and {"id1", "id2"} <= set(by_name):
+            roles = by_name  # columns renamed with dump_modify colname
+        else:
+            spec = tuple(LAMMPS_PAIR_COLUMNS if pair_columns is None else pair_columns)
+            if len(spec) != len(cols):
+                raise InputError(
+                    f"{path}: {len(cols)} columns ({' '.join(cols)}) but pair_columns has "
+                    f"{len(spec)} roles {spec}; pass pair_columns with one role per column"
+                )
+            roles = {r: i for i, r in enumerate(spec) if r in _PAIR_ROLES}
+    if not {"id1", "id2"} <= set(roles):
+        raise InputError(f"{path}: pair columns must include id1 and id2, got {sorted(roles)}")
+    if "force" not in roles and not {"fx", "fy"} <= set(roles):
+        raise InputError(
+            f"{path}: pair columns need the normal force: 'force' or 'fx' and "
+            f"'fy', got {sorted(roles)}"
+        )
+    if ("ftx" in roles) != ("fty" in roles):
+        raise InputError(f"{path}: give both ftx and fty or neither")
+    return roles
+
+
+def _atom_columns(frame: DumpFrame, path) -> dict[str, int]:
+    cols = frame.columns
+    out = {}
+    if "id" not in cols:
+        raise InputError(f"{path}: atom dump needs an 'id' column, has {' '.join(cols)}")
+    out["id"] = cols.index("id")
+    for cx, cy, scaled in _POSITION_COLUMNS:
+        if cx in cols and cy in cols:
+            out["x"], out["y"], out["scaled"] = cols.index(cx), cols.index(cy), scaled
+            break
+    else:
+        raise InputError(
+            f"{path}: atom dump needs positions (x y, xu yu, xs ys or xsu ysu), "
+            f"has {' '.join(cols)}"
+        )
+    if "radius" in cols:
+        out["radius"] = cols.index("radius")
+    elif "diameter" in cols:
+        out["diameter"] = cols.index("diameter")
+    else:
+        raise InputError(
+            f"{path}: atom dump needs a 'radius' or 'diameter' column, has {' '.join(cols)}"
+        )
+    for name in ("vx", "vy", "omegaz"):
+        if name in cols:
+            out[name] = cols.index(name)
+    return out
+
+
+def _lammps_snapshot(
+    attractive,
+    friction,
+    atoms: DumpFrame,
+    pairs: DumpFrame,
+    atom_path,
+    pair_path,
+    pair_columns,
+    length_scale,
+    force_scale,
+    time_scale,
+    timestep,
+) -> Snapshot:
+    ac = _atom_columns(atoms, atom_path)
+    a = atoms.data
+    ids = a[:, ac["id"]].astype(np.int64)
+    order = np.argsort(ids, kind="stable")
+    ids = ids[order]
+    if np.any(np.diff(ids) == 0):
+        dup = int(ids[np.argmax(np.diff(ids) == 0)])
+        raise InputError(f"{atom_path}: atom id {dup} appears twice at step {atoms.step}")
+    a = a[order]
+    box0 = atoms.box
+    if ac["scaled"]:
+        s = np.stack([a[:, ac["x"]], a[:, ac["y"]]], axis=1) - 0.5
+        pos = box0.cartesian(s)
+    else:
+        pos = np.stack([a[:, ac["x"]], a[:, ac["y"]]], axis=1) - atoms.origin
+    radii = a[:, ac["radius"]] if "radius" in ac else 0.5 * a[:, ac["diameter"]]
+    vel = None
+    if "vx" in ac and "vy" in ac:
+        vel = np.stack([a[:, ac["vx"]], a[:, ac["vy"]]], axis=1) * (length_scale / time_scale)
+    omega = a[:, ac["omegaz"]] / time_scale if "omegaz" in ac else None
+
+    roles = _pair_roles(pairs, pair_columns, pair_path)
+    p = pairs.data
+    pid = np.stack([p[:, roles["id1"]], p[:, roles["id2"]]], axis=1).astype(np.int64)
+    where = np.searchsorted(ids, pid)
+    where = np.minimum(where, len(ids) - 1)
+    unknown = ids[where] != pid
+    if np.any(unknown):
+        bad = int(pid[unknown][0])
+        raise InputError(
+            f"{pair_path}: pair at step {pairs.step} names atom id {bad}, which "
+            f"is not in {atom_path}"
+        )
+    box = Box(box0.Lx * length_scale, box0.Ly * length_scale, box0.xy, box0.periodic)
+    pos = pos * length_scale
+    radii = radii * length_scale
+    # Unit normal from atom 1 to atom 2 (minimum image).
+    d = box.min_image(pos[where[:, 1]] - pos[where[:, 0]])
+    dist = np.linalg.norm(d, axis=1)
+    if np.any(dist == 0):
+        raise InputError(f"{pair_path}: two paired atoms share a position at step {pairs.step}")
+    n12 = d / dist[:, None] if len(d) else np.zeros((0, 2))
+    t12 = np.stack([-n12[:, 1], n12[:, 0]], axis=1)
+    if "force" in roles:
+        fn = p[:, roles["force"]] * force_scale
+    else:
+        # fx, fy act on atom 1 and push it away from atom 2: f_on_1 = -fn n12.
+        fn = (
+            -np.einsum("ca,ca->c", np.stack([p[:, roles["fx"]], p[:, roles["fy"]]], 1), n12)
+            * force_scale
+        )
+    keep = None
+    if len(fn) and np.any(fn < 0):
+        if attractive == "error":
+            k = int(np.argmin(fn))
+            raise InputError(
+                f"{pair_path}: step {pairs.step} row {k} has an attractive normal force "
+                f"{fn[k]:.6g} N; forcenet needs fn >= 0 (pass attractive='drop' or 'clip')"
+            )
+        if attractive == "drop":
+            keep = fn >= 0
+        else:
+            fn = np.maximum(fn, 0.0)
+    ft = None
+    if "ftx" in roles:
+        ft_on_1 = np.stack([p[:, roles["ftx"]], p[:, roles["fty"]]], axis=1) * force_scale
+        ft = -np.einsum("ca,ca->c", ft_on_1, t12)  # force by 1 on 2 is -f_on_1
+    sliding = None
+    if friction is not None and ft is not None:
+        # At the Coulomb limit |ft| = mu fn; LAMMPS applies the limit to a damped force,
+        # so the dumped ratio sits up to ~1e-4 below mu.
+        sliding = np.abs(ft) >= friction * fn * (1.0 - 1e-4)
+    if keep is not None:
+        where, fn, n12 = where[keep], fn[keep], n12[keep]
+        ft = None if ft is None else ft[keep]
+        sliding = None if sliding is None else sliding[keep]
+    if timestep is not None:
+        time = atoms.step * timestep * time_scale
+    elif atoms.time is not None:
+        time = atoms.time * time_scale
+    else:
+        time = 0.0
+    snap = Snapshot.from_arrays(
+        box=box,
+        positions=pos,
+        radii=radii,
+        pairs=where,
+        fn=fn,
+        ft=ft,
+        normal=n12,
+        velocities=vel,
+        omega=omega,
+        step=atoms.step,
+        time=time,
+        metadata={
+            "engine": "lammps",
+            "source": {"atoms": os.fspath(atom_path), "pairs": os.fspath(pair_path)},
+            "atom_ids": ids.tolist(),
+        },
+        diagnostics={"dropped_attractive": 0 if keep is None else int((~keep).sum())},
+    )
+    if sliding is not None:
+        snap = snap.with_(contacts=ContactSet(**{**snap.contacts.arrays(), "sliding": sliding}))
+    return snap
+
+
+def read_lammps(
+    atom_path,
+    pair_path,
+    *,
+    pair_columns=None,
+    length_scale: float = 1.0,
+    force_scale: float = 1.0,
+    time_scale: float = 1.0,
+    timestep: float | None = None,
+    attractive: str = "error",
+    friction: float | None = None,
+) -> list[Snapshot]:
+    """Snapshots from a LAMMPS granular atom dump and pair dump (see module docs).
+
+    Parameters
+    ----------
+    atom_path : str or path-like
+        ``dump custom`` file with ``id``, positions and ``radius``/``diameter``.
+    pair_path : str or path-like
+        ``dump local`` file with the two atom ids and the contact forces per row.
+    pair_columns : sequence of str or dict, optional
+        Role of each column of the pair dump, in order (roles ``id1, id2, force, fx,
+        fy, ftx, fty``; any other name marks a column to ignore), or a dict
+        ``{role: column name}``. Default: :data:`LAMMPS_PAIR_COLUMNS`, or the header
+        names themselves when they already are roles (``dump_modify colname``).
+    length_scale, force_scale, time_scale : float
+        Factors converting LAMMPS units to m, N and s (1 for ``units si``).
+    timestep : float, optional
+        Integration time step (LAMMPS time units) to turn step counts into times;
+        default ``ITEM: TIME`` when present, else 0.
+    attractive : {"error", "drop", "clip"}
+        What to do with pairs whose normal force is negative (damping or cohesion in a
+        state that is not static): raise InputError (default), drop those pairs
+        (their number goes to ``diagnostics["dropped_attractive"]``), or set fn = 0.
+    friction : float, optional
+        Coulomb coefficient; when given, contacts with ``|ft| >= (1 - 1e-4) friction fn``
+        are flagged ``sliding``.
+
+    Returns
+    -------
+    list of Snapshot
+        One per time step present in both files, in file order; particle ``k`` is the
+        atom with the k-th smallest id (``metadata["atom_ids"]``). The stress is the
+        Love-Weber stress of the contacts.
+
+    Raises
+    ------
+    FileFormatError
+        A file is missing or not a well-formed LAMMPS dump.
+    InputError
+        Missing columns, unknown atom ids, attractive forces, no common time step.
+    """
+    for name, v in (
+        ("length_scale", length_scale),
+        ("force_scale", force_scale),
+        ("time_scale", time_scale),
+    ):
+        if not (np.isfinite(v) and v > 0):
+            raise InputError(f"{name} must be > 0, got {v!r}")
+    if attractive not in ("error", "drop", "clip"):
+        raise InputError(f"attractive must be 'error', 'drop' or 'clip', got {attractive!r}")
+    if friction is not None and not (np.isfinite(friction) and friction >= 0):
+        raise InputError(f"friction must be >= 0, got {friction!r}")
+    atoms = read_lammps_dump(atom_path)
+    pairs = {f.step: f for f in read_lammps_dump(pair_path)}
+    common = [f for f in atoms if f.step in pairs]
+    if not common:
+        raise InputError(
+            f"no common time step: {atom_path} has {[f.step for f in atoms][:5]}, "
+            f"{pair_path} has {list(pairs)[:5]}"
+        )
+    return [
+        _lammps_snapshot(
+            attractive,
+            friction,
+            f,
+            pairs[f.step],
+            atom_path,
+            pair_path,
+            pair_columns,
+            length_scale,
+            force_scale,
+            time_scale,
+            timestep,
+        )
+        for f in common
+    ]
+
+
+# -- CSV ------------------------------------------------------------------------------------------
+_PARTICLE_COLUMNS = ("id", "x", "y", "radius", "vx", "vy", "omega")
+_CONTACT_COLUMNS = (
+    "i",
+    "j",
+    "fn",
+    "ft",
+    "nx",
+    "ny",
+    "image_x",
+    "image_y",
+    "branch_x",
+    "branch_y",
+    "point_x",
+    "point_y",
+    "overlap",
+    "sliding",
+    "spring",
+)
+
+
+def _fmt(v) -> str:
+    return repr(float(v))
+
+
+def _json_ready(obj):
+    from forcenet.io import _json_default
+
+    return json.loads(json.dumps(obj, default=_json_default, allow_nan=True))
+
+
+def write_csv(snapshot: Snapshot, directory, *, overwrite: bool = False) -> str:
+    """Write one Snapshot as ``particles.csv``, ``contacts.csv`` and ``frame.json``.
+
+    The directory appears complete or not at all: the files are written into a
+    temporary sibling directory that is then renamed.
+
+    Parameters
+    ----------
+    snapshot : Snapshot
+    directory : str or path-like
+        Created; must not exist unless it is empty or ``overwrite`` is true.
+    overwrite : bool
+        Replace the three files in an existing directory.
+
+    Returns
+    -------
+    str
+        The directory.
+    """
+    if not isinstance(snapshot, Snapshot):
+        raise InputError(f"write_csv needs a forcenet.Snapshot, got {type(snapshot).__name__}")
+    directory = os.fspath(directory)
+    target_exists = os.path.exists(directory)
+    if target_exists and not os.path.isdir(directory):
+        raise FileFormatError(f"{directory}: exists and is not a directory")
+    if target_exists and os.listdir(directory) and not overwrite:
+        raise FileFormatError(
+            f"{directory}: exists and is not empty "
+            "(pass overwrite=True, or --force on the command line)"
+        )
+    parent = os.path.dirname(os.path.abspath(directory))
+    if not os.path.isdir(parent):
+        raise FileFormatError(f"{directory}: parent directory {parent} does not exist")
+    s, c = snapshot, snapshot.contacts
+    frame = {
+        "schema": "forcenet-csv",
+        "version": [1, 0],
+        "box": s.box.to_dict(),
+        "step": s.step,
+        "time": s.time,
+        "stress": s.stress.tolist(),
+        "target_stress": None if s.target_stress is None else s.target_stress.tolist(),
+        "diagnostics": _json_ready(s.diagnostics),
+        "metadata": _json_ready(s.metadata),
+        "extra": {
+            k: {"dtype": v.dtype.str, "shape": list(v.shape), "data": v.ravel().tolist()}
+            for k, v in s.extra.items()
+        },
+    }
+    tmp = tempfile.mkdtemp(prefix=".forcenet-csv-", dir=parent)
+    try:
+        with open(os.path.join(tmp, "particles.csv"), "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(_PARTICLE_COLUMNS)
+            for k in range(s.n_particles):
+                w.writerow(
+                    [k, *map(_fmt, (*s.positions[k], s.radii[k], *s.velocities[k], s.omega[k]))]
+                )
+        with open(os.path.join(tmp, "contacts.csv"), "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(_CONTACT_COLUMNS)
+            for k in range(len(c)):
+                w.writerow(
+                    [
+                        int(c.i[k]),
+                        int(c.j[k]),
+                        _fmt(c.fn[k]),
+                        _fmt(c.ft[k]),
+                        _fmt(c.normal[k, 0]),
+                        _fmt(c.normal[k, 1]),
+                        int(c.image[k, 0]),
+                        int(c.image[k, 1]),
+                        _fmt(c.branch[k, 0]),
+                        _fmt(c.branch[k, 1]),
+                        _fmt(c.point[k, 0]),
+                        _fmt(c.point[k, 1]),
+                        _fmt(c.overlap[k]),
+                        int(c.sliding[k]),
+                        _fmt(c.spring[k]),
+                    ]
+                )
+        with open(os.path.join(tmp, "frame.json"), "w") as fh:
+            json.dump(frame, fh, indent=1, allow_nan=True)
+            fh.write("\n")
+        if not target_exists:
+            os.rename(tmp, directory)
+        elif not os.listdir(directory):
+            os.rmdir(directory)
+            os.rename(tmp, directory)
+        else:
+            for name in ("particles.csv", "contacts.csv", "frame.json"):
+                os.replace(os.path.join(tmp, name), os.path.join(directory, name))
+            os.rmdir(tmp)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return directory
+
+
+def _read_table(path: str, required: tuple[str, ...]) -> dict[str, np.ndarray]:
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            rows = list(csv.reader(fh))
+    except FileNotFoundError:
+        raise FileFormatError(f"{path}: no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise FileFormatError(f"{path}: cannot read ({exc})") from None
+    rows = [r for r in rows if r and any(x.strip() for x in r)]
+    if not rows:
+        raise FileFormatError(
+            f"{path}: empty file, expected a header row ({', '.join(required)}, ...)"
+        )
+    header = [h.strip() for h in rows[0]]
+    missing = [c for c in required if c not in header]
+    if missing:
+        raise InputError(
+            f"{path}: missing column(s) {', '.join(missing)}; header is {', '.join(header)}"
+        )
+    body = rows[1:]
+    for lineno, r in enumerate(body, start=2):
+        if len(r) != len(header):
+            raise FileFormatError(f"{path}:{lineno}: {len(r)} values, header has {len(header)}")
+    out = {}
+    for k, name in enumerate(header):
+        try:
+            out[name] = np.array([float(r[k]) for r in body], dtype=np.float64)
+        except ValueError:
+            bad = next(i for i, r in enumerate(body) if not _is_float(r[k]))
+            raise FileFormatError(
+                f"{path}:{bad + 2}: column {name} has non-numeric value {body[bad][k]!r}"
+            ) from None
+    return out
+
+
+def _is_float(v: str) -> bool:
+    try:
+        float(v)
+    except ValueError:
+        return False
+    return True
+
+
+def _as_int(a: np.ndarray, what: str) -> np.ndarray:
+    if a.size and not np.all(a == np.round(a)):
+        raise InputError(f"{what} must hold integers, got {a[a != np.round(a)][0]!r}")
+    return a.astype(np.int64)
+
+
+def read_csv(directory, *, box=None) -> Snapshot:
+    """A Snapshot from a CSV directory (layout in the module docs).
+
+    Parameters
+    ----------
+    directory : str or path-like
+        Holds ``particles.csv``, ``contacts.csv`` and optionally ``frame.json``.
+    box : Box or (Lx, Ly) or (Lx, Ly, xy), optional
+        Required when there is no ``frame.json``; overrides its box otherwise.
+
+    Returns
+    -------
+    Snapshot
+    """
+    directory = os.fspath(directory)
+    if not os.path.isdir(directory):
+        raise FileFormatError(
+            f"{directory}: no such directory (expected particles.csv and contacts.csv inside)"
+        )
+    frame = {}
+    fpath = os.path.join(directory, "frame.json")
+    if os.path.exists(fpath):
+        try:
+            with open(fpath, encoding="utf-8") as fh:
+                frame = json.load(fh)
+        except (ValueError, UnicodeDecodeError) as exc:
+            raise FileFormatError(f"{fpath}: not valid JSON ({exc})") from None
+        if not isinstance(frame, dict):
+            raise FileFormatError(f"{fpath}: expected a JSON object")
+    if box is None:
+        if "box" not in frame:
+            raise InputError(f"{directory}: no frame.json with a box; pass box=(Lx, Ly)")
+        b = frame["box"]
+        try:
+            box = Box(b["Lx"], b["Ly"], b.get("xy", 0.0), tuple(b.get("periodic", (1, 1))))
+        except (KeyError, TypeError) as exc:
+            raise FileFormatError(f"{fpath}: bad box entry {b!r} ({exc})") from None
+    elif not isinstance(box, Box):
+        vals = tuple(np.asarray(box, dtype=float).ravel())
+        if len(vals) not in (2, 3):
+            raise InputError(f"box must be a Box, (Lx, Ly) or (Lx, Ly, xy), got {box!r}")
+        box = Box(*vals)
+
+    ppath = os.path.join(directory, "particles.csv")
+    part = _read_table(ppath, ("id", "x", "y", "radius"))
+    ids = _as_int(part["id"], f"{ppath} column id")
+    n = ids.size
+    if n == 0:
+        raise InputError(f"{ppath}: holds no particles")
+    if not np.array_equal(np.sort(ids), np.arange(n)):
+        raise InputError(
+            f"{ppath}: ids must be 0..{n - 1} each once, got range "
+            f"[{ids.min()}, {ids.max()}] with {n - np.unique(ids).size} repeats"
+        )
+    order = np.argsort(ids)
+    take = lambda name: part[name][order] if name in part else None  # noqa: E731
+    pos = np.stack([take("x"), take("y")], axis=1)
+    vel = np.stack([take("vx"), take("vy")], axis=1) if "vx" in part and "vy" in part else None
+
+    cpath = os.path.join(directory, "contacts.csv")
+    con = _read_table(cpath, ("i", "j", "fn"))
+    i = _as_int(con["i"], f"{cpath} column i")
+    j = _as_int(con["j"], f"{cpath} column j")
+    m = i.size
+    pairs = np.stack([i, j], axis=1)
+    normal = np.stack([con["nx"], con["ny"]], 1) if {"nx", "ny"} <= set(con) else None
+    image = (
+        _as_int(np.stack([con["image_x"], con["image_y"]], 1), f"{cpath} image")
+        if {"image_x", "image_y"} <= set(con)
+        else None
+    )
+    kwargs = {}
+    for key in ("step", "time", "diagnostics", "metadata"):
+        if key in frame:
+            kwargs[key] = frame[key]
+    for key in ("stress", "target_stress"):
+        if frame.get(key) is not None:
+            kwargs[key] = np.array(frame[key], dtype=np.float64)
+    if frame.get("extra"):
+        try:
+            kwargs["extra"] = {
+                k: np.array(v["data"], dtype=np.dtype(v["dtype"])).reshape(v["shape"])
+                for k, v in frame["extra"].items()
+            }
+        except (KeyError, TypeError, ValueError) as exc:
+            raise FileFormatError(f"{fpath}: bad extra entry ({exc})") from None
+    snap = Snapshot.from_arrays(
+        box=box,
+        positions=pos,
+        radii=take("radius"),
+        pairs=pairs,
+        fn=con["fn"],
+        ft=con.get("ft"),
+        normal=normal,
+        image=image,
+        velocities=vel,
+        omega=take("omega"),
+        **kwargs,
+    )
+    # Geometry recorded in the file wins over the derived one (exact round trip).
+    c = snap.contacts
+    if m and np.all(i < j):
+        fields = {}
+        for name, cols in (("branch", ("branch_x", "branch_y")), ("point", ("point_x", "point_y"))):
+            if set(cols) <= set(con):
+                fields[name] = np.stack([con[cols[0]], con[cols[1]]], axis=1)
+        if "overlap" in con:
+            fields["overlap"] = con["overlap"]
+        if "spring" in con:
+            fields["spring"] = con["spring"]
+        if "sliding" in con:
+            fields["sliding"] = con["sliding"] != 0
+        if fields:
+            snap = snap.with_(contacts=ContactSet(**{**c.arrays(), **fields}))
+    elif m and ({"spring", "sliding"} & set(con)):
+        fields = {}
+        if "spring" in con:
+            fields["spring"] = con["spring"]
+        if "sliding" in con:
+            fields["sliding"] = con["sliding"] != 0
+        # from_arrays sorted nothing: rows keep their order, only i/j were swapped.
+        snap = snap.with_(contacts=ContactSet(**{**c.arrays(), **fields}))
+    return snap
