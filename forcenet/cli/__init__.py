@@ -17,6 +17,8 @@ from forcenet.errors import ForcenetError
 
 # Commands, in the order ``forcenet --help`` lists them.
 COMMANDS: list[str] = [
+    "info",
+    "export",
     "report",
     "reproduce",
 ]

@@ -1,0 +1,48 @@
+"""``forcenet export FILE --frame K --csv DIR``: one frame as CSV tables."""
+
+from __future__ import annotations
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "export",
+        help="write one frame of a trajectory as particles.csv, contacts.csv, frame.json",
+        description="Write frame K of a forcenet GSD trajectory to DIR as particles.csv, "
+        "contacts.csv and frame.json (the layout forcenet.importers.read_csv reads back "
+        "exactly). DIR is created complete or not at all.",
+    )
+    p.add_argument("file", help="trajectory file (.gsd)")
+    p.add_argument(
+        "--frame",
+        type=int,
+        default=-1,
+        metavar="K",
+        help="frame index, negative counts from the end (default -1, the last)",
+    )
+    p.add_argument("--csv", required=True, metavar="DIR", help="output directory")
+    p.add_argument("--force", action="store_true", help="overwrite files in an existing DIR")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from forcenet.errors import InputError
+    from forcenet.importers import write_csv
+    from forcenet.io import Trajectory
+
+    with Trajectory(args.file) as t:
+        n = len(t)
+        if not -n <= args.frame < n:
+            raise InputError(
+                f"--frame {args.frame} out of range: {args.file} has {n} frame(s) "
+                f"(valid {-n}..{n - 1})"
+                if n
+                else f"{args.file} holds no frames"
+            )
+        snap = t[args.frame]
+    write_csv(snap, args.csv, overwrite=args.force)
+    k = args.frame % n
+    print(
+        f"wrote frame {k} (step {snap.step}, N={snap.n_particles}, "
+        f"contacts={len(snap.contacts)}) to {args.csv}/"
+    )
+    return 0

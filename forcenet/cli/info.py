@@ -1,0 +1,142 @@
+"""``forcenet info FILE``: what a trajectory holds, frame by frame."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "info",
+        help="summarise a trajectory: frames, particles, contacts, stresses, schema",
+        description="Read every frame of a forcenet GSD trajectory (verifying checksums) "
+        "and print the schema version, the engine/metadata of the first frame and one line "
+        "per frame: step, time, N, contacts M, coordination z = 2M/N, pressure p and the "
+        "stress components (N/m, compression positive).",
+    )
+    p.add_argument("file", help="trajectory file (.gsd)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead")
+    p.add_argument(
+        "--max-rows",
+        type=int,
+        default=40,
+        metavar="K",
+        help="print at most K frame rows (first and last halves; default 40, 0 = all)",
+    )
+    p.set_defaults(func=run)
+
+
+def _frame_row(k: int, s) -> dict:
+    st = s.stress
+    return {
+        "frame": k,
+        "step": s.step,
+        "time": s.time,
+        "N": s.n_particles,
+        "contacts": len(s.contacts),
+        "z": s.coordination(),
+        "p": s.pressure,
+        "sigma_xx": float(st[0, 0]),
+        "sigma_yy": float(st[1, 1]),
+        "sigma_xy": float(0.5 * (st[0, 1] + st[1, 0])),
+        "q_over_p": s.deviator_ratio if s.pressure > 0 else float("nan"),
+        "porosity": s.porosity,
+        "target_p": None
+        if s.target_stress is None
+        else float(0.5 * (s.target_stress[0, 0] + s.target_stress[1, 1])),
+    }
+
+
+def summarise(path) -> dict:
+    """Everything ``forcenet info`` prints, as a JSON-ready dict."""
+    from forcenet.io import Trajectory
+
+    with Trajectory(path) as t:
+        rows = [_frame_row(k, s) for k, s in enumerate(t)]
+        meta = dict(t.metadata)
+    return {
+        "file": str(path),
+        "schema": {"name": "forcenet", "version": list(t.schema_version), "writer": t.writer},
+        "frames": len(rows),
+        "incomplete_frames": t.incomplete_frames,
+        "metadata": meta,
+        "rows": rows,
+    }
+
+
+def _fmt(v, width=11):
+    if v is None:
+        return f"{'-':>{width}}"
+    if isinstance(v, int):
+        return f"{v:>{width}d}"
+    return f"{v:>{width}.5g}"
+
+
+def run(args) -> int:
+    from forcenet.errors import InputError
+    from forcenet.io import _json_default
+
+    if args.max_rows < 0:
+        raise InputError(f"--max-rows must be >= 0, got {args.max_rows}")
+    info = summarise(args.file)
+    out = sys.stdout
+    if args.json:
+        json.dump(info, out, default=_json_default, indent=1)
+        out.write("\n")
+        return 0
+    meta = info["metadata"]
+    v = ".".join(map(str, info["schema"]["version"]))
+    print(f"file:    {info['file']}", file=out)
+    print(f"schema:  forcenet {v} (written by {info['schema']['writer']})", file=out)
+    print(
+        f"frames:  {info['frames']}"
+        + (
+            f" (+{info['incomplete_frames']} incomplete, skipped)"
+            if info["incomplete_frames"]
+            else ""
+        ),
+        file=out,
+    )
+    if meta:
+        engine = meta.get("engine", "?")
+        seed = meta.get("seed")
+        print(f"engine:  {engine}" + ("" if seed is None else f", seed {seed}"), file=out)
+        params = meta.get("params")
+        if isinstance(params, dict) and params:
+            text = ", ".join(f"{k}={params[k]!r}" for k in list(params)[:12])
+            more = len(params) - 12
+            print(f"params:  {text}" + (f", ... (+{more})" if more > 0 else ""), file=out)
+        others = [k for k in meta if k not in ("engine", "seed", "params")]
+        if others:
+            print(f"metadata: {', '.join(others)}", file=out)
+    rows = info["rows"]
+    if not rows:
+        return 0
+    cols = [
+        "frame",
+        "step",
+        "time",
+        "N",
+        "contacts",
+        "z",
+        "p",
+        "sigma_xx",
+        "sigma_yy",
+        "sigma_xy",
+        "q_over_p",
+        "target_p",
+    ]
+    widths = {"frame": 6, "N": 7, "contacts": 9, "z": 7}
+    print("".join(f"{c:>{widths.get(c, 11)}}" for c in cols), file=out)
+    shown = rows
+    if args.max_rows and len(rows) > args.max_rows:
+        half = args.max_rows // 2
+        shown = rows[:half] + [None] + rows[-(args.max_rows - half) :]
+    for r in shown:
+        if r is None:
+            print(f"{'...':>6}  ({len(rows) - args.max_rows} frames not shown)", file=out)
+            continue
+        print("".join(_fmt(r[c], widths.get(c, 11)) for c in cols), file=out)
+    print("units: time s, p and sigma N/m (compression positive), z = 2M/N", file=out)
+    return 0
