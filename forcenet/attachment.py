@@ -678,8 +678,9 @@ def jnb_kernel(
     Examples
     --------
     >>> from forcenet.models import barabasi_albert
-    >>> round(jnb_kernel(barabasi_albert(3000, 3, rng=2)).alpha, 1)
-    1.0
+    >>> est = jnb_kernel(barabasi_albert(3000, 3, rng=2))
+    >>> round(est.alpha, 2), est.method
+    (0.95, 'Jeong-Neda-Barabasi (cumulative kernel)')
     """
     d = _prepare(obj, by, which)
     idx, xs, width = _binned(d, bins)
@@ -703,7 +704,7 @@ def jnb_kernel(
         # kappa(x) ~ integral of A below x: weight each log bin by its width
         kappa = np.concatenate([[0.0], np.cumsum(np.nan_to_num(A) * width)[:-1]])
     sel = (ev >= min_events) & (kappa > 0)
-    beta, se = _cumulative_fit(xs[sel], kappa[sel], float(xs[ev > 0].min()))
+    beta, se = _cumulative_fit(xs[sel], kappa[sel], float(xs.min()))
     slope = beta
     return KernelEstimate(
         x=xs,

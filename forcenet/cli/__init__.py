@@ -25,6 +25,7 @@ COMMANDS: list[str] = [
 # Sub-commands of ``forcenet analyze``.
 ANALYSES: list[str] = [
     "growth",
+    "attachment",
 ]
 
 

@@ -1,0 +1,569 @@
+"""The same statistics on a contact-network trajectory and on matched generative models.
+
+:func:`compare` measures, for a trajectory and for models sized like it,
+
+- the attachment-kernel exponent ``alpha`` of ``A(k) = k^alpha`` (maximum
+  likelihood, :func:`forcenet.attachment.fit_kernel`) for degree and strength;
+- the growth slope: the through-origin slope of ``df`` against ``f dp / p``
+  (Eq. 4 of the paper predicts 1), with :func:`forcenet.growth.fit_proportional`;
+- heterogeneity growth: Gini coefficient and coefficient of variation of the
+  normalised values ``f / <f>`` at the first and last stage of the loading;
+- the tail type of the final normalised values (exponential vs power law,
+  Vuong's likelihood-ratio test above the median).
+
+and returns a :class:`ComparisonTable` (rows of dicts, ``to_markdown()``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import stats
+
+from forcenet.errors import DegenerateDataError, ForcenetError, InputError
+from forcenet.models import ValueSeries
+
+__all__ = [
+    "gini",
+    "cv",
+    "HeterogeneityCurve",
+    "heterogeneity",
+    "TailType",
+    "tail_type",
+    "growth_slope",
+    "ComparisonTable",
+    "compare",
+    "MODELS",
+]
+
+MODELS = (
+    "barabasi-albert",
+    "nonlinear-pa",
+    "weighted-growth",
+    "yule",
+    "polya",
+    "force-urn",
+    "force-urn-noisy",
+)
+
+
+def gini(x) -> float:
+    """Gini coefficient of non-negative values (0: all equal; -> 1: one holds all).
+
+    Examples
+    --------
+    >>> gini([1, 1, 1, 1]), gini([0, 0, 0, 4])
+    (0.0, 0.75)
+    """
+    v = np.sort(np.asarray(x, dtype=np.float64).ravel())
+    if v.size == 0 or np.any(v < 0) or not np.all(np.isfinite(v)):
+        raise InputError("gini needs a non-empty array of finite values >= 0")
+    tot = v.sum()
+    if tot == 0:
+        return 0.0
+    n = v.size
+    return float((2 * np.arange(1, n + 1) - n - 1) @ v / (n * tot))
+
+
+def cv(x) -> float:
+    """Coefficient of variation ``std / mean`` (population std).
+
+    Examples
+    --------
+    >>> round(cv([1.0, 3.0]), 6)
+    0.5
+    """
+    v = np.asarray(x, dtype=np.float64).ravel()
+    if v.size == 0 or v.mean() == 0:
+        raise InputError("cv needs a non-empty array with a non-zero mean")
+    return float(v.std() / v.mean())
+
+
+@dataclass(frozen=True, eq=False)
+class HeterogeneityCurve:
+    """Gini and CV of the normalised values ``v / <v>`` at every stage.
+
+    Attributes
+    ----------
+    load : (T,) ndarray of float64
+    relative_load : (T,) ndarray of float64
+        ``load / load[0]``.
+    gini, cv : (T,) ndarray of float64
+    name : str
+    """
+
+    load: np.ndarray
+    relative_load: np.ndarray
+    gini: np.ndarray
+    cv: np.ndarray
+    name: str
+
+    def summary(self) -> str:
+        return (
+            f"heterogeneity of {self.name}: Gini {self.gini[0]:.3f} -> {self.gini[-1]:.3f}, "
+            f"CV {self.cv[0]:.3f} -> {self.cv[-1]:.3f} over load x"
+            f"{self.relative_load[-1]:.3g}"
+        )
+
+    def to_dict(self) -> dict:
+        return {
+            "name": self.name,
+            "load": self.load.tolist(),
+            "gini": self.gini.tolist(),
+            "cv": self.cv.tolist(),
+        }
+
+
+def heterogeneity(series: ValueSeries, name: str | None = None) -> HeterogeneityCurve:
+    """Gini and CV of a value series at each stage.
+
+    Examples
+    --------
+    >>> from forcenet.models import force_urn
+    >>> h = heterogeneity(force_urn([1.0, 2.0, 3.0], [6.0, 6.0]))
+    >>> bool(np.allclose(h.gini, h.gini[0], rtol=0, atol=1e-12))  # Eq. 5 keeps f/<f>
+    True
+    """
+    if not isinstance(series, ValueSeries):
+        raise InputError(f"expected a ValueSeries, got {type(series).__name__}")
+    V = series.values
+    if np.any(V < 0):
+        raise InputError("heterogeneity needs values >= 0 (magnitudes, counts, weights)")
+    g = np.array([gini(v) for v in V])
+    c = np.array([cv(v) if v.mean() > 0 else np.nan for v in V])
+    p = series.load
+    return HeterogeneityCurve(
+        load=p, relative_load=p / p[0] if p[0] else p, gini=g, cv=c, name=name or series.name
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class TailType:
+    """Exponential vs power-law tail of normalised values above a threshold.
+
+    Attributes
+    ----------
+    kind : {"exponential", "power-law", "undecided"}
+    xmin : float
+        Threshold (the median of ``x / <x>``).
+    n_tail : int
+    rate : float
+        Exponential rate of ``x - xmin`` (in units of the mean).
+    exponent : float
+        Power-law exponent of the density above xmin.
+    llr : float
+        Log-likelihood ratio power law minus exponential.
+    p_value : float
+        Vuong's two-sided p-value for ``llr != 0``.
+    """
+
+    kind: str
+    xmin: float
+    n_tail: int
+    rate: float
+    exponent: float
+    llr: float
+    p_value: float
+
+    def summary(self) -> str:
+        return (
+            f"tail above x/<x> = {self.xmin:.3g} ({self.n_tail} values): {self.kind} "
+            f"(LLR power-law - exponential = {self.llr:.3g}, Vuong p = {self.p_value:.3g}; "
+            f"exp rate {self.rate:.3g}, power exponent {self.exponent:.3g})"
+        )
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+def tail_type(x, *, level: float = 0.05) -> TailType:
+    """Classify the upper tail of positive values as exponential or power law.
+
+    Values are normalised by their mean; above ``xmin`` = the median, a shifted
+    exponential (MLE rate ``1 / mean(x - xmin)``) and a Pareto law (MLE exponent
+    ``1 + n / sum log(x / xmin)``) are compared with Vuong's normalised
+    log-likelihood-ratio test (Q. H. Vuong, Econometrica 57, 307 (1989); A. Clauset,
+    C. R. Shalizi, M. E. J. Newman, SIAM Rev. 51, 661 (2009)).
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> tail_type(rng.exponential(size=4000)).kind
+    'exponential'
+    >>> tail_type(rng.pareto(1.5, size=4000) + 1).kind
+    'power-law'
+    """
+    v = np.asarray(x, dtype=np.float64).ravel()
+    v = v[np.isfinite(v) & (v > 0)]
+    if v.size < 20:
+        raise DegenerateDataError(f"tail_type needs at least 20 positive values, got {v.size}")
+    v = v / v.mean()
+    xmin = float(np.median(v))
+    t = v[v > xmin]
+    n = t.size
+    if n < 10 or np.ptp(t) == 0:
+        raise DegenerateDataError("too few distinct values above the median for a tail fit")
+    lam = 1.0 / np.mean(t - xmin)
+    le = np.log(lam) - lam * (t - xmin)
+    lg = np.log(t / xmin)
+    a = 1.0 + n / lg.sum()
+    lp = np.log((a - 1) / xmin) - a * lg
+    d = lp - le
+    R = float(d.sum())
+    sd = float(d.std())
+    p = float(2 * stats.norm.sf(abs(R) / (math.sqrt(n) * sd))) if sd > 0 else 1.0
+    kind = "undecided" if p >= level else ("power-law" if R > 0 else "exponential")
+    return TailType(
+        kind=kind, xmin=xmin, n_tail=int(n), rate=float(lam), exponent=float(a), llr=R, p_value=p
+    )
+
+
+def growth_slope(series: ValueSeries, *, alpha: float = 0.05):
+    """Through-origin slope of ``df`` on ``f dp / p`` pooled over stages (Eq. 4: 1).
+
+    Uses :func:`forcenet.growth.fit_proportional` (HC3 interval); returns its
+    ``SlopeFit``.
+    """
+    from forcenet.growth import fit_proportional
+
+    x, y = series.increments()
+    return fit_proportional(x, y, prediction=1.0, alpha=alpha)
+
+
+# --------------------------------------------------------------------------------------
+# the table
+# --------------------------------------------------------------------------------------
+COLUMNS = (
+    "system",
+    "n_nodes",
+    "n_items",
+    "n_events",
+    "alpha_k",
+    "alpha_k_ci",
+    "alpha_s",
+    "alpha_s_ci",
+    "growth_slope",
+    "growth_slope_ci",
+    "gini_first",
+    "gini_last",
+    "cv_first",
+    "cv_last",
+    "tail",
+    "note",
+)
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return "-" if not math.isfinite(v) else f"{v:.3g}"
+    if isinstance(v, (tuple, list)) and len(v) == 2:
+        if any(x is None or not math.isfinite(x) for x in v):
+            return "-"
+        return f"[{v[0]:.3g}, {v[1]:.3g}]"
+    return str(v)
+
+
+@dataclass(frozen=True, eq=False)
+class ComparisonTable:
+    """Rows of the comparison, one per system (the trajectory first).
+
+    Attributes
+    ----------
+    rows : list of dict
+        Keys: see ``columns``. Missing statistics are None (with the reason in
+        ``note``).
+    columns : tuple of str
+    curves : dict of str to HeterogeneityCurve
+    kernels : dict of str to KernelFit
+    degree_distributions : dict of str to DegreeDistribution
+    """
+
+    rows: list
+    columns: tuple = COLUMNS
+    curves: dict = field(default_factory=dict)
+    kernels: dict = field(default_factory=dict)
+    degree_distributions: dict = field(default_factory=dict)
+
+    def row(self, system: str) -> dict:
+        for r in self.rows:
+            if r["system"] == system:
+                return r
+        raise KeyError(system)
+
+    def to_markdown(self) -> str:
+        head = "| " + " | ".join(self.columns) + " |"
+        sep = "|" + "|".join("---" for _ in self.columns) + "|"
+        body = ["| " + " | ".join(_fmt(r.get(c)) for c in self.columns) + " |" for r in self.rows]
+        return "\n".join([head, sep, *body])
+
+    def summary(self) -> str:
+        return self.to_markdown()
+
+    def to_dict(self) -> dict:
+        def clean(v):
+            if isinstance(v, float) and not math.isfinite(v):
+                return None
+            if isinstance(v, tuple):
+                return [clean(x) for x in v]
+            return v
+
+        return {
+            "columns": list(self.columns),
+            "rows": [{k: clean(v) for k, v in r.items()} for r in self.rows],
+            "curves": {k: c.to_dict() for k, c in self.curves.items()},
+        }
+
+
+def _safe(fn, note: list, what: str):
+    try:
+        return fn()
+    except ForcenetError as exc:
+        note.append(f"{what}: {str(exc).splitlines()[0]}")
+        return None
+
+
+def _row(
+    system,
+    *,
+    n_nodes=None,
+    n_items=None,
+    n_events=None,
+    kernel_k=None,
+    kernel_s=None,
+    series=None,
+    tail_values=None,
+    note=None,
+    table=None,
+):
+    note = [] if note is None else note
+    r = {"system": system, "n_nodes": n_nodes, "n_items": n_items, "n_events": n_events}
+    for key, fit in (("alpha_k", kernel_k), ("alpha_s", kernel_s)):
+        r[key] = None if fit is None else fit.alpha
+        r[key + "_ci"] = None if fit is None else tuple(fit.ci)
+    if kernel_k is not None and table is not None:
+        table["kernels"][system] = kernel_k
+    r["growth_slope"] = r["growth_slope_ci"] = None
+    r["gini_first"] = r["gini_last"] = r["cv_first"] = r["cv_last"] = None
+    if series is not None:
+        sl = _safe(lambda: growth_slope(series), note, "growth slope")
+        if sl is not None:
+            r["growth_slope"], r["growth_slope_ci"] = sl.slope, tuple(sl.ci)
+        h = _safe(lambda: heterogeneity(series, system), note, "heterogeneity")
+        if h is not None:
+            r.update(
+                gini_first=float(h.gini[0]),
+                gini_last=float(h.gini[-1]),
+                cv_first=float(h.cv[0]),
+                cv_last=float(h.cv[-1]),
+            )
+            if table is not None:
+                table["curves"][system] = h
+    r["tail"] = None
+    if tail_values is not None:
+        tt = _safe(lambda: tail_type(tail_values), note, "tail")
+        r["tail"] = None if tt is None else tt.kind
+    r["note"] = "; ".join(note) if note else ""
+    return r
+
+
+def compare(
+    trajectory, *, models=MODELS, rng=None, which: str = "total", name: str = "contact network"
+) -> ComparisonTable:
+    """Run the same statistics on a trajectory and on models matched to it.
+
+    Parameters
+    ----------
+    trajectory : sequence of Snapshot (>= 2 frames) or DynamicNetwork
+    models : sequence of str
+        Any of :data:`MODELS`. Matching: ``barabasi-albert`` and ``weighted-growth``
+        (BBV, ``delta = 1``) get ``n`` = the number of particles and ``m =
+        round(z / 2)`` (z: mean degree of the last frame, so the edge count
+        matches); ``nonlinear-pa`` the same with the trajectory's degree exponent
+        clipped to [0, 3]; ``yule`` ``2 M`` steps with ``p_new = 1/2`` (about M
+        genera, M = contacts in the last frame); ``polya`` one urn whose colours
+        start with the persisting contacts' initial forces (in units of their
+        mean) and whose draws grow the total by the trajectory's load ratio;
+        ``force-urn`` the same initial forces and relative load increments, shared
+        exactly in proportion (Eq. 2), ``force-urn-noisy`` with log-normal noise
+        whose variance matches that of ``df / (f dp / p)`` in the trajectory
+        (``exp(sigma^2) - 1 = var``).
+    rng : int, numpy.random.Generator or None
+    which : {"total", "normal"}
+    name : str
+        Label of the trajectory row.
+
+    Returns
+    -------
+    ComparisonTable
+
+    Raises
+    ------
+    DegenerateDataError
+        Fewer than two frames.
+    InputError
+        Unknown model name.
+    """
+    from forcenet import attachment, graph
+    from forcenet import models as mdl
+    from forcenet.dynamics import dynamic_network
+
+    unknown = [m for m in models if m not in MODELS]
+    if unknown:
+        raise InputError(f"unknown model(s) {unknown}; expected some of {list(MODELS)}")
+    rng = np.random.default_rng(rng)
+    seeds = rng.spawn(len(MODELS))
+    net = dynamic_network(trajectory, which=which)
+    table = {"curves": {}, "kernels": {}, "dd": {}}
+    rows = []
+
+    # -- the trajectory ------------------------------------------------------------
+    note: list[str] = []
+    kk = _safe(lambda: attachment.fit_kernel(net, "degree"), note, "degree kernel")
+    ks = _safe(lambda: attachment.fit_kernel(net, "strength"), note, "strength kernel")
+    series = _safe(lambda: ValueSeries.from_trajectory(net, which=which), note, "series")
+    last_i, last_j, last_w = net.i[-1], net.j[-1], net.weight[-1]
+    N = net.n_particles
+    M = int(last_i.size)
+    z = 2.0 * M / N
+    births = int(sum(e.born.size for e in net.events))
+    last_edges = graph.EdgeArrays(N, last_i, last_j, last_w)
+    table["dd"][name] = graph.degree_distribution(last_edges)
+    rows.append(
+        _row(
+            name,
+            n_nodes=N,
+            n_items=None if series is None else series.n_items,
+            n_events=2 * births,
+            kernel_k=kk,
+            kernel_s=ks,
+            series=series,
+            tail_values=last_w,
+            note=note,
+            table=table,
+        )
+    )
+
+    m_edges = max(1, int(round(z / 2)))
+    n_nodes = max(N, m_edges + 2)
+    alpha_hat = 1.0 if kk is None else float(np.clip(kk.alpha, *mdl.ALPHA_RANGE))
+    if series is not None:
+        f0 = series.values[0]
+        ok = f0 > 0
+        f0 = f0[ok] / f0[ok].mean()
+        ratio = series.load / series.load[0]
+        rel_inc = np.diff(ratio)
+        # sharing noise of the force urn: w_i / f_i ~ LogNormal(-s^2/2, s) makes
+        # r = df / (f dp/p) have mean 1 and variance exp(s^2) - 1
+        fx = series.values[:-1, ok]
+        dp_p = (np.diff(series.load) / series.load[:-1])[:, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.diff(series.values[:, ok], axis=0) / (fx * dp_p)
+        r = r[np.isfinite(r)]
+        sigma = float(np.sqrt(np.log1p(np.var(r)))) if r.size > 1 else 0.0
+    for k, model in enumerate(MODELS):
+        if model not in models:
+            continue
+        seed = seeds[k]
+        note = []
+        if model in ("barabasi-albert", "nonlinear-pa", "weighted-growth"):
+            if model == "barabasi-albert":
+                h = mdl.barabasi_albert(n_nodes, m_edges, rng=seed)
+                label = f"Barabasi-Albert (m={m_edges})"
+            elif model == "nonlinear-pa":
+                h = mdl.nonlinear_pa(n_nodes, m_edges, alpha_hat, rng=seed)
+                label = f"nonlinear PA (alpha={alpha_hat:.2f})"
+            else:
+                h = mdl.weighted_growth(n_nodes, m_edges, 1.0, rng=seed)
+                label = f"weighted growth BBV (m={m_edges}, delta=1)"
+            fk = _safe(lambda h=h: attachment.fit_kernel(h, "degree"), note, "degree kernel")
+            fs = None
+            if h.strength_data is not None:
+                fs = _safe(
+                    lambda h=h: attachment.fit_kernel(h, "strength"), note, "strength kernel"
+                )
+            ser = h.series("weight") if model == "weighted-growth" else h.series("degree")
+            tail = h.weights if h.weights is not None else h.degrees()
+            table["dd"][label] = graph.degree_distribution(h.graph())
+            rows.append(
+                _row(
+                    label,
+                    n_nodes=h.n_nodes,
+                    n_items=ser.n_items,
+                    n_events=h.degree_data.n_events,
+                    kernel_k=fk,
+                    kernel_s=fs,
+                    series=ser,
+                    tail_values=tail,
+                    note=note,
+                    table=table,
+                )
+            )
+        elif model == "yule":
+            y = mdl.yule_process(max(2 * M, 10), 0.5, rng=seed)
+            rows.append(
+                _row(
+                    "Yule-Simon (p_new=0.5)",
+                    n_nodes=int(y.sizes.size),
+                    n_items=int(y.size_series.shape[1]),
+                    n_events=y.n_steps,
+                    series=y.series(),
+                    tail_values=y.sizes,
+                    note=note,
+                    table=table,
+                )
+            )
+        elif series is None:
+            rows.append(
+                {
+                    "system": model,
+                    "note": "needs contacts persisting through the trajectory to match",
+                    **{c: None for c in COLUMNS[1:-1]},
+                }
+            )
+        elif model == "polya":
+            n_draws = max(1, int(round(f0.sum() * (ratio[-1] - 1.0))))
+            u = mdl.polya_urn(n_draws, f0, n_urns=1, rng=seed, n_stages=max(series.n_stages, 2))
+            rows.append(
+                _row(
+                    "Polya urn",
+                    n_nodes=None,
+                    n_items=int(f0.size),
+                    n_events=n_draws,
+                    series=u.series(),
+                    tail_values=u.ball_series[-1],
+                    note=note,
+                    table=table,
+                )
+            )
+        else:
+            noisy = model == "force-urn-noisy"
+            s = mdl.force_urn(
+                f0,
+                f0.sum() * rel_inc,
+                noise=sigma if noisy else 0.0,
+                rng=seed,
+                load0=float(series.load[0]),
+            )
+            label = f"force urn (noise={sigma:.3g})" if noisy else "force urn (exact Eq. 2)"
+            rows.append(
+                _row(
+                    label,
+                    n_nodes=None,
+                    n_items=int(f0.size),
+                    n_events=int(rel_inc.size),
+                    series=s,
+                    tail_values=s.values[-1],
+                    note=note,
+                    table=table,
+                )
+            )
+    return ComparisonTable(
+        rows=rows,
+        curves=table["curves"],
+        kernels=table["kernels"],
+        degree_distributions=table["dd"],
+    )
