@@ -316,6 +316,9 @@ def _profile_ci(nll, theta, level, domain):
             centre = theta[j] + slope * (v - theta[i])
             lo = max(domain[j][0], centre - 12 * csd)
             hi = min(domain[j][1], centre + 12 * csd)
+            if not hi > lo:  # the linear guess left the domain: search next to its edge
+                lo = domain[j][0] if np.isfinite(domain[j][0]) else domain[j][1] - 24 * csd
+                hi = lo + 24 * csd
 
             def inner(w):
                 t[j] = w
@@ -347,6 +350,9 @@ def _profile_ci(nll, theta, level, domain):
                 a = cand
             if hit or b is None:
                 ends.append(bound if hit else (np.inf * sign))
+                continue
+            if a != theta[i] and prof(a) > 0:  # inner search imprecise: Wald end instead
+                ends.append(theta[i] + sign * math.sqrt(2 * crit) * se)
                 continue
             ends.append(optimize.brentq(prof, a, b, xtol=1e-10 * max(1.0, abs(theta[i]))))
         out.append((float(ends[0]), float(ends[1])))
@@ -770,6 +776,9 @@ class _Lognormal(_Family):
         return np.exp(y)
 
 
+_BETA_MIN = 0.02  # stretched-exponential shape bound; beta -> 0 is the power law
+
+
 class _StretchedExponential(_Family):
     """Weibull form ``p(x) = (beta/scale) (x/scale)**(beta-1) exp(-((x/scale)**beta -
     (xmin/scale)**beta))`` on ``x >= xmin``."""
@@ -791,11 +800,16 @@ class _StretchedExponential(_Family):
         lr = np.log(x / xmin)
         res = optimize.minimize_scalar(
             lambda lb: -self._profile(lr, math.exp(lb))[0],
-            bounds=(math.log(1e-3), math.log(50.0)),
+            bounds=(math.log(_BETA_MIN), math.log(50.0)),
             method="bounded",
             options={"xatol": 1e-10},
         )
         beta = math.exp(res.x)
+        if beta < 1.05 * _BETA_MIN:
+            raise DegenerateDataError(
+                f"stretched_exponential fit went to its power-law limit (beta -> 0, "
+                f"beta = {beta:.3g}); the power law represents it"
+            )
         _, lsc = self._profile(lr, beta)
         return (beta, xmin * math.exp(lsc))
 
@@ -813,6 +827,45 @@ class _StretchedExponential(_Family):
 
     def domain(self, p):
         return [(0.0, np.inf), (0.0, np.inf)]
+
+    def ci(self, x, xmin, p, level):
+        # Profiles in (log beta, log scale): log(scale) ~ 1/beta makes (beta, scale)
+        # far too curved for a linear inner search.
+        lr = np.log(x / xmin)
+        beta, scale = p
+        crit = 0.5 * stats.chi2.ppf(level, 1)
+        f0 = -self._profile(lr, beta)[0]
+
+        def root(h, x0, sign):
+            step = 0.05
+            a = x0
+            while step < 12:
+                b = x0 + sign * step
+                if h(b) > 0:
+                    return optimize.brentq(h, a, b, xtol=1e-10)
+                a, step = b, step * 2
+            return x0 + sign * np.inf
+
+        hb = lambda lb: -self._profile(lr, math.exp(lb))[0] - f0 - crit  # noqa: E731
+        lb0 = math.log(beta)
+        beta_ci = (math.exp(root(hb, lb0, -1.0)), math.exp(root(hb, lb0, 1.0)))
+        nll = self.nll_factory(x, xmin)
+
+        def hs(ls):
+            r = optimize.minimize_scalar(
+                lambda lb: nll((math.exp(lb), math.exp(ls))),
+                bounds=(
+                    math.log(max(beta_ci[0], 0.5 * _BETA_MIN)) - 1.0,
+                    math.log(min(beta_ci[1], 100.0)) + 1.0,
+                ),
+                method="bounded",
+                options={"xatol": 1e-9},
+            )
+            return r.fun - f0 - crit
+
+        ls0 = math.log(scale)
+        scale_ci = (math.exp(root(hs, ls0, -1.0)), math.exp(root(hs, ls0, 1.0)))
+        return [beta_ci, scale_ci], "profile likelihood"
 
     def sample(self, n, p, xmin, rng):
         beta, scale = p
@@ -1119,6 +1172,9 @@ class TailAnalysis:
     comparisons : tuple of LikelihoodRatio
     gof : GoodnessOfFit or None
     weak : WeakForceExponent or None
+    skipped : mapping family -> str
+        Families left out and why (a Gaussian or lognormal fit that went to its
+        exponential or power-law limit is represented by that nested family).
     """
 
     data: np.ndarray = field(repr=False)
@@ -1130,6 +1186,7 @@ class TailAnalysis:
     comparisons: tuple[LikelihoodRatio, ...]
     gof: GoodnessOfFit | None
     weak: WeakForceExponent | None
+    skipped: Mapping[str, str] = field(default_factory=dict)
 
     @property
     def n(self) -> int:
@@ -1190,6 +1247,8 @@ class TailAnalysis:
             lines.append(self.gof.summary())
         if self.weak is not None:
             lines.append(self.weak.summary())
+        for k, why in self.skipped.items():
+            lines.append(f"skipped {k}: {why}")
         lines.append(f"best family: {self.best()}")
         return "\n".join(lines)
 
@@ -1205,6 +1264,7 @@ class TailAnalysis:
             "comparisons": [c.to_dict() for c in self.comparisons],
             "gof": None if self.gof is None else self.gof.to_dict(),
             "weak": None if self.weak is None else self.weak.to_dict(),
+            "skipped": dict(self.skipped),
             "best": self.best(),
         }
 
@@ -1312,29 +1372,70 @@ def find_xmin(
             f"no xmin candidate leaves >= {min_tail} points in the tail (n = {n})"
         )
     par = _scan_params(xs, cand, family)
-    step = max(1, n // grid)
-    g = np.unique(np.r_[np.arange(0, n, step), n - 1])
-    lb = np.empty(cand.size)
-    chunk = max(1, 2_000_000 // g.size)
-    for a in range(0, cand.size, chunk):
-        k = cand[a : a + chunk]
-        m = (n - k)[:, None].astype(np.float64)
-        cols = np.maximum(g[None, :], k[:, None])  # points below k replaced by k itself
-        f = _scan_cdf(xs[cols], xs[k][:, None], par[a : a + chunk][:, None], family)
-        dev = np.maximum((last[cols] - k[:, None] + 1) / m - f, f - (first[cols] - k[:, None]) / m)
-        lb[a : a + chunk] = dev.max(axis=1)
-    best, best_i, n_exact = np.inf, -1, 0
-    for i in np.argsort(lb, kind="stable"):
-        if lb[i] >= best:
-            break
+
+    def lower_bounds(idx, npts):
+        # KS deviations at a subset of each candidate's tail points bound D from below
+        step = max(1, n // npts)
+        g = np.unique(np.r_[np.arange(0, n, step), n - 1])
+        out = np.empty(idx.size)
+        where = np.empty(idx.size, dtype=np.int64)
+        chunk = max(1, 1_000_000 // g.size)
+        for a in range(0, idx.size, chunk):
+            ii = idx[a : a + chunk]
+            k = cand[ii][:, None]
+            m = (n - k).astype(np.float64)
+            cols = np.maximum(g[None, :], k)  # points below k replaced by k itself
+            f = _scan_cdf(xs[cols], xs[k], par[ii][:, None], family)
+            dev = np.maximum((last[cols] - k + 1) / m - f, f - (first[cols] - k) / m)
+            am = dev.argmax(axis=1)
+            out[a : a + chunk] = dev[np.arange(ii.size), am]
+            where[a : a + chunk] = np.take_along_axis(cols, am[:, None], axis=1)[:, 0]
+        return out, where, step
+
+    def dev_range(i, lo, hi):
         k = cand[i]
-        j = np.arange(k, n)
-        f = _scan_cdf(xs[k:], xs[k], par[i], family)
         m = n - k
-        d = float(max(((last[j] - k + 1) / m - f).max(), (f - (first[j] - k) / m).max()))
-        n_exact += 1
-        if d < best or (d == best and k < cand[best_i]):
-            best, best_i = d, i
+        f = _scan_cdf(xs[lo:hi], xs[k], par[i], family)
+        return max(
+            float(((last[lo:hi] - k + 1) / m - f).max()), float((f - (first[lo:hi] - k) / m).max())
+        )
+
+    def exact(i, bound):
+        # exact D, abandoned (returning a value > bound) as soon as it cannot beat
+        # bound; the neighbourhood of the coarse maximum is tried first
+        k = cand[i]
+        c, st = int(at[i]), int(steps[i])
+        d = dev_range(i, max(k, c - st), min(n, c + st + 1))
+        if d > bound:
+            return d
+        for lo in range(k, n, 8192):
+            d = max(d, dev_range(i, lo, min(n, lo + 8192)))
+            if d > bound:
+                break
+        return d
+
+    n_exact = 0
+    idx = np.arange(cand.size)
+    lb, at, st0 = lower_bounds(idx, 64)
+    steps = np.full(cand.size, st0)
+    best_i = int(np.argmin(lb))
+    best = exact(best_i, np.inf)
+    n_exact += 1
+    for npts in (1024, None):
+        idx = idx[lb[idx] < best]
+        if npts is not None:
+            if idx.size and n > 2 * npts:
+                lb[idx], at[idx], steps[idx] = lower_bounds(idx, npts)
+            continue
+        for i in idx[np.argsort(lb[idx], kind="stable")]:
+            if lb[i] >= best:
+                break
+            if i == best_i:
+                continue
+            d = exact(i, best)
+            n_exact += 1
+            if d < best or (d == best and i < best_i):
+                best, best_i = d, int(i)
     k = cand[best_i]
     p = float(par[best_i]) + (1.0 if family == "power_law" else 0.0)
     return XminScan(
@@ -1727,11 +1828,12 @@ def analyze_tails(
         xm = float(xmin)
     tail = _tail_of(xs, xm, MIN_TAIL)
     fits: dict[str, TailFit] = {}
+    skipped: dict[str, str] = {}
     for fam in families:
         try:
             fits[_check_family(fam)] = _fit_sorted_tail(tail, fam, xm, level)
-        except DegenerateDataError:
-            continue  # family at its limit: represented by the nested smaller family
+        except DegenerateDataError as exc:  # at its limit: the nested family represents it
+            skipped[fam] = str(exc)
     names = list(fits)
     comps = []
     lp = {k: v.logpdf(tail) for k, v in fits.items()}
@@ -1777,4 +1879,5 @@ def analyze_tails(
         comparisons=res.comparisons,
         gof=gof,
         weak=wk,
+        skipped=MappingProxyType(skipped),
     )

@@ -1,0 +1,119 @@
+"""Benchmark: xmin scan + tail fits of forcenet.tails against powerlaw.Fit.
+
+Both run on the same data: the minimum-KS xmin scan with the power law over every
+distinct value, then maximum-likelihood fits of the families both packages have
+(power law, exponential, truncated power law, lognormal, stretched exponential) at
+the chosen xmin. Confidence intervals are off on our side (powerlaw computes none).
+Writes wall times, their ratio and the agreement of xmin and exponents as JSON.
+
+    python benchmarks/bench_tails.py --json bench_tails.json [--n 100000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+import warnings
+
+import numpy as np
+
+from forcenet import tails
+from forcenet.errors import DegenerateDataError
+
+SHARED = ("power_law", "exponential", "truncated_power_law", "lognormal", "stretched_exponential")
+
+
+def dataset(name: str, n: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    if name == "power_law_tail":  # uniform body below 1, alpha = 2.5 tail above
+        nb = n // 4
+        return np.concatenate(
+            [
+                rng.uniform(0.1, 1.0, nb),
+                tails.sample_family("power_law", (2.5,), n - nb, 1.0, rng=rng),
+            ]
+        )
+    if name == "q_model":  # mean-field q-model law f/<f> ~ Gamma(2, 1/2): exponential tail
+        return rng.gamma(2.0, 0.5, n)
+    raise ValueError(name)
+
+
+def ours(x):
+    t0 = time.perf_counter()
+    scan = tails.find_xmin(x, "power_law", min_tail=1)
+    t1 = time.perf_counter()
+    fits = {}
+    for f in SHARED:
+        try:
+            fits[f] = tails.fit_family(x, f, scan.xmin, level=None)
+        except DegenerateDataError:  # at a nested family's limit (reported as such)
+            fits[f] = None
+    t2 = time.perf_counter()
+    return scan, fits, t1 - t0, t2 - t1
+
+
+def theirs(x):
+    import powerlaw
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        t0 = time.perf_counter()
+        fit = powerlaw.Fit(x, verbose=False)
+        t1 = time.perf_counter()
+        for f in SHARED:
+            getattr(fit, f)
+        t2 = time.perf_counter()
+    return fit, t1 - t0, t2 - t1
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", required=True, help="output JSON file")
+    ap.add_argument("--n", type=int, default=100_000)
+    ap.add_argument("--seed", type=int, default=2026)
+    ap.add_argument("--datasets", default="power_law_tail,q_model")
+    args = ap.parse_args(argv)
+    rows = []
+    for name in args.datasets.split(","):
+        x = dataset(name, args.n, args.seed)
+        scan, fits, ts, tf = ours(x)
+        pfit, ps, pf = theirs(x)
+        row = {
+            "dataset": name,
+            "n": int(x.size),
+            "forcenet_scan_s": ts,
+            "forcenet_fits_s": tf,
+            "forcenet_total_s": ts + tf,
+            "forcenet_exact_ks_candidates": scan.n_exact,
+            "n_candidates": scan.n_candidates,
+            "powerlaw_scan_s": ps,
+            "powerlaw_fits_s": pf,
+            "powerlaw_total_s": ps + pf,
+            "speedup_total": (ps + pf) / (ts + tf),
+            "speedup_scan": ps / ts,
+            "xmin_forcenet": scan.xmin,
+            "xmin_powerlaw": float(pfit.xmin),
+            "alpha_forcenet": fits["power_law"].params["alpha"],
+            "alpha_powerlaw": float(pfit.power_law.alpha),
+            "ks_forcenet": scan.ks,
+            "ks_powerlaw_own_definition": float(pfit.power_law.D),
+            "forcenet_families_at_limit": [f for f, v in fits.items() if v is None],
+        }
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+    out = {
+        "benchmark": "tails xmin scan + fits vs powerlaw.Fit",
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+        "results": rows,
+        "note": "powerlaw's D evaluates the ECDF only at its upper steps, so its KS distance "
+        "(and occasionally its xmin) can differ from the exact sup distance used here",
+    }
+    with open(args.json, "w") as fh:
+        json.dump(out, fh, indent=2)
+
+
+if __name__ == "__main__":
+    main()
