@@ -854,19 +854,46 @@ def _angle_label(v, k):
     return f"e{k + 1}", ang
 
 
+def _frame_for(frame, s0, ds):
+    """Principal frame (columns) and a description, for Eq. 6 (see deviatoric_growth)."""
+    names = {"stress": "reference stress", "increment": "stress increment"}
+    if isinstance(frame, str):
+        if frame == "mean":
+            e, src = principal_frame(s0 + 0.5 * ds, ds)
+            return e, {"stress": "mean stress of the two states"}.get(src, names.get(src, src))
+        if frame == "stress":
+            e, src = principal_frame(s0, ds)
+            return e, names.get(src, src)
+        if frame == "increment":
+            e, src = principal_frame(ds, s0)
+            return e, {"stress": "stress increment", "increment": "reference stress"}.get(src, src)
+        if frame == "axes":
+            return np.eye(2), "x-y axes"
+        raise InputError(
+            f"frame must be 'mean', 'stress', 'increment', 'axes' or a (2, 2) array, got {frame!r}"
+        )
+    e = np.asarray(frame, dtype=np.float64)
+    if e.shape != (2, 2) or not np.allclose(e.T @ e, np.eye(2), rtol=0, atol=1e-9):
+        raise InputError("frame must have orthonormal columns, shape (2, 2)")
+    return e, "given frame"
+
+
 def deviatoric_growth(
     ref: Snapshot,
     cur: Snapshot,
     *,
-    frame="stress",
+    frame="mean",
     n_bins: int = 10,
     alpha: float = 0.05,
     match: ContactMatch | None = None,
 ) -> DeviatoricResult:
     """Eq. 6 of the paper, ``df_i / f_i = d sigma_i / sigma_i``, per principal direction.
 
-    The frame is that of the reference state's measured stress (eigenvectors; when
-    the reference is isotropic, those of the stress increment). Components are
+    The frame is that of the measured stress (eigenvectors), by default of the mean
+    of the two states' stresses: that is the reference frame when the increment is
+    small against the deviator (the paper's case), and the increment's frame when
+    the reference is nearly isotropic (the start of an isobaric path), where the
+    reference's own eigenvectors are set by noise. Components are
     ``f_i = |f . e_i|`` for the persisting contacts, ``sigma_i = e_i . sigma_ref . e_i``
     and ``d sigma_i = e_i . (sigma_cur - sigma_ref) . e_i``; one regression of
     ``df_i`` on ``f_i d sigma_i / sigma_i`` per direction, slope 1 predicted. The
@@ -875,11 +902,11 @@ def deviatoric_growth(
     Parameters
     ----------
     ref, cur : Snapshot
-    frame : {"stress", "increment", "axes"} or (2, 2) array_like
-        Principal frame: of the reference measured stress (default; the increment's
-        when the reference is isotropic), of the stress increment, the x-y axes, or
-        explicit orthonormal columns. A nearly isotropic reference has a noisy
-        principal frame; ``q_over_p_ref`` in the result tells how well it is defined.
+    frame : {"mean", "stress", "increment", "axes"} or (2, 2) array_like
+        Principal frame of the mean measured stress of the two states (default), of
+        the reference state's measured stress, of the stress increment, the x-y
+        axes, or explicit orthonormal columns. Isotropic tensors fall back to the
+        increment's frame, then to the axes; ``frame_source`` says which was used.
     n_bins : int
     alpha : float
     match : ContactMatch, optional
@@ -912,23 +939,7 @@ def deviatoric_growth(
     _persisting(m, "Eq. 6")
     s0 = 0.5 * (ref.stress + ref.stress.T)
     ds = 0.5 * (cur.stress + cur.stress.T) - s0
-    if isinstance(frame, str):
-        if frame == "stress":
-            e, source = principal_frame(s0, ds)
-        elif frame == "increment":
-            e, source = principal_frame(ds, s0)
-            source = {"stress": "increment", "increment": "stress"}.get(source, source)
-        elif frame == "axes":
-            e, source = np.eye(2), "axes"
-        else:
-            raise InputError(
-                f"frame must be 'stress', 'increment', 'axes' or a (2, 2) array, got {frame!r}"
-            )
-    else:
-        e = np.asarray(frame, dtype=np.float64)
-        if e.shape != (2, 2) or not np.allclose(e.T @ e, np.eye(2), rtol=0, atol=1e-9):
-            raise InputError("frame must have orthonormal columns, shape (2, 2)")
-        source = "given"
+    e, source = _frame_for(frame, s0, ds)
     c0 = np.abs(ref.contacts.components(e))[m.ref_index]
     c1 = np.abs(cur.contacts.components(e))[m.cur_index]
     dirs = []
@@ -1654,8 +1665,8 @@ class GrowthPathResult(_Result):
 
 
 class _Path(_TrajectoryAnalysis):
-    def __init__(self, which, alpha, min_rel):
-        self.which, self.alpha, self.min_rel = which, alpha, min_rel
+    def __init__(self, which, alpha, min_rel, frame):
+        self.which, self.alpha, self.min_rel, self.frame = which, alpha, min_rel, frame
 
     def _prepare(self, index, s):
         self.prev, self.prev_index, self.points = s, index, []
@@ -1677,7 +1688,7 @@ class _Path(_TrajectoryAnalysis):
                 notes.append(f"Eq. 4: {exc}")
         s0 = 0.5 * (a.stress + a.stress.T)
         ds = 0.5 * (b.stress + b.stress.T) - s0
-        e, _ = principal_frame(s0, ds)
+        e, _ = _frame_for(self.frame, s0, ds)
         eq6 = []
         for k in range(2):
             v = e[:, k]
@@ -1763,6 +1774,7 @@ def growth_path(
     which: str = "total",
     alpha: float = 0.05,
     min_rel: float = 1e-6,
+    frame="mean",
 ) -> GrowthPathResult:
     """Eq. 4 and Eq. 6 slopes for every consecutive pair of states along a trajectory.
 
@@ -1777,6 +1789,8 @@ def growth_path(
     min_rel : float
         A test is skipped for a pair (left None, with a note) when its stress change
         ``|dp| / p`` (Eq. 4) or ``|d sigma_i| / sigma_i`` (Eq. 6) is at most this.
+    frame : str or (2, 2) array_like
+        Principal frame of each pair's Eq. 6 test, as in :func:`deviatoric_growth`.
 
     Returns
     -------
@@ -1794,4 +1808,4 @@ def growth_path(
     alpha = _check_alpha(alpha)
     traj = _frames(traj)
     idx = _indices(len(traj), start, stop, step)
-    return _Path(which, alpha, float(min_rel)).run(traj, idx)
+    return _Path(which, alpha, float(min_rel), frame).run(traj, idx)

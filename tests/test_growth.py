@@ -134,7 +134,7 @@ def test_deviatoric_opposite_signed_increments_slope_1_both_axes(packing):
     ref = packing.with_(stress=np.diag([180.0, 220.0]))
     a, b = scaled_sequence(ref, [(180.0, 220.0), (178.0, 222.0)])
     r = deviatoric_growth(a, b)
-    assert r.opposite_signs and r.frame_source == "stress"
+    assert r.opposite_signs and r.frame_source == "mean stress of the two states"
     assert [d.label for d in r.directions] == ["x", "y"]
     assert_allclose(r.q_over_p_ref, 0.1, rtol=1e-12, atol=0)
     for d in r.directions:
@@ -178,6 +178,22 @@ def test_deviatoric_in_a_rotated_principal_frame(packing):
     # the x-y frame is the wrong one here
     rx = deviatoric_growth(a, b, frame="axes")
     assert max(abs(d.fit.slope - 1.0) for d in rx.directions) > 0.05
+
+
+def test_default_frame_survives_a_nearly_isotropic_reference(packing):
+    # start of an isobaric path: the reference's eigenvectors are set by noise (a
+    # small shear), the increment is along x and y
+    ref = packing.with_(stress=np.array([[200.0, 0.3], [0.3, 200.2]]))
+    a, b = scaled_sequence(ref, [(200.0, 200.2), (190.0, 210.2)])
+    r = deviatoric_growth(a, b)
+    assert [d.label for d in r.directions] == ["x", "y"]
+    for d in r.directions:
+        assert abs(d.fit.slope - 1.0) < 0.02
+    noisy = deviatoric_growth(a, b, frame="stress")
+    assert [d.label for d in noisy.directions] == ["e1", "e2"]
+    # in the noise-set frame the growth rule explains almost nothing of df_i
+    assert min(d.fit.r2 for d in r.directions) > 0.95
+    assert max(d.fit.r2 for d in noisy.directions) < 0.3
 
 
 def test_principal_frame_isotropic_falls_back_to_increment():
@@ -417,3 +433,76 @@ def test_quick_hydrostatic_increment_slope_near_1():
     assert abs(p[k] - 200.0) < 5.0 and abs(p[k2] - 210.0) < 5.0 and k2 != k
     r = hydrostatic_growth(traj[k], traj[k2])
     assert 0.95 <= r.fit.slope <= 1.05, r.summary()
+
+
+# ---------------------------------------------------------------------------------------
+# figures and command line
+def test_figures_draw_the_result(packing):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from forcenet import plot
+
+    a, b = scaled_sequence(packing, [200.0, 210.0], noise=0.02, rng=3)
+    r = hydrostatic_growth(a, b)
+    ax = plot.growth_scatter(r)
+    assert "(N)" in ax.get_xlabel() and "(N)" in ax.get_ylabel()
+    # binned means drawn at the result's values
+    pts = [c for c in ax.containers if hasattr(c, "lines")][0].lines[0]
+    assert_allclose(pts.get_xdata(), r.bins.x_mean, rtol=1e-12, atol=0)
+    ref = packing.with_(stress=np.diag([180.0, 220.0]))
+    a, b = scaled_sequence(ref, [(180.0, 220.0), (178.0, 222.0)], noise=0.01, rng=4)
+    d = deviatoric_growth(a, b)
+    axes = plot.deviatoric_panels(d)
+    assert len(axes) == 2 and "(m)" in axes[1].get_xlabel()
+    traj = scaled_sequence(packing, [200.0, 300.0, 400.0], noise=0.02, rng=5)
+    c = collapse(traj)
+    ax = plot.collapse_cloud(c)
+    assert len(ax.child_axes) == 1  # the inset of selected contacts
+    assert len(ax.child_axes[0].lines) == 2 * c.tracked_f.shape[0]
+    axes = plot.growth_path_profile(growth_path(traj))
+    assert axes[1].get_xlabel() == "p (kN/m)"
+    plt.close("all")
+
+
+def test_cli_growth_json_plot_and_errors(tmp_path, packing, capsys):
+    from forcenet.cli import main
+    from forcenet.io import write_trajectory
+
+    path = tmp_path / "syn.gsd"
+    write_trajectory(path, scaled_sequence(packing, [200.0, 210.0, 300.0]))
+    out = tmp_path / "g.json"
+    png = tmp_path / "g.png"
+    rc = main(
+        [
+            "analyze",
+            "growth",
+            str(path),
+            "--ref-p",
+            "199",
+            "--to-p",
+            "212",
+            "--json",
+            str(out),
+            "--plot",
+            str(png),
+        ]
+    )
+    assert rc == 0 and png.stat().st_size > 10_000
+    d = json.loads(out.read_text())
+    assert d["frames"]["ref"] == 0 and d["frames"]["to"] == 1 and d["test"] == "hydrostatic"
+    assert_allclose(d["results"]["eq4"]["fit"]["slope"], 1.0, rtol=0, atol=1e-12)
+    assert_allclose(d["results"]["kernel"]["exponent"], 1.0, rtol=0, atol=1e-6)
+    assert_allclose(d["results"]["strength"]["fit"]["slope"], 1.0, rtol=0, atol=1e-12)
+    rc = main(["analyze", "growth", str(path), "--path", "--normal-only", "--json", str(out)])
+    d = json.loads(out.read_text())
+    assert rc == 0 and len(d["results"]["path"]["points"]) == 2 and d["which"] == "normal"
+    rc = main(["analyze", "growth", str(path), "--test", "collapse", "--json", str(out)])
+    d = json.loads(out.read_text())
+    assert rc == 0 and len(d["results"]["collapse"]["states"]) == 2
+    capsys.readouterr()
+    assert main(["analyze", "growth", str(path), "--ref", "0", "--to", "0"]) == 2
+    assert "same" in capsys.readouterr().err
+    assert main(["analyze", "growth", str(path), "--ref", "1", "--ref-p", "200"]) == 2
