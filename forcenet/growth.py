@@ -377,7 +377,8 @@ def binned_means(f, x, y, *, n_bins: int = 10) -> BinnedMeans:
     x, y : (n,) array_like
         Predictor and response of the growth regression.
     n_bins : int
-        Number of log-spaced bins between the smallest and largest positive f.
+        Number of log-spaced bins between the smallest (the 1st percentile from 200
+        points on; smaller values join the first bin) and the largest positive f.
 
     Returns
     -------
@@ -401,7 +402,10 @@ def binned_means(f, x, y, *, n_bins: int = 10) -> BinnedMeans:
     f, x, y = f[ok], x[ok], y[ok]
     if f.size < 2:
         raise DegenerateDataError(f"binned means need >= 2 points with f > 0, got {f.size}")
-    lo, hi = float(f.min()), float(f.max())
+    # the lowest edge is the 1st percentile of f (values below join the first bin):
+    # nearly-unloaded contacts (f ~ 1e-8 N) would otherwise spread the bins over
+    # decades holding a handful of points
+    lo, hi = float(np.percentile(f, 1.0)) if f.size >= 200 else float(f.min()), float(f.max())
     if hi <= lo:
         edges = np.array([lo, hi])
     else:
