@@ -260,6 +260,7 @@ class Report:
     runs: tuple
     tests: tuple
     network: Mapping[str, Any] = field(default_factory=dict)
+    comparison: Mapping[str, Any] = field(default_factory=dict)
     figures: tuple = ()
     claims: tuple = ()
     created: str = ""
@@ -288,6 +289,7 @@ class Report:
             out["run"] = self.runs[0].to_dict()
         out["tests"] = [t.to_dict() for t in self.tests]
         out["network"] = _clean(dict(self.network))
+        out["comparison"] = _clean(dict(self.comparison))
         out["figures"] = [dict(f) for f in self.figures]
         out["claims"] = [_clean(dict(c)) for c in self.claims]
         out["notes"] = list(self.notes)
@@ -562,6 +564,7 @@ class _Context:
     tests: list = field(default_factory=list)
     figures: list = field(default_factory=list)  # (file, caption, test, run, maker)
     network: dict = field(default_factory=dict)
+    comparison: dict = field(default_factory=dict)
 
     def fig(self, file: str, caption: str, test: str | None, maker: Callable) -> str:
         """Register a figure (drawn later by write_report); returns its file name."""
@@ -966,6 +969,31 @@ def _markdown(report: Report) -> str:
                 [(k, fmt(v)) for k, v in net.items() if not isinstance(v, (list, dict))],
             )
             L.append("")
+        cmp_ = d["comparison"].get(label)
+        if cmp_:
+            L += [f"### Model comparison of run `{label}`", ""]
+            if "skipped" in cmp_:
+                L += [f"Not computed: {cmp_['skipped']}", ""]
+            else:
+                L += [
+                    "The same statistics on the contact network and on generative models "
+                    "sized like it (forcenet.compare): attachment exponent alpha_k, growth "
+                    "slope of df on f dp/p, Gini and CV of v/<v> at the first and last "
+                    "stage, tail type.",
+                    "",
+                ]
+                cols = cmp_["columns"]
+                L += _table(
+                    cols,
+                    [
+                        [_fmt_ci(r.get(c)) if c.endswith("_ci") else fmt(r.get(c)) for c in cols]
+                        for r in cmp_["rows"]
+                    ],
+                )
+                notes = [f"{r['system']}: {r['note']}" for r in cmp_["rows"] if r.get("note")]
+                if notes:
+                    L += [""] + [f"- {n}" for n in notes]
+                L.append("")
     L += ["## Tests", ""]
     for k, t in enumerate(d["tests"], 1):
         L += _test_md(t, k)
@@ -1155,7 +1183,7 @@ def build_report(
     labels = [r.label for r in runs]
     if len(set(labels)) != len(labels):
         raise InputError(f"run labels must be distinct, got {labels}")
-    tests, figures, network, infos = [], [], {}, []
+    tests, figures, network, infos, comparison = [], [], {}, [], {}
     steps = [(r, fn, specs) for r in runs for fn, specs in _COLLECTORS]
     bar = None
     if progress:
@@ -1174,6 +1202,7 @@ def build_report(
         tests += ctx.tests
         figures += ctx.figures
         network.update(ctx.network)
+        comparison.update(ctx.comparison)
     if bar is not None:
         bar.close()
     if title is None:
@@ -1185,6 +1214,7 @@ def build_report(
         runs=tuple(infos),
         tests=tuple(tests),
         network=network,
+        comparison=comparison,
         figures=figs if options.figures else (),
         created=created,
         _figure_makers=tuple((f[0], f[4]) for f in figures) if options.figures else (),
@@ -1993,9 +2023,22 @@ def _attachment(ctx: _Context) -> None:
             cav.append(f"{fit.n_zero_dropped:g} node entries with value 0 never chosen (dropped)")
         if by == "strength":
             cav.append("A(s) uses strengths in N; alpha does not depend on the unit")
+        figs = []
+        if _has_plot("attachment_kernel"):
+            figs.append(
+                ctx.fig(
+                    f"attachment_{by}.png",
+                    f"Attachment kernel A({'k' if by == 'degree' else 's'}) of the contacts "
+                    "born between consecutive frames (Jeong-Neda-Barabasi estimate, points) "
+                    "with the maximum-likelihood power law (line).",
+                    spec.name,
+                    lambda by=by, fit=fit: _attachment_figure(run, by, fit, ctx.options.which),
+                )
+            )
         _ok(
             ctx,
             spec,
+            figures=figs,
             n=fit.n_events,
             estimate=fit.alpha,
             ci=fit.ci,
@@ -2012,6 +2055,13 @@ def _attachment(ctx: _Context) -> None:
                 "ci_method": fit.method,
             },
         )
+
+
+def _attachment_figure(run: _Run, by: str, fit, which: str):
+    from forcenet import attachment, plot
+
+    est = attachment.jnb_kernel(run.frames, by, which=which)
+    return plot.attachment_kernel(est, fit).figure
 
 
 _COLLECTORS.append((_attachment, tuple(_ATTACH.values())))
@@ -2089,14 +2139,15 @@ def _tails(ctx: _Context) -> None:
     if run.engine == "synthetic":
         cav.append("synthetic forces (forcenet.data): not an equilibrium force network")
     figs = []
-    if _has_plot("tails_ccdf"):
+    if _has_plot("tails_figure"):
         figs.append(
             ctx.fig(
-                "tails_ccdf.png",
-                f"Complementary CDF of f/<f> in frame {k} with the fitted "
-                f"families above xmin = {res.xmin:g}.",
+                "tails.png",
+                f"Force distribution of frame {k}: complementary CDF of f/<f> on log-log "
+                f"and semi-log axes with every family fitted above xmin = {res.xmin:g} "
+                "(an exponential is straight on the semi-log panel), and P(f/<f>).",
                 _TAIL.name,
-                lambda: _plot_fig("tails_ccdf", res),
+                lambda: _plot_fig("tails_figure", res),
             )
         )
     _ok(
@@ -2114,3 +2165,68 @@ def _tails(ctx: _Context) -> None:
 
 
 _COLLECTORS.append((_tails, (_TAIL,)))
+
+
+# ---------------------------------------------------------------------------------------
+# collector: the same statistics on matched network models (BA, BBV, Yule, Polya, urns)
+# ---------------------------------------------------------------------------------------
+#: Columns of the model-comparison table in report.md (all from ComparisonTable rows).
+COMPARISON_COLUMNS = (
+    "system",
+    "n_events",
+    "alpha_k",
+    "alpha_k_ci",
+    "growth_slope",
+    "growth_slope_ci",
+    "gini_first",
+    "gini_last",
+    "cv_first",
+    "cv_last",
+    "tail",
+)
+
+
+def _comparison(ctx: _Context) -> None:
+    from forcenet import compare
+
+    run = ctx.run
+    if not ctx.options.compare:
+        ctx.comparison[run.label] = {"skipped": "disabled (ReportOptions.compare=False)"}
+        return
+    if len(run) < 2:
+        ctx.comparison[run.label] = {
+            "skipped": f"model comparison needs >= 2 frames; the trajectory has {len(run)}"
+        }
+        return
+    try:
+        tab = compare.compare(run.frames, rng=ctx.options.rng, which=ctx.options.which)
+    except ForcenetError as exc:
+        ctx.comparison[run.label] = {"skipped": str(exc).splitlines()[0]}
+        return
+    d = tab.to_dict()
+    ctx.comparison[run.label] = _clean({"columns": list(COMPARISON_COLUMNS), "rows": d["rows"]})
+    if tab.curves and _has_plot("heterogeneity_curves"):
+
+        def fig():
+            import matplotlib.pyplot as plt
+
+            from forcenet import plot
+
+            f, (a, b) = plt.subplots(1, 2, figsize=(7.0, 3.0), constrained_layout=True)
+            plot.heterogeneity_curves(tab.curves, a, stat="gini")
+            plot.heterogeneity_curves(tab.curves, b, stat="cv")
+            b.get_legend().remove()
+            return f
+
+        ctx.fig(
+            "heterogeneity.png",
+            "Heterogeneity of the normalised values v/<v> along the loading (Gini, "
+            "left; coefficient of variation, right) for the contact network and the "
+            "matched models: preferential growth with exact proportional sharing "
+            "(force urn, Eq. 2) keeps it constant, Polya/Yule/BA-type growth raises it.",
+            None,
+            fig,
+        )
+
+
+_COLLECTORS.append((_comparison, ()))
