@@ -518,11 +518,18 @@ def _run_section(run: _Run) -> RunInfo:
     crit = _equilibrium_criterion(md)
     states = [_state_row(k, s, run.kinds[k], crit) for k, s in enumerate(run.frames)]
     # Porosity: the paper quotes it in the first (prepared) state.
-    target = _first(md, _POROSITY_TARGET_KEYS)
-    if target is None and isinstance(md.get("params"), Mapping):
-        target = _first(md["params"], _POROSITY_TARGET_KEYS)
+    # The target may sit at the top level, in params, or in a nested record of the
+    # preparation (e.g. metadata["prepare"] = PrepareResult.to_dict()).
+    places = [md] + [v for v in md.values() if isinstance(v, Mapping)]
+    target, note = None, None
+    for place in places:
+        if target is None:
+            target = _first(place, _POROSITY_TARGET_KEYS)
+        if note is None:
+            note = _first(place, ("porosity_note", "deviation_note", "note"))
+            if note is not None and "porosity" not in str(note).lower():
+                note = None
     reached = first.porosity
-    note = md.get("porosity_note") or md.get("deviation_note")
     if target is not None and note is None:
         dev = reached - float(target)
         note = f"reached {reached:.4f} vs target {float(target):.4f} (deviation {dev:+.4f})"

@@ -285,6 +285,8 @@ def reproduce(
         Engine threads (default: the preset's).
     echo : callable
         Where the stage messages and the claims table go (``print``; None for silence).
+    report_options : dict, optional
+        Fields of :class:`forcenet.report.ReportOptions` (e.g. ``{"compare": False}``).
 
     Returns
     -------

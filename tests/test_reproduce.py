@@ -21,6 +21,9 @@ from forcenet.errors import InputError  # noqa: E402
 from forcenet.io import write_trajectory  # noqa: E402
 
 
+FAST = {"compare": False}
+
+
 def _fake_simulate(calls):
     def sim(preset, seed, path, progress, threads):
         calls.append(preset)
@@ -56,7 +59,7 @@ def fake_engine(monkeypatch):
 
 
 def test_pipeline_claims_and_resume(tmp_path, fake_engine, capsys):
-    res = RP.reproduce("quick", tmp_path, seed=3, progress=False)
+    res = RP.reproduce("quick", tmp_path, seed=3, progress=False, report_options=FAST)
     assert fake_engine == ["quick-hydrostatic", "quick-isobaric"]
     assert res["report"] == tmp_path / "report.md"
     d = json.loads((tmp_path / "report.json").read_text())
@@ -77,7 +80,7 @@ def test_pipeline_claims_and_resume(tmp_path, fake_engine, capsys):
     assert "claim" in out and f"report: {tmp_path / 'report.md'}" in out
 
     # rerun: every stage is skipped
-    res2 = RP.reproduce("quick", tmp_path, seed=3, progress=False)
+    res2 = RP.reproduce("quick", tmp_path, seed=3, progress=False, report_options=FAST)
     assert fake_engine == ["quick-hydrostatic", "quick-isobaric"]
     assert res2["stages"] == {
         "hydrostatic": "skipped (finished trajectory)",
@@ -88,10 +91,10 @@ def test_pipeline_claims_and_resume(tmp_path, fake_engine, capsys):
 
 
 def test_damaged_trajectory_is_redone(tmp_path, fake_engine):
-    RP.reproduce("quick", tmp_path, seed=2, progress=False, echo=None)
+    RP.reproduce("quick", tmp_path, seed=2, progress=False, echo=None, report_options=FAST)
     iso = tmp_path / "quick-isobaric.gsd"
     iso.write_bytes(iso.read_bytes()[:200])  # truncated: no longer a finished trajectory
-    res = RP.reproduce("quick", tmp_path, seed=2, progress=False, echo=None)
+    res = RP.reproduce("quick", tmp_path, seed=2, progress=False, echo=None, report_options=FAST)
     assert fake_engine == ["quick-hydrostatic", "quick-isobaric", "quick-isobaric"]
     assert res["stages"]["hydrostatic"].startswith("skipped")
     assert res["stages"]["isobaric"].startswith("ran")
@@ -99,8 +102,8 @@ def test_damaged_trajectory_is_redone(tmp_path, fake_engine):
 
 
 def test_new_seed_redoes_everything(tmp_path, fake_engine):
-    RP.reproduce("quick", tmp_path, seed=1, progress=False, echo=None)
-    RP.reproduce("quick", tmp_path, seed=2, progress=False, echo=None)
+    RP.reproduce("quick", tmp_path, seed=1, progress=False, echo=None, report_options=FAST)
+    RP.reproduce("quick", tmp_path, seed=2, progress=False, echo=None, report_options=FAST)
     assert fake_engine.count("quick-hydrostatic") == 2
     d = json.loads((tmp_path / "reproduce.json").read_text())
     assert d["seed"] == 2
@@ -128,7 +131,7 @@ def test_cli_reproduce_registered():
 def test_quick_preset_end_to_end(tmp_path):
     """The real engine: quick presets, report, claims (a few minutes)."""
     pytest.importorskip("sims.presets")
-    res = RP.reproduce("quick", tmp_path, seed=1, progress=False, echo=None)
+    res = RP.reproduce("quick", tmp_path, seed=1, progress=False, echo=None, report_options=FAST)
     d = json.loads((tmp_path / "report.json").read_text())
     eq4 = next(t for t in d["tests"] if t["name"] == "hydrostatic_growth")
     assert eq4["status"] == "ok", eq4["reason"]
