@@ -20,7 +20,6 @@ from forcenet.data import make_packing, make_scaled_trajectory, scaled_sequence 
 from forcenet.errors import InputError  # noqa: E402
 from forcenet.io import write_trajectory  # noqa: E402
 
-
 FAST = {"compare": False}
 
 
