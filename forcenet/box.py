@@ -3,7 +3,7 @@
 :class:`Box` owns every periodic operation: wrapping, minimum-image displacements,
 integer image shifts, area and affine remapping. The convention is HOOMD's (so GSD
 files open in OVITO): cell vectors ``a1 = (Lx, 0)`` and ``a2 = (xy * Ly, Ly)``, the
-cell centred on the origin, fractional coordinates in ``[-1/2, 1/2)``.
+cell centred on the origin, fractional coordinates in ``[-1/2, 1/2]``.
 
 An axis may be bounded by walls instead of being periodic; the walls then sit at
 ``-L/2`` and ``+L/2`` along that axis and no wrapping happens across it.
@@ -142,9 +142,17 @@ class Box:
         return np.array(self.periodic, dtype=bool)
 
     def image_of(self, r) -> np.ndarray:
-        """Integer image counts n such that ``r - shift(n)`` lies in the primary cell."""
+        """Integer image counts n such that ``r - shift(n)`` lies in the primary cell.
+
+        The cell is ``-1/2 <= s <= 1/2`` in fractional coordinates (points on the edge,
+        to 1e-12, keep image 0).
+        """
         s = self.fractional(r)
         n = np.floor(s + 0.5)
+        # A point on the cell edge (|s| = 1/2 up to rounding) keeps image 0. Without this,
+        # wrap is not idempotent in tilted cells: r - shift(n) can land one rounding error
+        # below s = -1/2, and a second wrap then moves it by a whole cell vector.
+        n[np.abs(s) <= 0.5 + 1e-12] = 0.0
         n[..., ~self._periodic_mask()] = 0.0
         return n.astype(np.int64)
 
