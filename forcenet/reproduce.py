@@ -249,9 +249,8 @@ def _simulate(preset: str, seed: int, path: Path, progress: bool, threads: int |
             f"forcenet reproduce needs the sims package ({exc}); install "
             "forcenet with the [sims] extra"
         ) from None
-    return _presets.run_preset(
-        preset, seed=seed, out=path, resume=True, progress=progress, threads=threads
-    )
+    kw = {} if threads is None else {"threads": int(threads)}
+    return _presets.run_preset(preset, seed=seed, out=path, resume=True, progress=progress, **kw)
 
 
 def reproduce(
