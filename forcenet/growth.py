@@ -160,6 +160,14 @@ class SlopeFit(_Result):
     alpha : float
     method : str
     verdict : str
+        Based on the HC3 interval; notes when the dyadic one disagrees.
+    se_dyadic, ci_dyadic : float, (float, float) or None
+        Particle-clustered ("dyadic") standard error and t interval of ``slope``,
+        when the particle ids of each contact were given: contacts sharing a
+        particle may have correlated increments, which HC3 ignores. Never
+        narrower than HC3 (see :func:`fit_proportional`).
+    n_clusters : int or None
+        Distinct particles behind ``ci_dyadic``.
     """
 
     n: int
@@ -181,6 +189,9 @@ class SlopeFit(_Result):
     alpha: float
     method: str
     verdict: str
+    se_dyadic: float | None = None
+    ci_dyadic: tuple[float, float] | None = None
+    n_clusters: int | None = None
 
     @property
     def halfwidth(self) -> float:
@@ -204,6 +215,14 @@ class SlopeFit(_Result):
                 f"R^2 = {self.r2_free:.4f}",
                 f"verdict: {self.verdict} (p = {self.p_value:.3g} for slope = {self.prediction:g})",
             ]
+            + (
+                []
+                if self.ci_dyadic is None
+                else [
+                    f"particle-clustered (dyadic) CI {_ci_text(self.ci_dyadic)} over "
+                    f"{self.n_clusters} particles"
+                ]
+            )
         )
 
 
@@ -235,8 +254,16 @@ def _clean_xy(x, y, name_x="x", name_y="y"):
     return x, y
 
 
-def fit_proportional(x, y, *, prediction: float = 1.0, alpha: float = 0.05) -> SlopeFit:
+def fit_proportional(x, y, *, prediction: float = 1.0, alpha: float = 0.05, pairs=None) -> SlopeFit:
     """OLS slope of y on x through the origin (and with an intercept), HC3 and classical.
+
+    With ``pairs`` (the two particle ids of each contact) the through-origin slope
+    also gets a dyadic-robust standard error (Fafchamps & Gubert 2007; Aronow,
+    Samii & Assenova 2015): the residual scores ``s_c = x_c e_c / (1 - h_c) / Sxx`` of
+    contacts sharing a particle are allowed to be correlated,
+    ``V = sum_p (sum_{c at p} s_c)^2 - sum_c s_c^2``. It is floored at the HC3
+    variance (``sum_c s_c^2``), since force balance can make the contacts of one
+    particle anti-correlated, and uses a t interval on (particles - 1) dof.
 
     Parameters
     ----------
@@ -248,6 +275,8 @@ def fit_proportional(x, y, *, prediction: float = 1.0, alpha: float = 0.05) -> S
         Slope the hypothesis predicts (1 for Eqs. 4 and 6).
     alpha : float
         ``1 - confidence level`` of the intervals.
+    pairs : (n, 2) array_like of int, optional
+        Particle ids ``(i, j)`` of each point's contact, for the dyadic interval.
 
     Returns
     -------
@@ -299,6 +328,23 @@ def fit_proportional(x, y, *, prediction: float = 1.0, alpha: float = 0.05) -> S
     else:
         p_value = 1.0 if b == prediction else 0.0
     rss0 = float(np.sum(res0.resid**2))
+    dyadic = {}
+    if pairs is not None:
+        pr = np.asarray(pairs)
+        if pr.shape != (n, 2) or pr.dtype.kind not in "iu" or (n and pr.min() < 0):
+            raise InputError(f"pairs must be (n, 2) non-negative ints, got shape {pr.shape}")
+        h = x * x / sxx
+        sc = x * np.asarray(res0.resid) / (1.0 - h) / sxx
+        ids, inv = np.unique(pr, return_inverse=True)
+        inv = inv.reshape(n, 2)
+        S = np.bincount(inv[:, 0], sc, ids.size) + np.bincount(inv[:, 1], sc, ids.size)
+        v_hc3 = float(sc @ sc)
+        v = max(float(S @ S) - v_hc3, v_hc3)
+        se_d = _floor(math.sqrt(v), b)
+        td = float(stats.t.ppf(1 - alpha / 2, max(ids.size - 1, 1)))
+        dyadic = dict(
+            se_dyadic=se_d, ci_dyadic=(b - td * se_d, b + td * se_d), n_clusters=int(ids.size)
+        )
 
     X1 = np.column_stack([np.ones(n), x])
     res1 = sm.OLS(y, X1).fit()
@@ -325,9 +371,19 @@ def fit_proportional(x, y, *, prediction: float = 1.0, alpha: float = 0.05) -> S
         r2_free=float(1.0 - np.sum(res1.resid**2) / tss),
         prediction=float(prediction),
         alpha=alpha,
-        method="OLS (statsmodels), HC3 and classical t intervals",
+        method="OLS (statsmodels), HC3 and classical t intervals"
+        + (", particle-clustered (dyadic) interval" if dyadic else ""),
         verdict=_verdict(ci, b, prediction, alpha),
+        **dyadic,
     )
+    if dyadic:
+        cd = dyadic["ci_dyadic"]
+        if (cd[0] <= prediction <= cd[1]) != (ci[0] <= prediction <= ci[1]):
+            out["verdict"] += (
+                f"; but the particle-clustered CI {_ci_text(cd)} "
+                + ("contains" if cd[0] <= prediction <= cd[1] else "excludes")
+                + f" {prediction:g}"
+            )
     for k, v in out.items():
         vals = v if isinstance(v, tuple) else (v,)
         if any(isinstance(u, float) and not math.isfinite(u) for u in vals):
@@ -530,12 +586,19 @@ def _pressure_step(ref: Snapshot, cur: Snapshot) -> tuple[float, float, float]:
     return p0, p1, dp
 
 
-def _split_fits(f, x, y, prediction, alpha):
+def _pairs(snapshot: Snapshot, index) -> np.ndarray:
+    """(n, 2) particle ids of the selected contacts, for the dyadic intervals."""
+    c = snapshot.contacts
+    return np.column_stack([c.i[index], c.j[index]])
+
+
+def _split_fits(f, x, y, prediction, alpha, pairs=None):
     out = []
     thr = f.mean()
     for m in (f < thr, f >= thr):
         try:
-            out.append(fit_proportional(x[m], y[m], prediction=prediction, alpha=alpha))
+            pm = None if pairs is None else pairs[m]
+            out.append(fit_proportional(x[m], y[m], prediction=prediction, alpha=alpha, pairs=pm))
         except DegenerateDataError:
             out.append(None)
     return out
@@ -615,8 +678,9 @@ def hydrostatic_growth(
     df = cur.contacts.magnitude(which)[m.cur_index] - f
     # Eq. 4 of the paper: df/f = dp/p, i.e. df = 1 * (f dp / p)
     x = f * (dp / p0)
-    fit = fit_proportional(x, df, prediction=1.0, alpha=alpha)
-    weak, strong = _split_fits(f, x, df, 1.0, alpha)
+    pairs = _pairs(ref, m.ref_index)
+    fit = fit_proportional(x, df, prediction=1.0, alpha=alpha, pairs=pairs)
+    weak, strong = _split_fits(f, x, df, 1.0, alpha, pairs)
     return GrowthResult(
         test="Eq. 4 hydrostatic growth df/f = dp/p",
         level="contact",
@@ -964,7 +1028,7 @@ def deviatoric_growth(
         f, df = c0[:, k], c1[:, k] - c0[:, k]
         # Eq. 6 of the paper: df_i/f_i = d sigma_i / sigma_i
         x = f * (dsig / sig)
-        fit = fit_proportional(x, df, prediction=1.0, alpha=alpha)
+        fit = fit_proportional(x, df, prediction=1.0, alpha=alpha, pairs=_pairs(ref, m.ref_index))
         dirs.append(
             DirectionGrowth(
                 label=label,
@@ -1703,7 +1767,9 @@ class _Path(_TrajectoryAnalysis):
                 f = np.abs(a.contacts.components(e)[m.ref_index, k])
                 g = np.abs(b.contacts.components(e)[m.cur_index, k])
                 try:
-                    ft = fit_proportional(f * dsig / sig, g - f, alpha=self.alpha)
+                    ft = fit_proportional(
+                        f * dsig / sig, g - f, alpha=self.alpha, pairs=_pairs(a, m.ref_index)
+                    )
                 except DegenerateDataError as exc:
                     notes.append(f"Eq. 6 {lab}: {exc}")
             else:

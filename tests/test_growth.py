@@ -506,3 +506,25 @@ def test_cli_growth_json_plot_and_errors(tmp_path, packing, capsys):
     assert main(["analyze", "growth", str(path), "--ref", "0", "--to", "0"]) == 2
     assert "same" in capsys.readouterr().err
     assert main(["analyze", "growth", str(path), "--ref", "1", "--ref-p", "200"]) == 2
+
+
+def test_dyadic_interval_calibrated_when_contacts_of_a_particle_share_noise():
+    # increments with a particle-level random effect: contacts sharing a particle are
+    # correlated, HC3 (independent errors) under-covers, the dyadic interval does not
+    s = make_packing(600, seed=1, pressure=200.0)
+    c = s.contacts
+    x = c.magnitude() * 0.05
+    pairs = np.column_stack([c.i, c.j])
+    rng = np.random.default_rng(31)
+    trials = 500
+    hit = hit_d = 0
+    for _ in range(trials):
+        u = 0.01 * rng.standard_normal(s.n_particles)
+        y = x + (u[c.i] + u[c.j]) * np.sqrt(x / 0.05) + 0.15 * x * rng.standard_normal(x.size)
+        r = fit_proportional(x, y, pairs=pairs)
+        assert r.se_dyadic >= r.se and r.n_clusters == np.unique(pairs).size
+        hit += r.ci[0] <= 1.0 <= r.ci[1]
+        hit_d += r.ci_dyadic[0] <= 1.0 <= r.ci_dyadic[1]
+    lo, hi = _binomial_band(0.95, trials)
+    assert lo <= hit_d / trials <= hi, hit_d / trials
+    assert hit / trials < 0.9, hit / trials
