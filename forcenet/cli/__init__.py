@@ -21,11 +21,13 @@ COMMANDS: list[str] = [
     "export",
     "report",
     "reproduce",
+    "simulate",
 ]
 # Sub-commands of ``forcenet analyze``.
 ANALYSES: list[str] = [
     "growth",
     "attachment",
+    "tails",
 ]
 
 

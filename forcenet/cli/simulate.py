@@ -1,0 +1,86 @@
+"""``forcenet simulate``: run a preset of the DEM engine into a GSD trajectory.
+
+Example::
+
+    forcenet simulate --preset quick-hydrostatic --seed 1 --out run.gsd
+    forcenet simulate --preset paper-isobaric --seed 2 --out iso.gsd --threads 2 \\
+        --set mu=0.4 --set unbalanced_ratio=1e-6 --resume
+
+``sims`` (and numba) are imported only when the command runs.
+"""
+
+from __future__ import annotations
+
+import json
+
+from forcenet.errors import InputError
+
+
+def _parse_set(items) -> dict:
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise InputError(f"--set expects KEY=VALUE, got {item!r}")
+        k, v = item.split("=", 1)
+        k = k.strip()
+        if not k:
+            raise InputError(f"--set expects KEY=VALUE, got {item!r}")
+        out[k] = v
+    return out
+
+
+def _run(args) -> int:
+    from sims.presets import PRESETS, run_preset
+
+    if args.list:
+        for name, cfg in PRESETS.items():
+            print(f"{name}: N={cfg['n']}, protocol={cfg['protocol']}")
+        return 0
+    if not args.preset or not args.out:
+        raise InputError("--preset and --out are required (or use --list)")
+    if args.seed < 0:
+        raise InputError(f"--seed must be >= 0, got {args.seed}")
+    res = run_preset(
+        args.preset,
+        seed=args.seed,
+        out=args.out,
+        n=args.n,
+        threads=args.threads,
+        resume=args.resume,
+        overrides=_parse_set(args.set),
+        progress=not args.no_progress,
+    )
+    prep = res["preparation"]
+    print(f"wrote {res['frames']} frames to {res['out']}")
+    if prep.get("note"):
+        print(f"note: {prep['note']}")
+    if args.json:
+        print(json.dumps({"frames": res["frames"], "out": res["out"], "preparation": prep}))
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "simulate",
+        help="run a DEM preset into a GSD trajectory",
+        description="Run a preset of the forcenet DEM engine.",
+    )
+    p.add_argument(
+        "--preset",
+        help="paper-hydrostatic, paper-isobaric, quick-hydrostatic, quick-isobaric (see --list)",
+    )
+    p.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    p.add_argument("--out", help="output trajectory (.gsd)")
+    p.add_argument("--n", type=int, default=None, help="number of particles")
+    p.add_argument("--threads", type=int, default=1, help="numba threads (default 1)")
+    p.add_argument("--resume", action="store_true", help="continue from OUT.ckpt.npz if present")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="parameter override, e.g. mu=0.4 (repeatable)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print a JSON summary")
+    p.add_argument("--list", action="store_true", help="list the presets and exit")
+    p.set_defaults(func=_run)

@@ -1,0 +1,729 @@
+"""DEMEngine: periodic, stress-controlled, elastic-frictional discs (thin Python).
+
+The physics (see README "DEM engine"): linear normal springs
+``fn = kn overlap`` with ``kn = E 2 r1 r2 / (r1 + r2)``; Cundall-Strack tangential
+springs with history, ``kt = kt_ratio kn``, Coulomb limit ``|ft| <= mu fn``;
+rotations; Cundall local non-viscous damping and optional viscous normal damping;
+leapfrog integration; a general 2D periodic cell whose velocity gradient is servoed
+on each of ``sigma_xx, sigma_yy, sigma_xy`` (stress- or strain-controlled); affine
+remapping, velocities relative to the affine field; Love-Weber stress. Relaxation to
+static equilibrium uses either plain local damping (``relax_method="cundall"``) or
+FIRE adapted to frictional contacts (``"fire"``).
+
+All heavy work happens in :mod:`sims.dem.kernels`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time as _time
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+
+from forcenet.box import Box
+from forcenet.contacts import ContactSet
+from forcenet.errors import BlowUpError, InputError, SimulationError
+from forcenet.snapshot import Snapshot
+from sims.base import Engine, Equilibrium, StressTarget
+
+__all__ = ["DEMEngine", "DEMParams", "make_gas"]
+
+ENGINE_NAME = "forcenet-dem"
+_THREADING_SET = False
+
+
+def _kernels():
+    """Import the numba kernels (and pick the OpenMP threading layer) on first use."""
+    global _THREADING_SET
+    if not _THREADING_SET:
+        import numba
+
+        try:  # numba's default workqueue pool is slower on 2 threads than on 1
+            from numba.np.ufunc import omppool  # noqa: F401
+
+            numba.config.THREADING_LAYER = "omp"
+        except ImportError:
+            pass
+        _THREADING_SET = True
+    from sims.dem import kernels
+
+    return kernels
+
+
+@dataclass(frozen=True)
+class DEMParams:
+    """Parameters of the DEM model and integrator (SI units).
+
+    Parameters
+    ----------
+    E : float, Pa (N/m^2)
+        Contact modulus, ``kn = E 2 r1 r2 / (r1 + r2)`` (N/m). Paper: 1e9.
+    kt_ratio : float
+        ``kt / kn``. Paper: 1.
+    mu : float
+        Coulomb friction coefficient. Paper: 0.5.
+    density : float, kg/m^3
+        Particle density (quasi-static results do not depend on it).
+    inertia : {"sphere", "disc"}
+        Mass and moment of inertia of a sphere (``4/3 pi r^3 rho``, ``2/5 m r^2``,
+        YADE's convention for 2D runs) or of a unit-thickness disc (``pi r^2 rho``,
+        ``1/2 m r^2``).
+    damping : float
+        Cundall local non-viscous damping coefficient, ``0 <= damping < 1``.
+    viscous : float
+        Viscous normal damping ratio (fraction of critical), ``>= 0``.
+    dt_safety : float
+        Time step ``dt = dt_safety * sqrt(min m / max kn)``.
+    skin : float
+        Verlet-list skin as a fraction of the smallest radius.
+    servo_gain : float
+        Stress servo: strain increment per step ``servo_gain * error / K_affine``.
+    max_strain_step : float
+        Largest cell strain increment per step (sets the compaction rate of a gas).
+    relax_method : {"fire", "cundall"}
+        Relaxation to equilibrium: FIRE (inertial, with ``fire_damping`` local
+        damping) or plain Cundall local damping.
+    fire_dtmax : float
+        Largest FIRE time step as a multiple of ``dt``.
+    fire_damping : float
+        Local damping used together with FIRE.
+    overlap_limit : float
+        Blow-up if an overlap exceeds this fraction of the smaller radius.
+    velocity_limit : float
+        Blow-up if a particle moves more than this fraction of the smallest radius
+        in one step.
+    check_interval : int
+        Steps between equilibrium checks.
+    """
+
+    E: float = 1e9
+    kt_ratio: float = 1.0
+    mu: float = 0.5
+    density: float = 2650.0
+    inertia: str = "sphere"
+    damping: float = 0.7
+    viscous: float = 0.0
+    dt_safety: float = 0.3
+    skin: float = 0.15
+    servo_gain: float = 0.01
+    max_strain_step: float = 2e-5
+    relax_method: str = "cundall"
+    fire_dtmax: float = 2.0
+    fire_damping: float = 0.1
+    overlap_limit: float = 0.1
+    velocity_limit: float = 0.05
+    check_interval: int = 200
+
+    def __post_init__(self):
+        def pos(name):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise InputError(f"{name} must be a finite number > 0, got {v!r}")
+
+        for name in (
+            "E",
+            "kt_ratio",
+            "density",
+            "dt_safety",
+            "skin",
+            "servo_gain",
+            "max_strain_step",
+            "fire_dtmax",
+            "overlap_limit",
+            "velocity_limit",
+        ):
+            pos(name)
+        if not (math.isfinite(self.mu) and self.mu >= 0):
+            raise InputError(f"mu must be >= 0, got {self.mu!r}")
+        for name in ("damping", "fire_damping"):
+            v = getattr(self, name)
+            if not (0 <= v < 1):
+                raise InputError(f"{name} must lie in [0, 1), got {v!r}")
+        if not (math.isfinite(self.viscous) and self.viscous >= 0):
+            raise InputError(f"viscous must be >= 0, got {self.viscous!r}")
+        if self.inertia not in ("sphere", "disc"):
+            raise InputError(f"inertia must be 'sphere' or 'disc', got {self.inertia!r}")
+        if self.relax_method not in ("fire", "cundall"):
+            raise InputError(f"relax_method must be 'fire' or 'cundall', got {self.relax_method!r}")
+        if self.dt_safety > 1.0:
+            raise InputError(f"dt_safety must be <= 1, got {self.dt_safety!r}")
+        if int(self.check_interval) != self.check_interval or self.check_interval < 1:
+            raise InputError(f"check_interval must be an integer >= 1, got {self.check_interval!r}")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def replace(self, **kw) -> DEMParams:
+        unknown = set(kw) - {f.name for f in fields(self)}
+        if unknown:
+            raise InputError(
+                f"unknown DEM parameter(s) {sorted(unknown)}; expected one of "
+                f"{[f.name for f in fields(self)]}"
+            )
+        d = self.to_dict()
+        d.update(kw)
+        return DEMParams(**d)
+
+
+def make_gas(radii, packing_fraction: float = 0.35, *, aspect: float = 1.0, rng=None):
+    """A random non-overlapping gas of discs in a periodic square-ish cell.
+
+    Discs sit on a jittered square lattice of pitch ``>= 2 max(r)`` (in random
+    order), each displaced uniformly within the room its site leaves, so no two
+    overlap. Returns ``(positions, box)``.
+
+    Parameters
+    ----------
+    radii : (N,) array_like, m
+    packing_fraction : float
+        Requested area fraction; capped at what the lattice allows.
+    aspect : float
+        Lx / Ly.
+    rng : int, Generator or None
+    """
+    rng = np.random.default_rng(rng)
+    r = np.asarray(radii, dtype=np.float64)
+    n = r.size
+    if not (0 < packing_fraction < 1):
+        raise InputError(f"packing_fraction must lie in (0, 1), got {packing_fraction!r}")
+    nx = max(1, int(round(math.sqrt(n * aspect))))
+    ny = int(math.ceil(n / nx))
+    area = np.pi * np.sum(r * r) / packing_fraction
+    a = max(2.0 * r.max() * 1.0001, math.sqrt(area / (nx * ny)))
+    box = Box(nx * a, ny * a)
+    site = rng.permutation(nx * ny)[:n]
+    gx = (site % nx + 0.5) * a - box.Lx / 2
+    gy = (site // nx + 0.5) * a - box.Ly / 2
+    room = (a / 2 - r)[:, None]
+    pos = np.stack([gx, gy], axis=1) + room * rng.uniform(-1.0, 1.0, (n, 2))
+    return box.wrap(pos), box
+
+
+class DEMEngine(Engine):
+    """Periodic stress-controlled DEM of frictional discs.
+
+    Parameters
+    ----------
+    positions : (N, 2) array_like, m
+    radii : (N,) array_like, m
+    box : Box
+        Fully periodic cell (tilted allowed).
+    params : DEMParams, optional
+    threads : int
+        Number of numba threads (results are bitwise identical for any count).
+    metadata : dict, optional
+        Merged into every snapshot's metadata (seed, preset, ...).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from forcenet.box import Box
+    >>> eng = DEMEngine([[0.0, 0.0], [1.99e-3, 0.0]], [1e-3, 1e-3], Box(0.02, 0.02))
+    >>> s = eng.snapshot()
+    >>> len(s.contacts), round(float(s.contacts.fn[0]), 6)
+    (1, 10.0)
+    """
+
+    name = ENGINE_NAME
+
+    def __init__(
+        self,
+        positions,
+        radii,
+        box: Box,
+        params: DEMParams | None = None,
+        *,
+        threads: int = 1,
+        metadata: dict | None = None,
+    ):
+        self.params = params if params is not None else DEMParams()
+        if not isinstance(self.params, DEMParams):
+            raise InputError(f"params must be a DEMParams, got {type(self.params).__name__}")
+        if not isinstance(box, Box):
+            raise InputError(f"box must be a forcenet Box, got {type(box).__name__}")
+        if not all(box.periodic):
+            raise InputError("DEMEngine needs a fully periodic Box (walls are not supported)")
+        pos = np.array(positions, dtype=np.float64)
+        rad = np.array(radii, dtype=np.float64)
+        if pos.ndim != 2 or pos.shape[1] != 2:
+            raise InputError(f"positions must have shape (N, 2), got {pos.shape}")
+        n = pos.shape[0]
+        if n < 2:
+            raise InputError(f"need N >= 2 particles, got {n}")
+        if rad.shape != (n,):
+            raise InputError(f"radii must have shape ({n},), got {rad.shape}")
+        if not np.all(np.isfinite(rad)) or np.any(rad <= 0):
+            raise InputError(f"radii must be finite and > 0 m, got min {rad.min()!r}")
+        if not np.all(np.isfinite(pos)):
+            raise InputError("positions must be finite")
+        if int(threads) != threads or threads < 1:
+            raise InputError(f"threads must be an integer >= 1, got {threads!r}")
+        self.threads = int(threads)
+        self.metadata = dict(metadata or {})
+        self.radii = rad
+        self.n = n
+        self._init_mass()
+        self.pos = np.ascontiguousarray(pos)
+        self.vel = np.zeros((n, 2))
+        self.omega = np.zeros(n)
+        self.h = np.ascontiguousarray(box.matrix.copy())
+        self.L = np.zeros((2, 2))
+        self.mode = np.zeros(3, np.int64)
+        self.target = np.zeros(3)
+        self.rate = np.zeros(3)
+        self.fire = np.zeros(10)
+        self.stats = np.zeros(8)
+        self._target = None
+        self.last_diagnostics: dict = {}
+        self.pi = np.zeros(0, np.int64)
+        self.pj = np.zeros(0, np.int64)
+        self.spring = np.zeros(0)
+        self._reset_fire()
+        self._rebuild()
+
+    # -- set-up ------------------------------------------------------------------------
+    def _init_mass(self):
+        p = self.params
+        r = self.radii
+        if p.inertia == "sphere":
+            m = p.density * 4.0 / 3.0 * np.pi * r**3
+            inertia = 0.4 * m * r**2
+        else:
+            m = p.density * np.pi * r**2
+            inertia = 0.5 * m * r**2
+        self.mass = m
+        self.inv_m = 1.0 / m
+        self.inv_i = 1.0 / inertia
+        rmax = r.max()
+        kn_rmax = p.E * 2.0 * r * rmax / (r + rmax)
+        self.dt0 = float(p.dt_safety * np.sqrt(np.min(m / kn_rmax)))
+        self.rmin = float(r.min())
+        self.rmax = float(rmax)
+        k = _kernels()
+        prm = np.zeros(k.N_PRM)
+        prm[k.P_E] = p.E
+        prm[k.P_KTR] = p.kt_ratio
+        prm[k.P_MU] = p.mu
+        prm[k.P_ALPHA] = p.damping if p.relax_method == "cundall" else p.fire_damping
+        prm[k.P_ZETA] = p.viscous
+        prm[k.P_SKIN] = p.skin * self.rmin
+        prm[k.P_RMAX] = self.rmax
+        prm[k.P_BETA] = p.servo_gain
+        prm[k.P_MAXSTRAIN] = p.max_strain_step
+        prm[k.P_OVMAX] = p.overlap_limit
+        prm[k.P_VMAX] = p.velocity_limit * self.rmin
+        self.prm = prm
+
+    def set_params(self, **kw) -> None:
+        """Change model parameters in place (e.g. ``mu`` after a preparation).
+
+        Contact history is kept; ``density`` / ``inertia`` / ``dt_safety`` changes
+        recompute masses and the time step.
+        """
+        self.params = self.params.replace(**kw)
+        self._init_mass()
+        self._reset_fire()
+
+    def _reset_fire(self):
+        k = _kernels()
+        f = self.fire
+        f[k.F_DT] = self.dt0
+        f[k.F_A0] = 0.1
+        f[k.F_A] = 0.1
+        f[k.F_NPOS] = 0.0
+        f[k.F_DTMAX] = self.params.fire_dtmax * self.dt0
+        f[k.F_FINC] = 1.1
+        f[k.F_FDEC] = 0.5
+        f[k.F_FA] = 0.99
+        f[k.F_NDELAY] = 5.0
+        f[k.F_ON] = 1.0 if self.params.relax_method == "fire" else 0.0
+
+    def _rebuild(self):
+        k = _kernels()
+        k.wrap_positions(self.pos, self.h)
+        skin = self.prm[k.P_SKIN]
+        cap = max(64, int(1.5 * max(self.pi.shape[0], 4 * self.n)))
+        while True:
+            oi = np.empty(cap, np.int64)
+            oj = np.empty(cap, np.int64)
+            oimg = np.empty((cap, 2), np.int64)
+            m = k.build_pairs(self.pos, self.radii, self.h, skin, oi, oj, oimg)
+            if m <= cap:
+                break
+            cap = int(1.2 * m) + 16
+        ni = oi[:m].copy()
+        nj = oj[:m].copy()
+        ns = np.zeros(m)
+        k.transfer_springs(self.pi, self.pj, self.spring, ni, nj, ns)
+        self.pi, self.pj, self.img, self.spring = ni, nj, np.ascontiguousarray(oimg[:m]), ns
+        self._after_pairs()
+
+    def _after_pairs(self):
+        k = _kernels()
+        m = self.pi.shape[0]
+        self.ptr, self.inc = k.build_incidence(self.n, self.pi, self.pj)
+        mi = self.mass[self.pi]
+        mj = self.mass[self.pj]
+        self.meff = mi * mj / (mi + mj)
+        self.pos0 = self.pos.copy()
+        h = self.h
+        self.h0inv = np.array(
+            [[1.0 / h[0, 0], -h[0, 1] / (h[0, 0] * h[1, 1])], [0.0, 1.0 / h[1, 1]]]
+        )
+        self._scratch = [np.zeros(m) for _ in range(6)]
+        self.force = np.zeros((self.n, 2))
+        self.torque = np.zeros(self.n)
+        self._part8 = np.zeros((k.NCHUNK, 8))
+        self._part5 = np.zeros((k.NCHUNK, 5))
+        self._part2 = np.zeros((k.NCHUNK, 2))
+
+    # -- Engine interface ------------------------------------------------------------------
+    @property
+    def box(self) -> Box:
+        h = self.h
+        return Box(h[0, 0], h[1, 1], h[0, 1] / h[1, 1])
+
+    @property
+    def step(self) -> int:
+        return int(self.stats[1])
+
+    @property
+    def time(self) -> float:
+        return float(self.stats[0])
+
+    def set_target(self, target: StressTarget, strain_rate=(0.0, 0.0, 0.0)) -> None:
+        """Servo the cell towards ``target``; ``None`` components follow ``strain_rate``.
+
+        Parameters
+        ----------
+        target : StressTarget
+            N/m, compression positive.
+        strain_rate : 3 floats, 1/s
+            Velocity-gradient components (xx, yy, xy) of the strain-controlled ones.
+        """
+        if not isinstance(target, StressTarget):
+            raise InputError(f"target must be a StressTarget, got {type(target).__name__}")
+        vals = (target.sxx, target.syy, target.sxy)
+        for a, v in enumerate(vals):
+            self.mode[a] = 0 if v is None else 1
+            self.target[a] = 0.0 if v is None else float(v)
+            self.rate[a] = float(strain_rate[a])
+        self._target = target
+
+    def _advance(self, nsteps: int) -> None:
+        k = _kernels()
+        import numba
+
+        numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))
+        left = int(nsteps)
+        while left > 0:
+            s = self._scratch
+            done, status = k.run_steps(
+                left,
+                self.pos,
+                self.vel,
+                self.omega,
+                self.radii,
+                self.inv_m,
+                self.inv_i,
+                self.meff,
+                self.h,
+                self.L,
+                self.pi,
+                self.pj,
+                self.img,
+                self.ptr,
+                self.inc,
+                self.spring,
+                self.pos0,
+                self.h0inv,
+                self.prm,
+                self.mode,
+                self.target,
+                self.rate,
+                self.fire,
+                self.stats,
+                s[0],
+                s[1],
+                s[2],
+                s[3],
+                s[4],
+                s[5],
+                self.force,
+                self.torque,
+                self._part8,
+                self._part5,
+                self._part2,
+            )
+            left -= done
+            if status == k.REBUILD:
+                self._rebuild()
+            elif status != k.OK:
+                what = {
+                    k.BLOW_NAN: "non-finite positions or stress",
+                    k.BLOW_OVERLAP: f"overlap above {self.params.overlap_limit} of a "
+                    f"radius (max {self.stats[5]:.3g})",
+                    k.BLOW_VELOCITY: f"runaway velocity (a particle moved "
+                    f"{self.stats[7] / self.rmin:.3g} radii in a step)",
+                }[status]
+                raise BlowUpError(f"DEM integration blew up at step {self.step}: {what}")
+
+    def run(self, nsteps: int) -> None:
+        """Integrate ``nsteps`` time steps with the current targets."""
+        if int(nsteps) != nsteps or nsteps < 0:
+            raise InputError(f"nsteps must be an integer >= 0, got {nsteps!r}")
+        self._advance(int(nsteps))
+
+    def _evaluate(self):
+        """Forces at the current state, without changing it (what the next step uses)."""
+        k = _kernels()
+        s = self._scratch
+        spring_tmp = np.empty_like(self.spring)
+        k.pair_forces(
+            self.pos,
+            self.vel,
+            self.omega,
+            self.radii,
+            self.meff,
+            self.h,
+            self.L,
+            self.pi,
+            self.pj,
+            self.img,
+            self.spring,
+            spring_tmp,
+            self.fire[k.F_DT],
+            self.prm,
+            s[0],
+            s[1],
+            s[2],
+            s[3],
+            s[4],
+            s[5],
+            self._part8,
+        )
+        force = np.zeros((self.n, 2))
+        torque = np.zeros(self.n)
+        k.gather(self.ptr, self.inc, self.pi, s[2], s[3], s[4], s[5], force, torque)
+        return spring_tmp, force, torque
+
+    def diagnostics(self) -> dict:
+        """Equilibrium diagnostics of the current state (see :class:`Equilibrium`)."""
+        spring_tmp, force, torque = self._evaluate()
+        s = self._scratch
+        part = self._part8
+        area = self.h[0, 0] * self.h[1, 1]
+        sig = np.array([part[:, 0].sum(), part[:, 1].sum(), part[:, 2].sum()]) / area
+        fmag = np.hypot(s[2], s[3])
+        incontact = self._in_contact()
+        nc = int(incontact.sum())
+        mean_f = float(fmag[incontact].mean()) if nc else 0.0
+        mean_net = float(np.hypot(force[:, 0], force[:, 1]).mean())
+        ratio = mean_net / mean_f if mean_f > 0 else float("inf")
+        err = 0.0
+        if self._target is not None:
+            tg = self.target
+            ctl = self.mode == 1
+            normals = [tg[a] for a in (0, 1) if ctl[a]]
+            pref = float(np.mean(normals)) if normals else max(0.5 * (sig[0] + sig[1]), 1e-300)
+            if np.any(ctl):
+                err = float(np.max(np.abs(sig[ctl] - tg[ctl])) / pref)
+        ke = 0.5 * float(np.sum(self.mass[:, None] * self.vel**2))
+        return {
+            "unbalanced_ratio": ratio,
+            "stress_error": err,
+            "sigma_xx": float(sig[0]),
+            "sigma_yy": float(sig[1]),
+            "sigma_xy": float(sig[2]),
+            "contacts": nc,
+            "kinetic_energy": ke,
+            "max_overlap_ratio": float(part[:, 6].max()),
+            "steps": self.step,
+        }
+
+    def _in_contact(self):
+        h = self.h
+        d = (
+            self.pos[self.pj]
+            - self.pos[self.pi]
+            + np.stack(
+                [h[0, 0] * self.img[:, 0] + h[0, 1] * self.img[:, 1], h[1, 1] * self.img[:, 1]],
+                axis=1,
+            )
+        )
+        rs = self.radii[self.pi] + self.radii[self.pj]
+        return np.einsum("ij,ij->i", d, d) < rs * rs
+
+    def relax(self, criterion: Equilibrium | None = None, progress=None) -> dict:
+        """Integrate until ``criterion`` holds; return the diagnostics.
+
+        ``progress``, if given, is called with the diagnostics dict at every check.
+        Raises SimulationError when ``criterion.max_steps`` is exceeded.
+        """
+        crit = criterion if criterion is not None else Equilibrium()
+        if self._target is None:
+            raise SimulationError("relax() needs a target: call set_target() first")
+        self._reset_fire()
+        start = self.step
+        t0 = _time.perf_counter()
+        interval = int(self.params.check_interval)
+        while True:
+            done = self.step - start
+            if done >= crit.max_steps:
+                d = self.diagnostics()
+                raise SimulationError(
+                    f"no equilibrium after {done} steps (unbalanced ratio "
+                    f"{d['unbalanced_ratio']:.3g} vs {crit.unbalanced_ratio:g}, stress error "
+                    f"{d['stress_error']:.3g} vs {crit.stress_tolerance:g})"
+                )
+            nstep = min(interval, crit.max_steps - done)
+            if done < crit.min_steps:
+                nstep = max(1, min(nstep, crit.min_steps - done))
+            self._advance(nstep)
+            if self.step - start < crit.min_steps:
+                continue
+            d = self.diagnostics()
+            if progress is not None:
+                progress(d)
+            if (
+                d["unbalanced_ratio"] <= crit.unbalanced_ratio
+                and d["stress_error"] <= crit.stress_tolerance
+                and d["contacts"] > 0
+            ):
+                break
+        d["relax_steps"] = self.step - start
+        self.last_relax_seconds = _time.perf_counter() - t0  # wall time: not in frames
+        d["criterion"] = crit.to_dict()
+        self.last_diagnostics = d
+        return d
+
+    def snapshot(self) -> Snapshot:
+        """The current state as a Snapshot (positions wrapped into the cell)."""
+        spring_tmp, force, torque = self._evaluate()
+        s = self._scratch
+        box = self.box
+        h = self.h
+        mask = self._in_contact()
+        pi, pj = self.pi[mask], self.pj[mask]
+        img = self.img[mask]
+        d = (
+            self.pos[pj]
+            - self.pos[pi]
+            + np.stack([h[0, 0] * img[:, 0] + h[0, 1] * img[:, 1], h[1, 1] * img[:, 1]], axis=1)
+        )
+        dist = np.linalg.norm(d, axis=1)
+        normal = d / dist[:, None] if len(dist) else np.zeros((0, 2))
+        ri, rj = self.radii[pi], self.radii[pj]
+        overlap = ri + rj - dist
+        fn, ft = s[0][mask].copy(), s[1][mask].copy()
+        point = self.pos[pi] + normal * (ri - 0.5 * overlap)[:, None]
+        # positions wrapped into the primary cell; images follow (branch unchanged)
+        wrap_n = box.image_of(self.pos)
+        pos = self.pos - box.shift(wrap_n)
+        img_w = img + wrap_n[pj] - wrap_n[pi]
+        point = point - box.shift(wrap_n[pi])
+        kn = self.params.E * 2.0 * ri * rj / (ri + rj)
+        sliding = (np.abs(ft) >= self.params.mu * kn * overlap * (1 - 1e-12)) & (fn > 0)
+        # spring: the state's tangential elongation (pre-increment), for exact resume
+        contacts = ContactSet(
+            i=pi,
+            j=pj,
+            fn=fn,
+            ft=ft,
+            normal=normal,
+            branch=d,
+            image=img_w,
+            point=point,
+            overlap=overlap,
+            sliding=sliding,
+            spring=self.spring[mask],
+        )
+        target = self._target.matrix() if self._target is not None else None
+        meta = {
+            "engine": ENGINE_NAME,
+            "params": self.params.to_dict(),
+            "dt": self.dt0,
+            "threads": self.threads,
+            **self.metadata,
+        }
+        diag = dict(self.last_diagnostics)
+        diag.setdefault("steps", self.step)
+        diag = {k: v for k, v in diag.items() if k != "criterion"}
+        if "criterion" in self.last_diagnostics:
+            meta["equilibrium"] = self.last_diagnostics["criterion"]
+        return Snapshot(
+            box=box,
+            positions=pos,
+            radii=self.radii,
+            contacts=contacts,
+            step=self.step,
+            time=self.time,
+            velocities=self.vel,
+            omega=self.omega,
+            target_stress=target,
+            diagnostics=diag,
+            metadata=meta,
+        )
+
+    # -- checkpointing ----------------------------------------------------------------------
+    _ARRAYS = (
+        "pos",
+        "vel",
+        "omega",
+        "h",
+        "L",
+        "pi",
+        "pj",
+        "img",
+        "spring",
+        "pos0",
+        "h0inv",
+        "mode",
+        "target",
+        "rate",
+        "fire",
+        "stats",
+        "radii",
+    )
+
+    def state_dict(self) -> dict:
+        """Every array and scalar needed to continue bit-for-bit."""
+        st = {k: np.array(getattr(self, k), copy=True) for k in self._ARRAYS}
+        st["params_json"] = json.dumps(self.params.to_dict())
+        st["meta_json"] = json.dumps(self.metadata)
+        st["diag_json"] = json.dumps(self.last_diagnostics)
+        t = self._target
+        st["target_json"] = json.dumps(None if t is None else [t.sxx, t.syy, t.sxy])
+        return st
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore a state produced by :meth:`state_dict`."""
+        params = DEMParams(**json.loads(str(state["params_json"])))
+        rad = np.array(state["radii"], dtype=np.float64)
+        if rad.shape != self.radii.shape:
+            raise InputError(f"state holds {rad.size} particles, engine has {self.n}")
+        self.params = params
+        self.radii = rad
+        self._init_mass()
+        for k in self._ARRAYS:
+            a = np.array(state[k], copy=True)
+            setattr(self, k, np.ascontiguousarray(a))
+        self.metadata = json.loads(str(state["meta_json"]))
+        self.last_diagnostics = json.loads(str(state["diag_json"]))
+        t = json.loads(str(state["target_json"]))
+        self._target = None if t is None else StressTarget(*t)
+        self._after_pairs()
+        # _after_pairs resets the build reference; restore the saved one
+        self.pos0 = np.array(state["pos0"], copy=True)
+        self.h0inv = np.array(state["h0inv"], copy=True)
+
+    @classmethod
+    def from_state_dict(cls, state: dict, *, threads: int = 1) -> DEMEngine:
+        params = DEMParams(**json.loads(str(state["params_json"])))
+        h = np.array(state["h"])
+        box = Box(h[0, 0], h[1, 1], h[0, 1] / h[1, 1])
+        eng = cls(np.array(state["pos"]), np.array(state["radii"]), box, params, threads=threads)
+        eng.load_state_dict(state)
+        return eng

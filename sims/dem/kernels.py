@@ -1,0 +1,646 @@
+"""Numba kernels of the periodic DEM engine (plain arrays in, plain arrays out).
+
+Conventions (shared with :mod:`forcenet.box` and :mod:`forcenet.contacts`):
+
+- ``h`` is the (2, 2) upper-triangular cell matrix whose columns are the cell
+  vectors; fractional coordinates ``s = h^-1 x`` lie in ``[-1/2, 1/2)``.
+- A pair ``p`` joins ``i < j`` through the integer image ``img[p]``: the branch
+  vector is ``x_j + h @ img - x_i`` (the Box minimum-image rule ``floor(s + 1/2)``).
+- The force of pair ``p`` is the force exerted *by* i *on* j,
+  ``f = fn n + ft t`` with ``t = (-n_y, n_x)``; i receives ``-f``.
+- Velocities are fluctuations about the affine field ``v_aff = L x`` of the cell
+  velocity gradient ``L = hdot h^-1`` (upper triangular).
+- Stress is Love-Weber, ``sigma_ab = (1/A) sum f_a l_b``, compression positive, N/m.
+
+Determinism: every reduction is done over a fixed number of chunks (``NCHUNK``),
+each summed serially, then the chunk partials are summed serially in order. Results
+are therefore bitwise identical for any number of threads. ``fastmath`` is off.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+NCHUNK = 64
+
+# indices into the float parameter vector ``prm``
+P_E, P_KTR, P_MU, P_ALPHA, P_ZETA, P_SKIN, P_RMAX, P_BETA, P_MAXSTRAIN, P_OVMAX, P_VMAX = range(11)
+N_PRM = 11
+# indices into the FIRE state vector ``fire`` (float64)
+F_DT, F_A, F_NPOS, F_DTMAX, F_A0, F_FINC, F_FDEC, F_FA, F_NDELAY, F_ON = range(10)
+N_FIRE = 10
+
+# status codes returned by run_steps
+OK, REBUILD, BLOW_NAN, BLOW_OVERLAP, BLOW_VELOCITY = 0, 1, 2, 3, 4
+
+
+@njit(cache=True)
+def _chunk(n, c):
+    lo = (n * c) // NCHUNK
+    hi = (n * (c + 1)) // NCHUNK
+    return lo, hi
+
+
+@njit(cache=True)
+def wrap_positions(pos, h):
+    """Wrap positions into the primary cell in place (Box.wrap rule)."""
+    h00, h01, h11 = h[0, 0], h[0, 1], h[1, 1]
+    for k in range(pos.shape[0]):
+        sy = pos[k, 1] / h11
+        sx = (pos[k, 0] - h01 * sy) / h00
+        nx = math.floor(sx + 0.5)
+        ny = math.floor(sy + 0.5)
+        pos[k, 0] -= h00 * nx + h01 * ny
+        pos[k, 1] -= h11 * ny
+
+
+@njit(cache=True)
+def _try_pair(i, j, pos, radii, h, skin, out_i, out_j, out_img, m):
+    h00, h01, h11 = h[0, 0], h[0, 1], h[1, 1]
+    dx = pos[j, 0] - pos[i, 0]
+    dy = pos[j, 1] - pos[i, 1]
+    sy = dy / h11
+    sx = (dx - h01 * sy) / h00
+    ix = -math.floor(sx + 0.5)
+    iy = -math.floor(sy + 0.5)
+    dx += h00 * ix + h01 * iy
+    dy += h11 * iy
+    rc = radii[i] + radii[j] + skin
+    if dx * dx + dy * dy < rc * rc:
+        if m < out_i.shape[0]:
+            out_i[m] = i
+            out_j[m] = j
+            out_img[m, 0] = np.int64(ix)
+            out_img[m, 1] = np.int64(iy)
+        return m + 1
+    return m
+
+
+@njit(cache=True)
+def build_pairs(pos, radii, h, skin, out_i, out_j, out_img):
+    """Verlet pair list (i < j, sorted by (i, j)) of pairs closer than ri+rj+skin.
+
+    ``pos`` must already be wrapped. Uses a cell list in fractional coordinates
+    (valid for tilted cells) when the cell holds at least 3 bins per axis, otherwise
+    all pairs. Returns the number of pairs found; if it exceeds the capacity of the
+    output arrays, nothing beyond the capacity is written and the caller retries.
+    """
+    n = pos.shape[0]
+    rmax = 0.0
+    for k in range(n):
+        if radii[k] > rmax:
+            rmax = radii[k]
+    cut = 2.0 * rmax + skin
+    h00, h01, h11 = h[0, 0], h[0, 1], h[1, 1]
+    tilt = h01 / h11
+    width_x = h00 / math.sqrt(1.0 + tilt * tilt)
+    nbx = int(width_x / cut)
+    nby = int(h11 / cut)
+    m = 0
+    if nbx < 3 or nby < 3:
+        for i in range(n):
+            for j in range(i + 1, n):
+                m = _try_pair(i, j, pos, radii, h, skin, out_i, out_j, out_img, m)
+        return m
+    nbin = nbx * nby
+    head = -np.ones(nbin, np.int64)
+    nxt = -np.ones(n, np.int64)
+    binx = np.empty(n, np.int64)
+    biny = np.empty(n, np.int64)
+    # insert in reverse so that each bin's linked list runs in increasing id order
+    for k in range(n - 1, -1, -1):
+        sy = pos[k, 1] / h11
+        sx = (pos[k, 0] - h01 * sy) / h00
+        bx = int(math.floor((sx + 0.5) * nbx))
+        by = int(math.floor((sy + 0.5) * nby))
+        bx = min(max(bx, 0), nbx - 1)
+        by = min(max(by, 0), nby - 1)
+        binx[k] = bx
+        biny[k] = by
+        b = by * nbx + bx
+        nxt[k] = head[b]
+        head[b] = k
+    cand = np.empty(64, np.int64)
+    for i in range(n):
+        nc = 0
+        for oy in range(-1, 2):
+            by = (biny[i] + oy) % nby
+            for ox in range(-1, 2):
+                bx = (binx[i] + ox) % nbx
+                k = head[by * nbx + bx]
+                while k >= 0:
+                    if k > i:
+                        if nc == cand.shape[0]:
+                            bigger = np.empty(2 * nc, np.int64)
+                            bigger[:nc] = cand[:nc]
+                            cand = bigger
+                        cand[nc] = k
+                        nc += 1
+                    k = nxt[k]
+        # sort candidates (insertion sort; a handful of entries) for a canonical order
+        for a in range(1, nc):
+            v = cand[a]
+            b = a - 1
+            while b >= 0 and cand[b] > v:
+                cand[b + 1] = cand[b]
+                b -= 1
+            cand[b + 1] = v
+        for a in range(nc):
+            m = _try_pair(i, cand[a], pos, radii, h, skin, out_i, out_j, out_img, m)
+    return m
+
+
+@njit(cache=True)
+def transfer_springs(old_i, old_j, old_s, new_i, new_j, new_s):
+    """Copy tangential springs from the old pair list to the new one (merge join on (i, j))."""
+    a = 0
+    na = old_i.shape[0]
+    for b in range(new_i.shape[0]):
+        bi, bj = new_i[b], new_j[b]
+        while a < na and (old_i[a] < bi or (old_i[a] == bi and old_j[a] < bj)):
+            a += 1
+        if a < na and old_i[a] == bi and old_j[a] == bj:
+            new_s[b] = old_s[a]
+        else:
+            new_s[b] = 0.0
+
+
+@njit(cache=True)
+def build_incidence(n, pi, pj):
+    """CSR list of the pairs touching each particle, in increasing pair order."""
+    cnt = np.zeros(n + 1, np.int64)
+    for p in range(pi.shape[0]):
+        cnt[pi[p] + 1] += 1
+        cnt[pj[p] + 1] += 1
+    for k in range(n):
+        cnt[k + 1] += cnt[k]
+    fill = cnt[:-1].copy()
+    inc = np.empty(2 * pi.shape[0], np.int64)
+    for p in range(pi.shape[0]):
+        inc[fill[pi[p]]] = p
+        fill[pi[p]] += 1
+        inc[fill[pj[p]]] = p
+        fill[pj[p]] += 1
+    return cnt, inc
+
+
+@njit(cache=True, parallel=True)
+def pair_forces(
+    pos,
+    vel,
+    omega,
+    radii,
+    meff_pair,
+    h,
+    L,
+    pi,
+    pj,
+    img,
+    spring_in,
+    spring_out,
+    dt,
+    prm,
+    fn_out,
+    ft_out,
+    fx_out,
+    fy_out,
+    ti_out,
+    tj_out,
+    part,
+):
+    """Contact forces of every pair at the current positions.
+
+    The tangential spring is advanced by the relative tangential velocity over
+    ``dt`` (Cundall-Strack), capped at the Coulomb limit, and written to
+    ``spring_out`` (which may be ``spring_in`` itself, or a scratch array to
+    evaluate forces without changing the state).
+
+    ``part`` (NCHUNK, 8) receives chunk partial sums: sigma_xx, sigma_yy,
+    sigma_xy (times area), K_xx, K_yy, K_xy (times area), max overlap/radius,
+    number of contacts.
+    """
+    E, ktr, mu, zeta = prm[P_E], prm[P_KTR], prm[P_MU], prm[P_ZETA]
+    h00, h01, h11 = h[0, 0], h[0, 1], h[1, 1]
+    L00, L01, L11 = L[0, 0], L[0, 1], L[1, 1]
+    npair = pi.shape[0]
+    for c in prange(NCHUNK):
+        lo, hi = _chunk(npair, c)
+        sxx = 0.0
+        syy = 0.0
+        sxy = 0.0
+        kxx = 0.0
+        kyy = 0.0
+        kxy = 0.0
+        ovmax = 0.0
+        ncont = 0.0
+        for p in range(lo, hi):
+            i = pi[p]
+            j = pj[p]
+            dx = pos[j, 0] + h00 * img[p, 0] + h01 * img[p, 1] - pos[i, 0]
+            dy = pos[j, 1] + h11 * img[p, 1] - pos[i, 1]
+            ri = radii[i]
+            rj = radii[j]
+            rs = ri + rj
+            d2 = dx * dx + dy * dy
+            if d2 >= rs * rs:
+                spring_out[p] = 0.0
+                fn_out[p] = 0.0
+                ft_out[p] = 0.0
+                fx_out[p] = 0.0
+                fy_out[p] = 0.0
+                ti_out[p] = 0.0
+                tj_out[p] = 0.0
+                continue
+            dist = math.sqrt(d2)
+            nx = dx / dist
+            ny = dy / dist
+            tx = -ny
+            ty = nx
+            ov = rs - dist
+            kn = E * 2.0 * ri * rj / rs
+            kt = ktr * kn
+            ai = ri - 0.5 * ov
+            aj = rj - 0.5 * ov
+            dvx = vel[j, 0] - vel[i, 0] + L00 * dx + L01 * dy
+            dvy = vel[j, 1] - vel[i, 1] + L11 * dy
+            vn = dvx * nx + dvy * ny
+            vt = dvx * tx + dvy * ty - omega[i] * ai - omega[j] * aj
+            s = spring_in[p] + vt * dt
+            fel = kn * ov
+            ft = -kt * s
+            fmax = mu * fel
+            if ft > fmax:
+                ft = fmax
+                s = -ft / kt
+            elif ft < -fmax:
+                ft = -fmax
+                s = -ft / kt
+            fn = fel
+            if zeta > 0.0:
+                fn = fel - 2.0 * zeta * math.sqrt(kn * meff_pair[p]) * vn
+                if fn < 0.0:
+                    fn = 0.0
+            spring_out[p] = s
+            fx = fn * nx + ft * tx
+            fy = fn * ny + ft * ty
+            fn_out[p] = fn
+            ft_out[p] = ft
+            fx_out[p] = fx
+            fy_out[p] = fy
+            ti_out[p] = -ai * ft
+            tj_out[p] = -aj * ft
+            sxx += fx * dx
+            syy += fy * dy
+            sxy += 0.5 * (fx * dy + fy * dx)
+            kxx += (kn * nx * nx + kt * tx * tx) * dx * dx
+            kyy += (kn * ny * ny + kt * ty * ty) * dy * dy
+            kxy += (kn * nx * nx + kt * tx * tx) * dy * dy
+            rel = ov / min(ri, rj)
+            if rel > ovmax:
+                ovmax = rel
+            ncont += 1.0
+        part[c, 0] = sxx
+        part[c, 1] = syy
+        part[c, 2] = sxy
+        part[c, 3] = kxx
+        part[c, 4] = kyy
+        part[c, 5] = kxy
+        part[c, 6] = ovmax
+        part[c, 7] = ncont
+
+
+@njit(cache=True, parallel=True)
+def gather(ptr, inc, pi, fx_p, fy_p, ti_p, tj_p, force, torque):
+    """Net contact force and torque on every particle (fixed summation order)."""
+    n = force.shape[0]
+    for c in prange(NCHUNK):
+        lo, hi = _chunk(n, c)
+        for k in range(lo, hi):
+            fx = 0.0
+            fy = 0.0
+            tq = 0.0
+            for q in range(ptr[k], ptr[k + 1]):
+                p = inc[q]
+                if pi[p] == k:
+                    fx -= fx_p[p]
+                    fy -= fy_p[p]
+                    tq += ti_p[p]
+                else:
+                    fx += fx_p[p]
+                    fy += fy_p[p]
+                    tq += tj_p[p]
+            force[k, 0] = fx
+            force[k, 1] = fy
+            torque[k] = tq
+
+
+@njit(cache=True, parallel=True)
+def _power(vel, omega, force, torque, part):
+    n = vel.shape[0]
+    for c in prange(NCHUNK):
+        lo, hi = _chunk(n, c)
+        pw = 0.0
+        v2 = 0.0
+        f2 = 0.0
+        w2 = 0.0
+        t2 = 0.0
+        for k in range(lo, hi):
+            pw += force[k, 0] * vel[k, 0] + force[k, 1] * vel[k, 1] + torque[k] * omega[k]
+            v2 += vel[k, 0] * vel[k, 0] + vel[k, 1] * vel[k, 1]
+            f2 += force[k, 0] * force[k, 0] + force[k, 1] * force[k, 1]
+            w2 += omega[k] * omega[k]
+            t2 += torque[k] * torque[k]
+        part[c, 0] = pw
+        part[c, 1] = v2
+        part[c, 2] = f2
+        part[c, 3] = w2
+        part[c, 4] = t2
+
+
+@njit(cache=True, parallel=True)
+def _integrate(
+    pos, vel, omega, force, torque, inv_m, inv_i, L, dt, alpha, mix_a, cv, cw, pos0, M, part
+):
+    """Leapfrog update of velocities (local damping or FIRE mixing) and positions.
+
+    ``part[c, 0]`` receives the chunk max of |x - M x0|^2 (displacement since the
+    last pair-list build, in the current affine frame), ``part[c, 1]`` the max |v|.
+    """
+    n = pos.shape[0]
+    L00, L01, L11 = L[0, 0], L[0, 1], L[1, 1]
+    M00, M01, M10, M11 = M[0, 0], M[0, 1], M[1, 0], M[1, 1]
+    for c in prange(NCHUNK):
+        lo, hi = _chunk(n, c)
+        dmax = 0.0
+        vmax = 0.0
+        for k in range(lo, hi):
+            im = inv_m[k]
+            fx = force[k, 0]
+            fy = force[k, 1]
+            tq = torque[k]
+            if alpha > 0.0:
+                # Cundall local non-viscous damping (YADE NewtonIntegrator form)
+                vx = vel[k, 0] + 0.5 * dt * fx * im
+                vy = vel[k, 1] + 0.5 * dt * fy * im
+                wz = omega[k] + 0.5 * dt * tq * inv_i[k]
+                fx *= 1.0 - alpha * (1.0 if fx * vx > 0.0 else (-1.0 if fx * vx < 0.0 else 0.0))
+                fy *= 1.0 - alpha * (1.0 if fy * vy > 0.0 else (-1.0 if fy * vy < 0.0 else 0.0))
+                tq *= 1.0 - alpha * (1.0 if tq * wz > 0.0 else (-1.0 if tq * wz < 0.0 else 0.0))
+            vx = vel[k, 0] + dt * fx * im
+            vy = vel[k, 1] + dt * fy * im
+            wz = omega[k] + dt * tq * inv_i[k]
+            if mix_a > 0.0:
+                # FIRE mixing towards the force direction (cv = |v|/|F|, cw = |w|/|T|)
+                vx = (1.0 - mix_a) * vx + mix_a * cv * force[k, 0]
+                vy = (1.0 - mix_a) * vy + mix_a * cv * force[k, 1]
+                wz = (1.0 - mix_a) * wz + mix_a * cw * torque[k]
+            vel[k, 0] = vx
+            vel[k, 1] = vy
+            omega[k] = wz
+            x = pos[k, 0]
+            y = pos[k, 1]
+            # affine remap (I + L dt) x plus the fluctuating displacement
+            nxp = x + dt * (L00 * x + L01 * y + vx)
+            nyp = y + dt * (L11 * y + vy)
+            pos[k, 0] = nxp
+            pos[k, 1] = nyp
+            ex = nxp - (M00 * pos0[k, 0] + M01 * pos0[k, 1])
+            ey = nyp - (M10 * pos0[k, 0] + M11 * pos0[k, 1])
+            d2 = ex * ex + ey * ey
+            if d2 > dmax:
+                dmax = d2
+            v2 = vx * vx + vy * vy
+            if v2 > vmax:
+                vmax = v2
+        part[c, 0] = dmax
+        part[c, 1] = math.sqrt(vmax)
+
+
+@njit(cache=True)
+def servo(h, L, sig, kaff, mode, target, rate, beta, maxstrain, dt):
+    """Velocity gradient of the cell for the next step.
+
+    Components (xx, yy, xy) with ``mode == 1`` are stress-controlled: the strain
+    increment per step is ``beta (sigma - target) / K_affine`` (capped at
+    ``maxstrain``), which expands the cell when it is over-compressed (compression
+    positive). ``mode == 0`` components follow the prescribed strain rate.
+    """
+    comp = ((0, 0), (1, 1), (0, 1))
+    for a in range(3):
+        r, c = comp[a]
+        if mode[a] == 1:
+            err = sig[a] - target[a]
+            if kaff[a] > 0.0:
+                de = beta * err / kaff[a]
+            elif err > 0.0:
+                de = maxstrain
+            elif err < 0.0:
+                de = -maxstrain
+            else:
+                de = 0.0
+            if de > maxstrain:
+                de = maxstrain
+            elif de < -maxstrain:
+                de = -maxstrain
+            L[r, c] = de / dt
+        else:
+            L[r, c] = rate[a]
+    L[1, 0] = 0.0
+
+
+@njit(cache=True)
+def run_steps(
+    nsteps,
+    pos,
+    vel,
+    omega,
+    radii,
+    inv_m,
+    inv_i,
+    meff_pair,
+    h,
+    L,
+    pi,
+    pj,
+    img,
+    ptr,
+    inc,
+    spring,
+    pos0,
+    h0inv,
+    prm,
+    mode,
+    target,
+    rate,
+    fire,
+    stats,
+    fn_p,
+    ft_p,
+    fx_p,
+    fy_p,
+    ti_p,
+    tj_p,
+    force,
+    torque,
+    part8,
+    part5,
+    part2,
+):
+    """Advance up to ``nsteps`` leapfrog steps.
+
+    Returns ``(steps_done, status)``: ``status`` is OK, REBUILD (the pair list must
+    be rebuilt before continuing), or a BLOW_* code (the state is left as it was at
+    the start of the offending step's integration, i.e. forces are valid but no
+    step beyond the last good one was taken).
+
+    ``stats`` (float64, 8) accumulates: [0] time, [1] steps, [2] last sigma_xx,
+    [3] sigma_yy, [4] sigma_xy, [5] max overlap ratio, [6] contacts, [7] max |v| dt / rmin.
+    """
+    skin = prm[P_SKIN]
+    rmax = prm[P_RMAX]
+    ovlim = prm[P_OVMAX]
+    vlim = prm[P_VMAX]
+    sig = np.zeros(3)
+    kaff = np.zeros(3)
+    M = np.empty((2, 2))
+    done = 0
+    while done < nsteps:
+        dt = fire[F_DT]
+        area = h[0, 0] * h[1, 1]
+        pair_forces(
+            pos,
+            vel,
+            omega,
+            radii,
+            meff_pair,
+            h,
+            L,
+            pi,
+            pj,
+            img,
+            spring,
+            spring,
+            dt,
+            prm,
+            fn_p,
+            ft_p,
+            fx_p,
+            fy_p,
+            ti_p,
+            tj_p,
+            part8,
+        )
+        for a in range(3):
+            sig[a] = 0.0
+            kaff[a] = 0.0
+        ovmax = 0.0
+        ncont = 0.0
+        for c in range(NCHUNK):
+            sig[0] += part8[c, 0]
+            sig[1] += part8[c, 1]
+            sig[2] += part8[c, 2]
+            kaff[0] += part8[c, 3]
+            kaff[1] += part8[c, 4]
+            kaff[2] += part8[c, 5]
+            if part8[c, 6] > ovmax:
+                ovmax = part8[c, 6]
+            ncont += part8[c, 7]
+        for a in range(3):
+            sig[a] /= area
+            kaff[a] /= area
+        stats[2] = sig[0]
+        stats[3] = sig[1]
+        stats[4] = sig[2]
+        stats[5] = ovmax
+        stats[6] = ncont
+        if ovmax > ovlim:
+            return done, BLOW_OVERLAP
+        if not (math.isfinite(sig[0]) and math.isfinite(sig[1]) and math.isfinite(sig[2])):
+            return done, BLOW_NAN
+        gather(ptr, inc, pi, fx_p, fy_p, ti_p, tj_p, force, torque)
+        mix_a = 0.0
+        cv = 0.0
+        cw = 0.0
+        if fire[F_ON] > 0.0:
+            _power(vel, omega, force, torque, part5)
+            pw = 0.0
+            v2 = 0.0
+            f2 = 0.0
+            w2 = 0.0
+            t2 = 0.0
+            for c in range(NCHUNK):
+                pw += part5[c, 0]
+                v2 += part5[c, 1]
+                f2 += part5[c, 2]
+                w2 += part5[c, 3]
+                t2 += part5[c, 4]
+            if pw > 0.0:
+                fire[F_NPOS] += 1.0
+                if fire[F_NPOS] > fire[F_NDELAY]:
+                    fire[F_DT] = min(fire[F_DT] * fire[F_FINC], fire[F_DTMAX])
+                    fire[F_A] *= fire[F_FA]
+                mix_a = fire[F_A]
+                cv = math.sqrt(v2 / f2) if f2 > 0.0 else 0.0
+                cw = math.sqrt(w2 / t2) if t2 > 0.0 else 0.0
+            else:
+                fire[F_NPOS] = 0.0
+                fire[F_DT] = max(fire[F_DT] * fire[F_FDEC], 0.1 * fire[F_DTMAX])
+                fire[F_A] = fire[F_A0]
+                for k in range(vel.shape[0]):
+                    vel[k, 0] = 0.0
+                    vel[k, 1] = 0.0
+                    omega[k] = 0.0
+            dt = fire[F_DT]
+        servo(h, L, sig, kaff, mode, target, rate, prm[P_BETA], prm[P_MAXSTRAIN], dt)
+        # cell update h <- (I + L dt) h, and the affine map since the last build
+        h00 = h[0, 0] + dt * L[0, 0] * h[0, 0]
+        h01 = h[0, 1] + dt * (L[0, 0] * h[0, 1] + L[0, 1] * h[1, 1])
+        h11 = h[1, 1] + dt * L[1, 1] * h[1, 1]
+        h[0, 0] = h00
+        h[0, 1] = h01
+        h[1, 1] = h11
+        M[0, 0] = h00 * h0inv[0, 0]
+        M[0, 1] = h00 * h0inv[0, 1] + h01 * h0inv[1, 1]
+        M[1, 0] = 0.0
+        M[1, 1] = h11 * h0inv[1, 1]
+        alpha = prm[P_ALPHA]
+        _integrate(
+            pos,
+            vel,
+            omega,
+            force,
+            torque,
+            inv_m,
+            inv_i,
+            L,
+            dt,
+            alpha,
+            mix_a,
+            cv,
+            cw,
+            pos0,
+            M,
+            part2,
+        )
+        dmax = 0.0
+        vmax = 0.0
+        for c in range(NCHUNK):
+            if part2[c, 0] > dmax:
+                dmax = part2[c, 0]
+            if part2[c, 1] > vmax:
+                vmax = part2[c, 1]
+        stats[0] += dt
+        stats[1] += 1.0
+        stats[7] = vmax * dt
+        done += 1
+        if not math.isfinite(vmax):
+            return done, BLOW_NAN
+        if vmax * dt > vlim:
+            return done, BLOW_VELOCITY
+        e = math.sqrt((M[0, 0] - 1.0) ** 2 + M[0, 1] ** 2 + (M[1, 1] - 1.0) ** 2)
+        if 2.0 * math.sqrt(dmax) + e * (2.0 * rmax + skin) >= skin:
+            return done, REBUILD
+    return done, OK

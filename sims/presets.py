@@ -1,0 +1,392 @@
+"""The paper's simulation set-ups, and the runner behind ``forcenet simulate``.
+
+Presets (stresses in N/m; the paper's kN/m values times 1000):
+
+- ``paper-hydrostatic``: N = 5000, loose packing (target porosity 0.167) prepared at
+  p = 10 N/m, then hydrostatic states 10, 50, 100, 200, 210, 300, 400, 500, 600,
+  800, 1000 N/m (the paper's list plus 50 and 100), each written at equilibrium.
+- ``paper-isobaric``: N = 5000, dense packing (target porosity 0.151) prepared at
+  p = 1000 N/m; isobaric ramp to q/p = 0.1 in 10 steps, then one increment
+  d sigma_y = -d sigma_x = 10 N/m.
+- ``quick-hydrostatic`` / ``quick-isobaric``: the same with N = 1000 (hydrostatic
+  states 10, 100, 200, 210, 300, 500, 1000 N/m).
+
+All use E = 1e9 Pa, kt = kn, mu = 0.5 and radii uniform by mass (r^3 weighting, as
+YADE's ``makeCloud(distributeMass=True)``) on [0.75, 1.2] mm.
+
+:func:`run_preset` runs a preset into a GSD trajectory with an atomic checkpoint
+``<out>.ckpt.npz`` next to it, so ``resume=True`` continues a killed run and ends
+with frames identical to an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+from dataclasses import fields
+from pathlib import Path
+
+import numpy as np
+
+from forcenet.errors import FileFormatError, InputError
+from sims.base import Equilibrium
+
+__all__ = ["PRESETS", "get_preset", "build_path", "make_engine", "run_preset", "checkpoint_path"]
+
+_COMMON = {
+    "grading": {"rmin": 0.75e-3, "rmax": 1.2e-3, "weighting": "r3"},
+    "params": {"E": 1e9, "kt_ratio": 1.0, "mu": 0.5},
+    "gas_packing_fraction": 0.45,
+    "equilibrium": {
+        "unbalanced_ratio": 1e-5,
+        "stress_tolerance": 1e-4,
+        "min_steps": 200,
+        "max_steps": 3_000_000,
+    },
+}
+
+PRESETS: dict[str, dict] = {
+    "paper-hydrostatic": {
+        "n": 5000,
+        "protocol": "hydrostatic",
+        "prepare": {"pressure": 10.0, "porosity": 0.167, "mu_prep": 0.2, "fast_pressure": 1000.0},
+        "pressures": [10.0, 50.0, 100.0, 200.0, 210.0, 300.0, 400.0, 500.0, 600.0, 800.0, 1000.0],
+    },
+    "paper-isobaric": {
+        "n": 5000,
+        "protocol": "isobaric",
+        "prepare": {"pressure": 1000.0, "porosity": 0.151, "mu_prep": 0.0, "fast_pressure": None},
+        "isobaric": {"p": 1000.0, "q_over_p": 0.1, "dsigma": 10.0, "n_ramp": 10, "n_increments": 1},
+    },
+    "quick-hydrostatic": {
+        "n": 1000,
+        "protocol": "hydrostatic",
+        "prepare": {"pressure": 10.0, "porosity": 0.167, "mu_prep": 0.2, "fast_pressure": 1000.0},
+        "pressures": [10.0, 100.0, 200.0, 210.0, 300.0, 500.0, 1000.0],
+    },
+    "quick-isobaric": {
+        "n": 1000,
+        "protocol": "isobaric",
+        "prepare": {"pressure": 1000.0, "porosity": 0.151, "mu_prep": 0.0, "fast_pressure": None},
+        "isobaric": {"p": 1000.0, "q_over_p": 0.1, "dsigma": 10.0, "n_ramp": 10, "n_increments": 1},
+    },
+}
+for _p in PRESETS.values():
+    for _k, _v in _COMMON.items():
+        _p.setdefault(_k, copy.deepcopy(_v))
+
+
+def _param_names():
+    from sims.dem.engine import DEMParams
+
+    return {f.name for f in fields(DEMParams)}
+
+
+def _coerce(value: str):
+    """Parse a ``--set`` value: JSON (numbers, true/false, null, lists) or a bare string."""
+    if not isinstance(value, str):
+        return value
+    try:
+        return json.loads(value)
+    except json.JSONDecodeError:
+        return value
+
+
+def get_preset(name: str, *, n: int | None = None, overrides: dict | None = None) -> dict:
+    """A deep copy of preset ``name`` with ``n`` and parameter overrides applied.
+
+    Overrides are ``{key: value}``: a DEM parameter name (``mu``, ``E``, ``damping``,
+    ``relax_method``, ...) sets ``params[key]``; ``porosity``, ``mu_prep``,
+    ``pressure`` and ``fast_pressure`` set the preparation; ``unbalanced_ratio``,
+    ``stress_tolerance``, ``min_steps``, ``max_steps`` the equilibrium criterion;
+    ``rmin``, ``rmax``, ``weighting`` the grading; ``pressures`` (list) the
+    hydrostatic states; ``q_over_p``, ``dsigma``, ``n_ramp``, ``n_increments`` the
+    isobaric path; ``gas_packing_fraction`` the initial gas.
+
+    Raises InputError for an unknown preset, an unknown key or an invalid value.
+    """
+    if name not in PRESETS:
+        raise InputError(f"unknown preset {name!r}; expected one of {sorted(PRESETS)}")
+    cfg = copy.deepcopy(PRESETS[name])
+    cfg["name"] = name
+    if n is not None:
+        if int(n) != n or n < 2:
+            raise InputError(f"n must be an integer >= 2, got {n!r}")
+        cfg["n"] = int(n)
+    pnames = _param_names()
+    for key, raw in dict(overrides or {}).items():
+        v = _coerce(raw)
+        if key in pnames:
+            cfg["params"][key] = v
+        elif key in ("porosity", "mu_prep", "pressure", "fast_pressure"):
+            cfg["prepare"][key] = v
+        elif key in ("unbalanced_ratio", "stress_tolerance", "min_steps", "max_steps"):
+            cfg["equilibrium"][key] = v
+        elif key in ("rmin", "rmax", "weighting"):
+            cfg["grading"][key] = v
+        elif key == "pressures" and cfg["protocol"] == "hydrostatic":
+            cfg["pressures"] = list(v)
+        elif (
+            key in ("q_over_p", "dsigma", "n_ramp", "n_increments", "p")
+            and cfg["protocol"] == "isobaric"
+        ):
+            cfg["isobaric"][key] = v
+        elif key == "gas_packing_fraction":
+            cfg[key] = v
+        else:
+            raise InputError(f"unknown override {key!r} for preset {name!r}")
+    validate(cfg)
+    return cfg
+
+
+def validate(cfg: dict) -> None:
+    """Check every value of a preset configuration (InputError before anything runs)."""
+    from sims.dem.engine import DEMParams
+    from sims.grading import radii_uniform_by_mass
+    from sims.protocols import hydrostatic_path, isobaric_path
+
+    try:
+        DEMParams(**cfg["params"])
+    except TypeError as exc:
+        raise InputError(f"bad DEM parameters: {exc}") from None
+    g = cfg["grading"]
+    radii_uniform_by_mass(1, g["rmin"], g["rmax"], weighting=g["weighting"], rng=0)
+    Equilibrium(**cfg["equilibrium"])
+    prep = cfg["prepare"]
+    if not (isinstance(prep["pressure"], (int, float)) and prep["pressure"] > 0):
+        raise InputError(f"prepare pressure must be > 0 N/m, got {prep['pressure']!r}")
+    phi = prep.get("porosity")
+    if phi is not None and not (isinstance(phi, (int, float)) and 0 < phi < 1):
+        raise InputError(f"porosity must lie in (0, 1), got {phi!r}")
+    mp = prep.get("mu_prep")
+    if mp != "auto" and not (isinstance(mp, (int, float)) and mp >= 0):
+        raise InputError(f"mu_prep must be >= 0 or 'auto', got {mp!r}")
+    gp = cfg["gas_packing_fraction"]
+    if not (isinstance(gp, (int, float)) and 0 < gp < 0.55):
+        raise InputError(f"gas_packing_fraction must lie in (0, 0.55), got {gp!r}")
+    build_path(cfg)  # validates the path values
+    _ = (hydrostatic_path, isobaric_path)
+
+
+def build_path(cfg: dict):
+    """The loading path (list of :class:`sims.protocols.State`) of a configuration."""
+    from sims.protocols import hydrostatic_path, isobaric_path
+
+    if cfg["protocol"] == "hydrostatic":
+        ps = list(cfg["pressures"])
+        # the first state equals the preparation pressure: written as the prepared frame
+        if ps and abs(ps[0] - cfg["prepare"]["pressure"]) <= 1e-12 * ps[0]:
+            ps = ps[1:]
+        return hydrostatic_path(ps) if ps else []
+    iso = cfg["isobaric"]
+    return isobaric_path(
+        iso.get("p", cfg["prepare"]["pressure"]),
+        iso["q_over_p"],
+        iso["dsigma"],
+        n_ramp=iso["n_ramp"],
+        n_increments=iso["n_increments"],
+    )
+
+
+def make_engine(cfg: dict, seed: int, *, threads: int = 1):
+    """The DEM engine holding the initial random gas of a configuration."""
+    from sims.dem.engine import DEMEngine, DEMParams, make_gas
+    from sims.grading import radii_uniform_by_mass
+
+    rng = np.random.default_rng(seed)
+    g = cfg["grading"]
+    radii = radii_uniform_by_mass(cfg["n"], g["rmin"], g["rmax"], weighting=g["weighting"], rng=rng)
+    pos, box = make_gas(radii, cfg["gas_packing_fraction"], rng=rng)
+    meta = {"seed": int(seed), "preset": cfg["name"], "grading": g, "n_particles": int(cfg["n"])}
+    return DEMEngine(pos, radii, box, DEMParams(**cfg["params"]), threads=threads, metadata=meta)
+
+
+def checkpoint_path(out) -> Path:
+    """The checkpoint file kept next to trajectory ``out``."""
+    out = Path(out)
+    return out.with_name(out.name + ".ckpt.npz")
+
+
+def _save_checkpoint(path: Path, engine, info: dict) -> None:
+    st = engine.state_dict()
+    st["runner_json"] = json.dumps(info)
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as fh:
+        np.savez(fh, **st)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def _load_checkpoint(path: Path) -> dict:
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            return {k: z[k] for k in z.files}
+    except (OSError, ValueError) as exc:
+        raise FileFormatError(f"cannot read checkpoint {path}: {exc}") from None
+
+
+def run_preset(
+    name: str,
+    *,
+    seed: int,
+    out,
+    n: int | None = None,
+    threads: int = 1,
+    resume: bool = False,
+    overrides: dict | None = None,
+    progress: bool = False,
+) -> dict:
+    """Run preset ``name`` into the GSD trajectory ``out``.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`PRESETS`.
+    seed : int
+        Seeds the grading and the initial gas (written into every frame).
+    out : path
+        Trajectory file; the checkpoint ``<out>.ckpt.npz`` sits next to it and is
+        removed when the run completes.
+    n : int, optional
+        Number of particles (default: the preset's).
+    threads : int
+    resume : bool
+        Continue from the checkpoint if there is one (else start afresh).
+    overrides : dict, optional
+        See :func:`get_preset`.
+    progress : bool
+        Show a tqdm progress bar (state k of n, p, unbalanced ratio, ETA).
+
+    Returns
+    -------
+    dict
+        ``frames``, ``out``, ``preparation`` (PrepareResult dict), ``config``.
+    """
+    from forcenet.io import TrajectoryWriter
+    from sims.protocols import PrepareResult, porosity_metadata, prepare, run_path
+
+    if int(seed) != seed or seed < 0:
+        raise InputError(f"seed must be an integer >= 0, got {seed!r}")
+    if int(threads) != threads or threads < 1:
+        raise InputError(f"threads must be an integer >= 1, got {threads!r}")
+    cfg = get_preset(name, n=n, overrides=overrides)
+    out = Path(out)
+    ckpt = checkpoint_path(out)
+    crit = Equilibrium(**cfg["equilibrium"])
+    path = build_path(cfg)
+    total = len(path) + 1
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, desc=name, unit="state")
+
+    def show(d, k=None):
+        if bar is not None:
+            p = 0.5 * (d["sigma_xx"] + d["sigma_yy"])
+            bar.set_postfix_str(
+                f"state {(k or 0) + 1}/{total} p={p:.4g} N/m "
+                f"unbalanced={d['unbalanced_ratio']:.2e}",
+                refresh=True,
+            )
+
+    engine = make_engine(cfg, int(seed), threads=int(threads))
+    start = 0
+    prep = None
+    mode = "w"
+    if resume and ckpt.exists():
+        st = _load_checkpoint(ckpt)
+        info = json.loads(str(st.pop("runner_json")))
+        if info.get("config") != json.loads(json.dumps(cfg)) or info.get("seed") != seed:
+            raise InputError(
+                f"checkpoint {ckpt} belongs to a different run (preset, seed "
+                f"or parameters differ); remove it or change --out"
+            )
+        engine.load_state_dict(st)
+        engine.threads = int(threads)
+        prep = PrepareResult(**info["preparation"])
+        start = int(info["next_state"])
+        frames_done = int(info["frames"])
+        import forcenet
+
+        have = 0
+        if out.exists():
+            with forcenet.open(out) as tr:
+                have = len(tr)
+        if have == frames_done - 1:  # killed between checkpoint and frame write
+            with TrajectoryWriter(out, mode="a" if have else "w") as w:
+                w.append(_frame(engine, info["last_frame_meta"]))
+        elif have != frames_done:
+            raise FileFormatError(
+                f"{out} holds {have} frames but the checkpoint expects {frames_done}; cannot resume"
+            )
+        mode = "a"
+        if bar is not None:
+            bar.update(start + 1)
+    common = {"preset": name, "seed": int(seed)}
+    with TrajectoryWriter(out, mode=mode) as writer:
+        if prep is None:
+            p0 = cfg["prepare"]
+            prep = prepare(
+                engine,
+                p0["pressure"],
+                porosity=p0.get("porosity"),
+                mu_prep=p0.get("mu_prep", "auto"),
+                fast_pressure=p0.get("fast_pressure"),
+                criterion=crit,
+                progress=show,
+            )
+            meta = {**common, **porosity_metadata(prep), "stage": "prepare", "state_index": -1}
+            info = {
+                "config": cfg,
+                "seed": int(seed),
+                "preparation": prep.to_dict(),
+                "next_state": 0,
+                "frames": 1,
+                "last_frame_meta": meta,
+            }
+            _save_checkpoint(ckpt, engine, info)
+            writer.append(_frame(engine, meta))
+            if bar is not None:
+                bar.update(1)
+        pmeta = {**common, **porosity_metadata(prep)}
+        nframes = [int(json.loads(str(np.load(ckpt)["runner_json"]))["frames"])]
+
+        def on_state(k, st, snap):
+            meta = {**pmeta, "stage": st.stage, "state_index": k}
+            nframes[0] += 1 if st.write else 0
+            info = {
+                "config": cfg,
+                "seed": int(seed),
+                "preparation": prep.to_dict(),
+                "next_state": k + 1,
+                "frames": nframes[0],
+                "last_frame_meta": meta,
+            }
+            _save_checkpoint(ckpt, engine, info)
+            if st.write:
+                writer.append(_frame(engine, meta))
+            if bar is not None:
+                bar.update(1)
+
+        run_path(
+            engine,
+            path,
+            criterion=crit,
+            writer=None,
+            start=start,
+            on_state=on_state,
+            progress=lambda k, st, d: show(d, k + 1),
+        )
+    if bar is not None:
+        bar.close()
+    ckpt.unlink(missing_ok=True)
+    return {"frames": nframes[0], "out": str(out), "preparation": prep.to_dict(), "config": cfg}
+
+
+def _frame(engine, meta: dict):
+    from sims.protocols import annotate
+
+    return annotate(engine.snapshot(), **meta)

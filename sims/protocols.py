@@ -1,0 +1,415 @@
+"""Loading protocols: drive any :class:`sims.base.Engine` along a stress path.
+
+Protocols only use the Engine interface (``set_target``, ``relax``, ``snapshot``,
+``state_dict``, ``load_state_dict``) plus, where an engine offers it, ``set_params``
+(to change the friction during a preparation). They therefore drive the DEM engine
+and the pymunk engine alike.
+
+A path is a list of :class:`State` (a stress target, a stage name, whether the
+equilibrium state is written). :func:`run_path` relaxes the engine at each state in
+turn and hands every written equilibrium frame to a writer. The builders
+:func:`hydrostatic_path`, :func:`isobaric_path` and :func:`stress_path` make the
+paper's paths and general ones (closed cycles, rotating principal axes).
+:func:`prepare` turns the engine's initial gas into a static packing at a target
+pressure (and, where asked, a target porosity).
+
+Stresses are in N/m (2D), compression positive.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from forcenet.errors import InputError
+from forcenet.snapshot import Snapshot
+from sims.base import Engine, Equilibrium, StressTarget
+
+__all__ = [
+    "State",
+    "PrepareResult",
+    "hydrostatic_path",
+    "isobaric_path",
+    "stress_path",
+    "run_path",
+    "prepare",
+    "annotate",
+]
+
+
+@dataclass(frozen=True)
+class State:
+    """One state of a loading path.
+
+    Parameters
+    ----------
+    target : StressTarget
+        N/m, compression positive.
+    stage : str
+        Protocol stage name written into the frame metadata (e.g. ``"hydrostatic"``).
+    write : bool
+        Whether the equilibrium state is written as a frame.
+    """
+
+    target: StressTarget
+    stage: str = "path"
+    write: bool = True
+
+    def to_dict(self) -> dict:
+        t = self.target
+        return {"sxx": t.sxx, "syy": t.syy, "sxy": t.sxy, "stage": self.stage, "write": self.write}
+
+
+def _positive(v, name):
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number, got {v!r}") from None
+    if not (math.isfinite(f) and f > 0):
+        raise InputError(f"{name} must be a stress > 0 N/m, got {v!r}")
+    return f
+
+
+def hydrostatic_path(pressures, *, stage: str = "hydrostatic") -> list[State]:
+    """Hydrostatic states ``sigma_xx = sigma_yy = p``, ``sigma_xy = 0``, each written.
+
+    Parameters
+    ----------
+    pressures : sequence of float, N/m
+        Every entry > 0.
+
+    Examples
+    --------
+    >>> [s.target.sxx for s in hydrostatic_path([200.0, 210.0])]
+    [200.0, 210.0]
+    """
+    ps = [_positive(p, "pressure") for p in pressures]
+    if not ps:
+        raise InputError("pressures must hold at least one value")
+    return [State(StressTarget.hydrostatic(p), stage) for p in ps]
+
+
+def isobaric_path(
+    p: float,
+    q_over_p: float,
+    dsigma: float,
+    *,
+    n_ramp: int = 10,
+    n_increments: int = 1,
+    write_ramp: bool = True,
+) -> list[State]:
+    """The paper's isobaric (constant p) path.
+
+    From ``sigma_x = sigma_y = p``, ``sigma_y`` rises and ``sigma_x`` falls at the same
+    rate in ``n_ramp`` equal steps up to ``q/p = (sigma_y - sigma_x)/(sigma_y + sigma_x)
+    = q_over_p``; then ``n_increments`` increments ``d sigma_y = -d sigma_x = dsigma``.
+
+    Parameters
+    ----------
+    p : float, N/m
+    q_over_p : float
+        Target deviator ratio in [0, 1).
+    dsigma : float, N/m
+        Size of each final increment (> 0).
+    n_ramp, n_increments : int
+    write_ramp : bool
+        Write the ramp states too (stage ``"isobaric-ramp"``); the increments are
+        always written (stage ``"isobaric-increment"``).
+
+    Examples
+    --------
+    >>> path = isobaric_path(1000.0, 0.1, 10.0, n_ramp=2)
+    >>> [(s.target.sxx, s.target.syy) for s in path]
+    [(950.0, 1050.0), (900.0, 1100.0), (890.0, 1110.0)]
+    """
+    p = _positive(p, "p")
+    dsigma = _positive(dsigma, "dsigma")
+    if not (0 <= q_over_p < 1):
+        raise InputError(f"q_over_p must lie in [0, 1), got {q_over_p!r}")
+    if int(n_ramp) != n_ramp or n_ramp < 1 or int(n_increments) != n_increments or n_increments < 0:
+        raise InputError(
+            f"need n_ramp >= 1 and n_increments >= 0 (integers), got {n_ramp!r}, {n_increments!r}"
+        )
+    out = []
+    for k in range(1, int(n_ramp) + 1):
+        q = p * q_over_p * k / n_ramp
+        out.append(State(StressTarget(p - q, p + q, 0.0), "isobaric-ramp", write_ramp))
+    q = p * q_over_p
+    for k in range(1, int(n_increments) + 1):
+        sx, sy = p - q - k * dsigma, p + q + k * dsigma
+        if sx <= 0:
+            raise InputError(f"increment {k} drives sigma_x to {sx} N/m <= 0")
+        out.append(State(StressTarget(sx, sy, 0.0), "isobaric-increment"))
+    return out
+
+
+def stress_path(states, *, stage: str = "path") -> list[State]:
+    """A general path from ``(sigma_xx, sigma_yy, sigma_xy)`` triples (N/m).
+
+    ``None`` for a component makes it strain-controlled (zero strain rate). Closed
+    cycles and paths whose principal axes rotate (non-zero ``sigma_xy``) are allowed.
+
+    Examples
+    --------
+    >>> import math
+    >>> p, q = 1000.0, 50.0   # principal axes rotating by 45 degrees
+    >>> trip = [(p + q * math.cos(2 * a), p - q * math.cos(2 * a), q * math.sin(2 * a))
+    ...         for a in (0.0, math.pi / 8, math.pi / 4)]
+    >>> len(stress_path(trip))
+    3
+    """
+    out = []
+    for k, st in enumerate(states):
+        if isinstance(st, State):
+            out.append(st)
+            continue
+        if len(st) != 3:
+            raise InputError(f"state {k} must be (sigma_xx, sigma_yy, sigma_xy), got {st!r}")
+        out.append(State(StressTarget(*st), stage))
+    if not out:
+        raise InputError("a stress path needs at least one state")
+    return out
+
+
+def annotate(snapshot: Snapshot, **metadata) -> Snapshot:
+    """A copy of ``snapshot`` with entries added to its metadata."""
+    meta = dict(snapshot.metadata)
+    meta.update(metadata)
+    return snapshot.with_(metadata=meta)
+
+
+def run_path(
+    engine: Engine,
+    path,
+    *,
+    criterion: Equilibrium | None = None,
+    writer=None,
+    start: int = 0,
+    metadata: dict | None = None,
+    on_state=None,
+    progress=None,
+) -> list[Snapshot]:
+    """Relax ``engine`` at every state of ``path`` and write the equilibrium frames.
+
+    Parameters
+    ----------
+    engine : Engine
+    path : list of State
+    criterion : Equilibrium, optional
+    writer : object with ``append(snapshot)``, optional
+        E.g. :class:`forcenet.io.TrajectoryWriter`.
+    start : int
+        Index of the first state to run (for resuming; the engine must already hold
+        the state reached after ``path[start - 1]``).
+    metadata : dict, optional
+        Added to every frame's metadata.
+    on_state : callable(index, state, snapshot or None), optional
+        Called after each state (e.g. to checkpoint); ``snapshot`` is None for states
+        that are not written.
+    progress : callable(index, state, diagnostics), optional
+        Called during relaxation with the current diagnostics.
+
+    Returns
+    -------
+    list of Snapshot
+        The written frames (in order).
+    """
+    crit = criterion if criterion is not None else Equilibrium()
+    frames = []
+    for k in range(int(start), len(path)):
+        st = path[k]
+        engine.set_target(st.target)
+        cb = None if progress is None else (lambda d, k=k, st=st: progress(k, st, d))
+        engine.relax(crit, progress=cb)
+        snap = None
+        if st.write:
+            snap = annotate(
+                engine.snapshot(), stage=st.stage, state_index=k, **dict(metadata or {})
+            )
+            if writer is not None:
+                writer.append(snap)
+            frames.append(snap)
+        if on_state is not None:
+            on_state(k, st, snap)
+    return frames
+
+
+@dataclass(frozen=True)
+class PrepareResult:
+    """Outcome of :func:`prepare` (JSON-serialisable through :meth:`to_dict`)."""
+
+    pressure: float
+    porosity_target: float | None
+    porosity_reached: float
+    porosity_deviation: float | None
+    mu_prep: float
+    attempts: list = field(default_factory=list)
+    note: str = ""
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def summary(self) -> str:
+        tgt = "none" if self.porosity_target is None else f"{self.porosity_target:.4f}"
+        return (
+            f"prepared at p={self.pressure:g} N/m: porosity {self.porosity_reached:.4f} "
+            f"(target {tgt}), mu_prep={self.mu_prep:g}. {self.note}"
+        ).strip()
+
+
+def _compact(engine, pressure, mu_prep, mu, criterion, fast_pressure, progress):
+    set_params = getattr(engine, "set_params", None)
+    if set_params is not None and mu_prep is not None:
+        set_params(mu=mu_prep)
+    loose = Equilibrium(
+        unbalanced_ratio=max(criterion.unbalanced_ratio, 1e-3),
+        stress_tolerance=max(criterion.stress_tolerance, 1e-2),
+        min_steps=criterion.min_steps,
+        max_steps=criterion.max_steps,
+    )
+    if fast_pressure is not None and fast_pressure > pressure:
+        # Jam quickly at a higher pressure, then unload to the target (see README).
+        engine.set_target(StressTarget.hydrostatic(fast_pressure))
+        engine.relax(loose, progress=progress)
+    engine.set_target(StressTarget.hydrostatic(pressure))
+    engine.relax(loose, progress=progress)
+    return float(engine.snapshot().porosity)
+
+
+def prepare(
+    engine: Engine,
+    pressure: float,
+    *,
+    porosity: float | None = None,
+    mu: float | None = None,
+    mu_prep="auto",
+    porosity_tol: float = 0.003,
+    max_attempts: int = 4,
+    fast_pressure: float | None = None,
+    criterion: Equilibrium | None = None,
+    progress=None,
+) -> PrepareResult:
+    """Compact the engine's initial gas into a static packing at ``pressure``.
+
+    With a ``porosity`` target, the compaction uses a reduced preparation friction
+    ``mu_prep`` (lower friction packs denser); ``"auto"`` searches it by bisection on
+    ``[0, mu]`` restarting from the same gas (at most ``max_attempts`` compactions).
+    The friction is then set back to ``mu`` and the packing relaxed to ``criterion``
+    at ``pressure``. If the target is out of reach, the closest packing found is kept
+    and the returned note says so; the deviation is always reported.
+
+    Parameters
+    ----------
+    engine : Engine
+        Holding the initial gas; must implement ``set_params(mu=...)`` to use a
+        preparation friction.
+    pressure : float, N/m
+    porosity : float, optional
+        Target 2D porosity in (0, 1).
+    mu : float, optional
+        Final friction (default: the engine's ``params.mu``).
+    mu_prep : float or "auto"
+        Preparation friction; ``"auto"`` needs ``porosity``. Without a porosity target,
+        ``"auto"`` means ``mu``.
+    porosity_tol : float
+        Accept a porosity within this absolute distance of the target.
+    max_attempts : int
+    fast_pressure : float, optional, N/m
+        Jam at this (higher) pressure first, then unload to ``pressure``.
+    criterion : Equilibrium, optional
+    progress : callable(diagnostics), optional
+
+    Returns
+    -------
+    PrepareResult
+    """
+    pressure = _positive(pressure, "pressure")
+    crit = criterion if criterion is not None else Equilibrium()
+    if porosity is not None and not (0 < porosity < 1):
+        raise InputError(f"porosity must lie in (0, 1), got {porosity!r}")
+    if mu is None:
+        mu = float(getattr(getattr(engine, "params", None), "mu", 0.5))
+    if not (math.isfinite(mu) and mu >= 0):
+        raise InputError(f"mu must be >= 0, got {mu!r}")
+    can_set = hasattr(engine, "set_params")
+    attempts = []
+    if mu_prep == "auto" and porosity is not None and can_set:
+        gas = engine.state_dict()
+        lo, hi = 0.0, float(mu)
+        cand = float(mu)
+        best = None
+        for a in range(int(max_attempts)):
+            if a:
+                engine.load_state_dict(gas)
+            phi = _compact(engine, pressure, cand, mu, crit, fast_pressure, progress)
+            attempts.append({"mu_prep": cand, "porosity": phi})
+            if best is None or abs(phi - porosity) < abs(best[1] - porosity):
+                best = (cand, phi, engine.state_dict())
+            if abs(phi - porosity) <= porosity_tol:
+                break
+            if phi > porosity:  # too loose: less friction
+                hi = cand
+            else:
+                lo = cand
+            if a == 0 and phi > porosity:
+                cand = 0.0 if mu == 0 else float(mu) / 4
+            else:
+                cand = 0.5 * (lo + hi)
+        mu_used, _, st = best
+        engine.load_state_dict(st)
+    else:
+        if mu_prep == "auto":
+            mu_used = float(mu)
+        else:
+            mu_used = float(mu_prep)
+            if not (math.isfinite(mu_used) and mu_used >= 0):
+                raise InputError(f"mu_prep must be >= 0 or 'auto', got {mu_prep!r}")
+        phi = _compact(
+            engine, pressure, mu_used if can_set else None, mu, crit, fast_pressure, progress
+        )
+        attempts.append({"mu_prep": mu_used, "porosity": phi})
+    if can_set:
+        engine.set_params(mu=float(mu))
+    engine.set_target(StressTarget.hydrostatic(pressure))
+    engine.relax(crit, progress=progress)
+    reached = float(engine.snapshot().porosity)
+    note = ""
+    dev = None
+    if porosity is not None:
+        dev = reached - porosity
+        if abs(dev) > porosity_tol:
+            side = "looser" if dev > 0 else "denser"
+            note = (
+                f"porosity target {porosity:.4f} not reached: got {reached:.4f} "
+                f"({side} by {abs(dev):.4f}) after {len(attempts)} compaction(s) with "
+                f"mu_prep in {[round(a['mu_prep'], 4) for a in attempts]}"
+            )
+            if not can_set:
+                note += " (engine cannot change its friction)"
+    return PrepareResult(
+        pressure=pressure,
+        porosity_target=porosity,
+        porosity_reached=reached,
+        porosity_deviation=dev,
+        mu_prep=float(mu_used),
+        attempts=attempts,
+        note=note,
+    )
+
+
+def porosity_metadata(result: PrepareResult) -> dict:
+    """Frame metadata entries describing the preparation (target, reached, deviation)."""
+    return {
+        "porosity_target": result.porosity_target,
+        "porosity_reached": result.porosity_reached,
+        "porosity_deviation": result.porosity_deviation,
+        "porosity_note": result.note,
+        "mu_prep": result.mu_prep,
+        "prepare_pressure": result.pressure,
+    }
+
+
+__all__.append("porosity_metadata")
+_ = np  # numpy is part of the public signature types used in docs
