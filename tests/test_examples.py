@@ -13,8 +13,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).resolve().parent.parent
 EX = ROOT / "examples"
 SHIPPED = ROOT / "data" / "quick-hydrostatic.gsd"
@@ -97,11 +95,14 @@ def test_03_growth_tests(tmp_path):
         _png_ok(tmp_path / name)
 
 
-@pytest.mark.skipif(not (EX / "04_tails.py").exists(), reason="example not written")
 def test_04_tails(tmp_path):
     run_example("04_tails.py", tmp_path)
     d = json.loads((tmp_path / "tails.json").read_text())
-    assert d["n"] > 100 and d["best"]
+    assert d["n"] > 100 and d["best"] in d["fits"]
+    assert d["xmin"] == 1.0 and 0 < d["n_tail"] < d["n"]
+    lam = d["fits"]["exponential"]["params"]["lam"]
+    assert 0.3 < lam < 10  # in units of 1/<f>
+    assert d["exponential_vs_power_law"]["first"] == "exponential"
     for name in d["figures"]:
         _png_ok(tmp_path / name)
 
