@@ -1,0 +1,114 @@
+"""``forcenet analyze tails FILE``: fit and compare force-distribution tails of one frame.
+
+Takes the contact-force magnitudes of frame ``--frame`` (default the last), drops
+zero forces, analyses ``f/<f>`` (or raw f with ``--raw``) with every family of
+:mod:`forcenet.tails` above xmin (``--xmin`` in units of ``<f>``, or the minimum-KS
+scan), prints the fits, the likelihood-ratio tests and the weak-force exponent, and
+optionally writes JSON and the CCDF / P(f/<f>) figure.
+"""
+
+from __future__ import annotations
+
+import json
+
+from forcenet.errors import InputError
+
+
+def register_analyze(subparsers) -> None:
+    p = subparsers.add_parser(
+        "tails",
+        help="force-distribution tails of one frame: six families, LR tests, bootstrap GoF",
+        description="Maximum-likelihood fits of exponential, power-law, truncated "
+        "power-law, lognormal, stretched-exponential and Gaussian tails to the contact "
+        "forces of one frame above xmin, Vuong / nested likelihood-ratio tests, the CSN "
+        "bootstrap goodness-of-fit test and the weak-force exponent.",
+    )
+    p.add_argument("file", help="trajectory file (.gsd)")
+    p.add_argument("--frame", type=int, default=-1, metavar="K", help="frame index (-1: last)")
+    p.add_argument(
+        "--xmin",
+        default="ks",
+        metavar="X",
+        help="threshold in units of <f> (raw units with --raw), or 'ks' for the "
+        "minimum-KS scan (default)",
+    )
+    p.add_argument(
+        "--scan-family",
+        choices=("power_law", "exponential"),
+        default="power_law",
+        help="family fitted at each xmin candidate of the scan (power_law)",
+    )
+    p.add_argument("--raw", action="store_true", help="analyse f in N instead of f/<f>")
+    p.add_argument(
+        "--normal-only", action="store_true", help="use the normal force fn instead of |f|"
+    )
+    p.add_argument(
+        "--bootstrap",
+        type=int,
+        default=0,
+        metavar="B",
+        help="resamples of the bootstrap goodness-of-fit test of the best family (0: skip)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap (0)")
+    p.add_argument("--json", metavar="OUT", help="write the results as JSON to OUT")
+    p.add_argument("--plot", metavar="PNG", help="write the three-panel tail figure to PNG")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    import forcenet
+    from forcenet import tails
+
+    if args.xmin == "ks":
+        xmin = "ks"
+    else:
+        try:
+            xmin = float(args.xmin)
+        except ValueError:
+            raise InputError(f"--xmin must be a number or 'ks', got {args.xmin!r}") from None
+    with forcenet.open(args.file) as traj:
+        n = len(traj)
+        if not -n <= args.frame < n:
+            raise InputError(f"--frame {args.frame} out of range for {n} frame(s)")
+        k = args.frame % n
+        snap = traj[k]
+    f = snap.contacts.magnitude("normal" if args.normal_only else "total")
+    res = tails.analyze_tails(
+        f,
+        xmin=xmin,
+        normalise=not args.raw,
+        scan_family=args.scan_family,
+        n_boot=args.bootstrap,
+        rng=args.seed,
+    )
+    print(
+        f"{args.file}: frame {k} (step {snap.step}, p = {snap.pressure:.5g} N/m), {len(f)} contacts"
+    )
+    print(res.summary())
+    if args.json:
+        out = {
+            "file": str(args.file),
+            "frame": k,
+            "step": int(snap.step),
+            "pressure": float(snap.pressure),
+            **res.to_dict(),
+        }
+        with open(args.json, "w") as fh:
+            json.dump(out, fh, indent=2, default=_json_default)
+        print(f"wrote {args.json}")
+    if args.plot:
+        from forcenet import plot
+
+        plot.save(plot.tails_figure(res), args.plot)
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def _json_default(v):
+    import numpy as np
+
+    if isinstance(v, np.generic):
+        return v.item()
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    raise TypeError(f"not JSON serialisable: {type(v).__name__}")
