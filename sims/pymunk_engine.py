@@ -98,12 +98,16 @@ class PymunkParams:
     slop : float
         Chipmunk collision slop (overlap allowed without correction), mean diameters.
     ke_tolerance : float
-        Equilibrium also requires kinetic energy / (N p d_mean^2) below this.
+        Equilibrium also requires kinetic energy / (N p d_mean^2) below this, times
+        ``(unbalanced_ratio / 1e-5)^2`` for criteria looser than 1e-5.
     check_every : int
         Steps between equilibrium checks in :meth:`PymunkEngine.relax`.
     indeterminacy : bool
         Whether :meth:`PymunkEngine.relax` runs the force-indeterminacy diagnostic
         at each equilibrium and stores it in the diagnostics.
+    indeterminacy_below : float
+        :meth:`PymunkEngine.relax` runs the diagnostic only when the criterion's
+        ``unbalanced_ratio`` is at most this (so loose preparation stages skip it).
     indeterminacy_iterations : int
         Iteration count of the second cold re-solve (default 4x ``iterations``).
     indeterminacy_steps : int
@@ -125,6 +129,7 @@ class PymunkParams:
     ke_tolerance: float = 1e-12
     check_every: int = 50
     indeterminacy: bool = True
+    indeterminacy_below: float = 1e-4
     indeterminacy_iterations: int | None = None
     indeterminacy_steps: int = 5000
     spatial_hash: bool = True
@@ -553,6 +558,30 @@ class PymunkEngine(Engine):
             return 0.5 * (d["wall_sxx"] + d["wall_syy"]) / self.S0
         return 1.0
 
+    def set_params(self, **kw) -> None:
+        """Change parameters between relaxations (validated as a new PymunkParams).
+
+        Friction and iteration changes apply at once; time-scale parameters (``dt``,
+        ``damping``, ``wall_speed``, ``wall_mass``) at the next :meth:`set_target`,
+        which is called here. ``density``, ``inertia`` and ``spatial_hash`` cannot
+        change on a built engine.
+        """
+        fixed = {"density", "inertia", "spatial_hash"} & set(kw)
+        if fixed:
+            raise InputError(f"cannot change {sorted(fixed)} of a built pymunk engine")
+        known = set(PymunkParams.__dataclass_fields__)
+        unknown = set(kw) - known
+        if unknown:
+            raise InputError(
+                f"unknown pymunk parameter(s) {sorted(unknown)}; expected one of {sorted(known)}"
+            )
+        new = replace(self.params, **kw)
+        self.params = new
+        self.space.iterations = int(new.iterations)
+        self.space.collision_slop = new.slop
+        self.set_friction(new.mu, new.wall_mu)
+        self.set_target(self._target)
+
     def set_friction(self, mu: float, wall_mu: float | None = None) -> None:
         """Change the friction coefficients (e.g. a reduced preparation friction)."""
         wall_mu = self.params.wall_mu if wall_mu is None else wall_mu
@@ -767,11 +796,22 @@ class PymunkEngine(Engine):
             if s is not None:
                 errs.append(abs(wall_stress[w] - s) / p_t)
         stress_error = float(max(errs)) if errs else 0.0
+        # Love-Weber stress including the wall contacts (branch: centre -> contact point)
+        area = lx * ly
+        lw = np.einsum("ca,cb->ab", m["f"], m["branch"])
+        if m["wall_f"].size:
+            lw = lw + np.einsum(
+                "ca,cb->ab", m["wall_f"], m["wall_point"] - m["pos"][m["wall_particle"]]
+            )
+        lw = lw / area * self.S0
         out = {
             "unbalanced_ratio": unbalanced,
             "stress_error": stress_error,
             "wall_sxx": float(0.5 * (wall_stress[0] + wall_stress[1]) * self.S0),
             "wall_syy": float(0.5 * (wall_stress[2] + wall_stress[3]) * self.S0),
+            "sigma_xx": float(lw[0, 0]),
+            "sigma_yy": float(lw[1, 1]),
+            "sigma_xy": float(0.5 * (lw[0, 1] + lw[1, 0])),
             "n_contacts": int(m["i"].size),
             "n_wall_contacts": int(m["wall_particle"].size),
             "max_overlap": float(
@@ -806,6 +846,8 @@ class PymunkEngine(Engine):
         p = self.params
         start = self._step
         t0 = _time.perf_counter()
+        # kinetic energy ~ (force residual)^2: a looser criterion gets a looser KE bound
+        ke_limit = p.ke_tolerance * max(1.0, (crit.unbalanced_ratio / 1e-5) ** 2)
         while True:
             self.run(p.check_every)
             m = self._measure()
@@ -827,7 +869,7 @@ class PymunkEngine(Engine):
                 done >= crit.min_steps
                 and d["unbalanced_ratio"] <= crit.unbalanced_ratio
                 and d["stress_error"] <= crit.stress_tolerance
-                and d["ke_ratio"] <= p.ke_tolerance
+                and d["ke_ratio"] <= ke_limit
             ):
                 break
             if done >= crit.max_steps:
@@ -835,14 +877,14 @@ class PymunkEngine(Engine):
                     f"pymunk engine: no equilibrium after {done} steps (unbalanced ratio "
                     f"{d['unbalanced_ratio']:.3g} > {crit.unbalanced_ratio:g} or stress error "
                     f"{d['stress_error']:.3g} > {crit.stress_tolerance:g} or ke ratio "
-                    f"{d['ke_ratio']:.3g} > {p.ke_tolerance:g})"
+                    f"{d['ke_ratio']:.3g} > {ke_limit:g})"
                 )
         self._criterion = crit
         d["relax_steps"] = done
         d["relax_seconds"] = _time.perf_counter() - t0
         d["contacts"] = d["n_contacts"]
         out = _public(d)
-        if p.indeterminacy:
+        if p.indeterminacy and crit.unbalanced_ratio <= p.indeterminacy_below:
             self._indet = self.indeterminacy(crit)
             out.update(self._indet.diagnostics())
         self._last_diag = {**d, **out}
@@ -1098,6 +1140,10 @@ class PymunkEngine(Engine):
             "meta_json": json.dumps(self.metadata),
             "seed": -1 if self.seed is None else int(self.seed),
             "n_discs": self.n,
+            "indet_json": json.dumps(None if self._indet is None else self._indet.to_dict()),
+            "criterion_json": json.dumps(
+                None if self._criterion is None else self._criterion.to_dict()
+            ),
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -1140,8 +1186,10 @@ class PymunkEngine(Engine):
         self._t_int = float(state["time"])
         self._target = None
         self._last_diag = {}
-        self._indet = None
-        self._criterion = None
+        ind = json.loads(str(state["indet_json"])) if "indet_json" in state else None
+        self._indet = None if ind is None else IndeterminacyResult(**ind)
+        cr = json.loads(str(state["criterion_json"])) if "criterion_json" in state else None
+        self._criterion = None if cr is None else Equilibrium(**cr)
         sxx, syy = (None if not np.isfinite(v) else float(v) for v in state["target"])
         masses = [b.mass for b in self._walls]
         self.set_target(StressTarget(sxx, syy, 0.0))

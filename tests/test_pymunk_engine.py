@@ -209,6 +209,22 @@ def test_relax_records_indeterminacy():
     assert s.metadata["engine"] == "pymunk" and s.metadata["rigid"] is True
 
 
+def test_set_params_and_protocol_keys():
+    eng = PymunkEngine.from_gas(40, params=PymunkParams(indeterminacy=False), seed=1)
+    eng.set_params(mu=0.2, iterations=15)
+    assert eng.params.mu == 0.2 and eng.space.iterations == 15
+    shapes = [sh for b in eng._discs for sh in b.shapes]
+    assert_allclose([sh.friction**2 for sh in shapes], 0.2, rtol=1e-12, atol=0)
+    with pytest.raises(InputError, match="unknown pymunk parameter"):
+        eng.set_params(E=1e9)
+    with pytest.raises(InputError, match="cannot change"):
+        eng.set_params(density=1.0)
+    d = eng.relax(Equilibrium(unbalanced_ratio=1e-3, stress_tolerance=1e-2))
+    for key in ("sigma_xx", "sigma_yy", "sigma_xy", "relax_steps", "contacts", "steps"):
+        assert key in d
+    assert_allclose(d["sigma_xx"], d["wall_sxx"], rtol=2e-2, atol=0)
+
+
 def test_gas():
     box, pos, rad = random_gas(200, packing_fraction=0.3, rng=4)
     assert rad.min() >= 0.75e-3 and rad.max() <= 1.2e-3
