@@ -401,7 +401,7 @@ def _lammps_snapshot(
             k = int(np.argmin(fn))
             raise InputError(
                 f"{pair_path}: step {pairs.step} row {k} has an attractive normal force "
-                f"{fn[k]:.6g} N; forcenet needs fn >= 0 (pass attractive='drop' or 'clip')"
+                f"{fn[k]:.6g} N; forcenet needs fn >= 0 (pass attractive='drop' or 'clip', --attractive in the CLI)"
             )
         if attractive == "drop":
             keep = fn >= 0
@@ -441,8 +441,8 @@ def _lammps_snapshot(
         metadata={
             "engine": "lammps",
             "source": {"atoms": os.fspath(atom_path), "pairs": os.fspath(pair_path)},
-            "atom_ids": ids.tolist(),
         },
+        extra={"atom_id": ids},
         diagnostics={"dropped_attractive": 0 if keep is None else int((~keep).sum())},
     )
     if sliding is not None:
@@ -492,7 +492,7 @@ def read_lammps(
     -------
     list of Snapshot
         One per time step present in both files, in file order; particle ``k`` is the
-        atom with the k-th smallest id (``metadata["atom_ids"]``). The stress is the
+        atom with the k-th smallest id (``extra["atom_id"]``). The stress is the
         Love-Weber stress of the contacts.
 
     Raises

@@ -4,6 +4,7 @@ import json
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import gsd.hoomd
 import numpy as np
@@ -173,3 +174,89 @@ def test_python_m_forcenet_subprocess(bad_file, traj_path):
         [sys.executable, "-m", "forcenet", "info", str(traj_path)], capture_output=True, text=True
     )
     assert good.returncode == 0 and "frames:  3" in good.stdout
+
+
+# -- convert ----------------------------------------------------------------------------------
+LAMMPS = Path(__file__).parent / "reference" / "lammps"
+
+
+def test_convert_lammps_then_info(tmp_path, capsys):
+    out = tmp_path / "lammps.gsd"
+    rc, text, err = run(
+        [
+            "convert",
+            out,
+            "--lammps",
+            LAMMPS / "atoms.dump",
+            LAMMPS / "pairs.dump",
+            "--friction",
+            "0.5",
+        ],
+        capsys,
+    )
+    assert rc == 0 and err == "" and "wrote 4 frame(s)" in text
+    with forcenet.open(out) as t:
+        assert [s.step for s in t] == [240000, 260000, 280000, 300000]
+        assert t[0].metadata["engine"] == "lammps"
+        assert int(t[0].contacts.sliding.sum()) == 1
+    rc, text, _ = run(["info", out], capsys)
+    assert rc == 0 and "engine:  lammps" in text
+    # refuses to overwrite, keeps the file
+    rc, _, err = run(
+        ["convert", out, "--lammps", LAMMPS / "atoms.dump", LAMMPS / "pairs.dump"], capsys
+    )
+    assert rc == 2 and "already exists (use --force" in err
+
+
+def test_convert_lammps_attractive_pairs(tmp_path, capsys):
+    out = tmp_path / "c.gsd"
+    args = [
+        "convert",
+        out,
+        "--lammps",
+        LAMMPS / "colname" / "atoms.dump",
+        LAMMPS / "colname" / "pairs.dump",
+    ]
+    rc, _, err = run(args, capsys)
+    assert rc == 2 and "attractive normal force" in err and err.count("\n") == 1
+    assert not out.exists()
+    rc, _, _ = run([*args, "--attractive", "drop"], capsys)
+    assert rc == 0
+    with forcenet.open(out) as t:
+        assert len(t[0].contacts) == 115
+
+
+def test_convert_csv_round_trip(traj_path, tmp_path, capsys):
+    dirs = []
+    for k in (0, 2):
+        d = tmp_path / f"f{k}"
+        assert run(["export", traj_path, "--frame", k, "--csv", d], capsys)[0] == 0
+        dirs.append(d)
+    out = tmp_path / "back.gsd"
+    rc, _, _ = run(["convert", out, "--csv", *dirs], capsys)
+    assert rc == 0
+    with forcenet.open(traj_path) as a, forcenet.open(out) as b:
+        assert len(b) == 2
+        assert_same_snapshot(b[0], a[0])
+        assert_same_snapshot(b[1], a[2])
+
+
+def test_convert_bad_inputs(tmp_path, capsys):
+    rc, _, err = run(["convert", tmp_path / "o.gsd", "--csv", tmp_path / "nowhere"], capsys)
+    assert rc == 2 and "no such directory" in err
+    rc, _, err = run(["convert", tmp_path / "o.gsd", "--csv", tmp_path, "--box", "1"], capsys)
+    assert rc == 2 and "--box takes Lx Ly [xy], got 1 value(s)" in err
+    rc, _, err = run(
+        [
+            "convert",
+            tmp_path / "o.gsd",
+            "--lammps",
+            LAMMPS / "atoms.dump",
+            LAMMPS / "pairs.dump",
+            "--pair-columns",
+            "id1,id2,force",
+        ],
+        capsys,
+    )
+    assert rc == 2 and "pair_columns has 3 roles" in err
+    assert not (tmp_path / "o.gsd").exists()

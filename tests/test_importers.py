@@ -38,7 +38,7 @@ def test_lammps_frames_and_geometry(lammps_snaps):
         half = np.array([s.box.Lx, s.box.Ly]) / 2
         assert np.all(np.abs(s.positions) <= half)
         assert s.metadata["engine"] == "lammps"
-        assert s.metadata["atom_ids"] == list(range(1, 64))
+        assert s.extra["atom_id"].tolist() == list(range(1, 64))
     assert lammps_snaps[0].box == Box(0.0155, 0.0155)
 
 

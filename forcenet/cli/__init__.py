@@ -19,6 +19,7 @@ from forcenet.errors import ForcenetError
 COMMANDS: list[str] = [
     "info",
     "export",
+    "convert",
     "report",
     "reproduce",
     "simulate",

@@ -1,0 +1,122 @@
+"""``forcenet convert OUT.gsd --lammps ATOMS PAIRS | --csv DIR...``: other codes' data to GSD."""
+
+from __future__ import annotations
+
+import os
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "convert",
+        help="turn LAMMPS granular dumps or CSV frames into a forcenet trajectory",
+        description="Read LAMMPS granular output (a `dump custom` atom file and a `dump "
+        "local` pair file, see forcenet.importers) or CSV frame directories (the layout of "
+        "`forcenet export --csv`) and write them as one forcenet GSD trajectory, which every "
+        "other command reads. OUT is written completely or not at all.",
+    )
+    p.add_argument("out", metavar="OUT.gsd", help="trajectory file to write")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument(
+        "--lammps",
+        nargs=2,
+        metavar=("ATOMS", "PAIRS"),
+        help="LAMMPS atom dump and pair (dump local) file",
+    )
+    src.add_argument(
+        "--csv",
+        nargs="+",
+        metavar="DIR",
+        help="CSV frame directories, one frame each, in this order",
+    )
+    p.add_argument(
+        "--pair-columns",
+        metavar="ROLES",
+        help="comma-separated role of every pair-dump column (id1,id2,force,fx,"
+        "fy,ftx,fty; other names are ignored); default: the documented layout "
+        "'index,id1,id2,force,fx,fy,ftx,fty' or the header's own names",
+    )
+    p.add_argument(
+        "--length-scale",
+        type=float,
+        default=1.0,
+        metavar="F",
+        help="LAMMPS length unit in m (default 1, units si)",
+    )
+    p.add_argument(
+        "--force-scale",
+        type=float,
+        default=1.0,
+        metavar="F",
+        help="LAMMPS force unit in N (default 1)",
+    )
+    p.add_argument(
+        "--time-scale",
+        type=float,
+        default=1.0,
+        metavar="F",
+        help="LAMMPS time unit in s (default 1)",
+    )
+    p.add_argument(
+        "--timestep",
+        type=float,
+        default=None,
+        metavar="DT",
+        help="LAMMPS time step, to compute times from step counts",
+    )
+    p.add_argument(
+        "--attractive",
+        choices=("error", "drop", "clip"),
+        default="error",
+        help="pairs with a negative normal force: fail (default), drop, or fn = 0",
+    )
+    p.add_argument(
+        "--friction",
+        type=float,
+        default=None,
+        metavar="MU",
+        help="flag contacts with |ft| >= MU fn as sliding",
+    )
+    p.add_argument(
+        "--box",
+        type=float,
+        nargs="+",
+        metavar="L",
+        help="Lx Ly [xy] for CSV directories without frame.json",
+    )
+    p.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from forcenet.errors import FileFormatError, InputError
+    from forcenet.importers import read_csv, read_lammps
+    from forcenet.io import write_trajectory
+
+    if os.path.exists(args.out) and not args.force:
+        raise FileFormatError(f"{args.out}: already exists (use --force to overwrite)")
+    if args.lammps:
+        roles = None
+        if args.pair_columns:
+            roles = tuple(r.strip() for r in args.pair_columns.split(","))
+        snaps = read_lammps(
+            *args.lammps,
+            pair_columns=roles,
+            length_scale=args.length_scale,
+            force_scale=args.force_scale,
+            time_scale=args.time_scale,
+            timestep=args.timestep,
+            attractive=args.attractive,
+            friction=args.friction,
+        )
+    else:
+        if args.box is not None and len(args.box) not in (2, 3):
+            raise InputError(f"--box takes Lx Ly [xy], got {len(args.box)} value(s)")
+        snaps = [read_csv(d, box=args.box) for d in args.csv]
+    write_trajectory(args.out, snaps)
+    n = sorted({s.n_particles for s in snaps})
+    m = [len(s.contacts) for s in snaps]
+    print(
+        f"wrote {len(snaps)} frame(s) to {args.out}: N={n[0] if len(n) == 1 else n}, "
+        f"contacts {min(m)}..{max(m)}"
+    )
+    return 0
