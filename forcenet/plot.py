@@ -380,7 +380,10 @@ def force_network(snapshot, ax=None, *, which: str = "total", cmap: str = "infer
                                             offsets=s.positions, offset_transform=ax.transData,
                                             facecolors="none", edgecolors="0.75",
                                             linewidths=0.25))
-    lc = LineCollection(seg[order], linewidths=0.15 + max_width * np.clip(ww[order] / wmax, 0, 1),
+    # width grows faster than linearly so the strong chains stand out, as in a
+    # photoelastic picture
+    lc = LineCollection(seg[order],
+                        linewidths=0.1 + max_width * np.clip(ww[order] / wmax, 0, 1) ** 1.5,
                         cmap=cmap, norm=norm, capstyle="round")
     lc.set_array(ww[order])
     ax.add_collection(lc)
