@@ -1753,6 +1753,14 @@ def _collapse(ctx: _Context) -> None:
     }
     det.update(_fit_details(fit))
     cav = _equilibrium_caveats(run, use)
+    meds = ", ".join(f"{st.ratio_median:.3g}" for st in res.states)
+    cav.append(
+        f"per-state medians of (f/f0)/(p/p0): {meds} (p/p0 = "
+        + ", ".join(f"{st.p_ratio:.3g}" for st in res.states)
+        + "); the pooled slope "
+        "weights every contact's f/f0 equally, so weak contacts (small f0, large "
+        "relative changes) pull it away from the medians"
+    )
     if res.p0 < 0.5 * opt.ref_p or res.p0 > 2 * opt.ref_p:
         cav.append(
             f"reference p0 = {res.p0:.4g} N/m is far from the requested "
@@ -2015,11 +2023,13 @@ def _attachment(ctx: _Context) -> None:
         except ForcenetError as exc:
             _skip(ctx, spec, str(exc).splitlines()[0])
             continue
-        pref = (
-            "preferential (alpha = 0 rejected"
-            if fit.p_uniform < 0.05
-            else "no significant preference (alpha = 0 not rejected"
-        )
+        var = "degree" if by == "degree" else "strength"
+        if fit.p_uniform >= 0.05:
+            pref = "no significant preference (alpha = 0 not rejected"
+        elif fit.alpha > 0:
+            pref = f"preferential: new contacts favour high-{var} particles (alpha = 0 rejected"
+        else:
+            pref = f"anti-preferential: new contacts favour low-{var} particles (alpha = 0 rejected"
         lin = "inside" if fit.covers(1.0) else "outside"
         verdict = f"{pref}, p = {fit.p_uniform:.3g}); alpha = 1 {lin} the 95% CI"
         cav = [
@@ -2065,10 +2075,15 @@ def _attachment(ctx: _Context) -> None:
 
 
 def _attachment_figure(run: _Run, by: str, fit, which: str):
+    import matplotlib.pyplot as plt
+
     from forcenet import attachment, plot
 
     est = attachment.jnb_kernel(run.frames, by, which=which)
-    return plot.attachment_kernel(est, fit).figure
+    fig, ax = plt.subplots(figsize=(4.4, 3.3), constrained_layout=True)
+    plot.attachment_kernel(est, fit, ax, label="new contacts")
+    ax.set_title(f"{fit.n_events} attachment events in {fit.n_groups} frame pairs", fontsize=8)
+    return fig
 
 
 _COLLECTORS.append((_attachment, tuple(_ATTACH.values())))
