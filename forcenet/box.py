@@ -78,7 +78,7 @@ class Box:
 
     # -- construction -----------------------------------------------------------------
     @classmethod
-    def from_matrix(cls, h, periodic=(True, True)) -> "Box":
+    def from_matrix(cls, h, periodic=(True, True)) -> Box:
         """Box from an upper-triangular cell matrix whose columns are a1, a2 (m)."""
         h = np.asarray(h, dtype=np.float64)
         if h.shape != (2, 2):
@@ -90,7 +90,7 @@ class Box:
         return cls(h[0, 0], h[1, 1], h[0, 1] / h[1, 1], periodic)
 
     @classmethod
-    def from_hoomd(cls, box, periodic=(True, True)) -> "Box":
+    def from_hoomd(cls, box, periodic=(True, True)) -> Box:
         """Box from a HOOMD/GSD box ``[Lx, Ly, Lz, xy, xz, yz]``."""
         b = np.asarray(box, dtype=np.float64).ravel()
         if b.size != 6:
@@ -174,11 +174,11 @@ class Box:
         """
         return self.wrap(d)
 
-    def map_affine(self, positions, new: "Box") -> np.ndarray:
+    def map_affine(self, positions, new: Box) -> np.ndarray:
         """Map positions affinely from this cell into ``new`` (same fractional coordinates)."""
         return new.cartesian(self.fractional(positions))
 
-    def scaled(self, fx: float, fy: float | None = None) -> "Box":
+    def scaled(self, fx: float, fy: float | None = None) -> Box:
         """A box with lengths multiplied by ``fx`` and ``fy`` (default fx), same tilt."""
         fy = fx if fy is None else fy
         return Box(self.Lx * fx, self.Ly * fy, self.xy, self.periodic)

@@ -118,15 +118,19 @@ class ContactSet:
         return int(self.i.shape[0])
 
     @classmethod
-    def empty(cls) -> "ContactSet":
-        return cls(i=np.zeros(0, np.int64), j=np.zeros(0, np.int64), fn=np.zeros(0),
-                   branch=np.zeros((0, 2)))
+    def empty(cls) -> ContactSet:
+        return cls(
+            i=np.zeros(0, np.int64),
+            j=np.zeros(0, np.int64),
+            fn=np.zeros(0),
+            branch=np.zeros((0, 2)),
+        )
 
     def arrays(self) -> dict[str, np.ndarray]:
         """All fields as a dict of arrays (read-only views)."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
-    def select(self, mask) -> "ContactSet":
+    def select(self, mask) -> ContactSet:
         """A new ContactSet with the contacts where ``mask`` (bool or indices) holds."""
         return ContactSet(**{k: v[mask] for k, v in self.arrays().items()})
 

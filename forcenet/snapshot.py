@@ -9,9 +9,10 @@ and reads it, importers build it from other codes' output with
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -56,8 +57,9 @@ def porosity(box: Box, radii) -> float:
     return float(1.0 - np.pi * np.sum(r * r) / box.area)
 
 
-def coordination_number(contacts: ContactSet, n_particles: int, *, exclude_rattlers=False,
-                        min_contacts: int = 2) -> float:
+def coordination_number(
+    contacts: ContactSet, n_particles: int, *, exclude_rattlers=False, min_contacts: int = 2
+) -> float:
     """Mean number of contacts per particle, ``2 M / N``.
 
     With ``exclude_rattlers``, particles with fewer than ``min_contacts`` contacts
@@ -71,7 +73,8 @@ def coordination_number(contacts: ContactSet, n_particles: int, *, exclude_rattl
     keep_c = np.ones(len(contacts), bool)
     while True:
         deg = np.bincount(contacts.i[keep_c], minlength=n_particles) + np.bincount(
-            contacts.j[keep_c], minlength=n_particles)
+            contacts.j[keep_c], minlength=n_particles
+        )
         new = keep_p & (deg >= min_contacts)
         if np.array_equal(new, keep_p):
             break
@@ -160,14 +163,17 @@ class Snapshot:
         stress = love_weber_stress(self.box, self.contacts) if self.stress is None else self.stress
         set_("stress", _validate.array(stress, "stress", (2, 2)))
         if self.target_stress is not None:
-            set_("target_stress",
-                 _validate.array(self.target_stress, "target_stress", (2, 2), finite=False))
+            set_(
+                "target_stress",
+                _validate.array(self.target_stress, "target_stress", (2, 2), finite=False),
+            )
         try:
             step = int(self.step)
             time = float(self.time)
         except (TypeError, ValueError):
-            raise InputError(f"step must be an int and time a float, got {self.step!r}, "
-                             f"{self.time!r}") from None
+            raise InputError(
+                f"step must be an int and time a float, got {self.step!r}, {self.time!r}"
+            ) from None
         if step < 0 or not math.isfinite(time):
             raise InputError(f"step must be >= 0 and time finite, got {step}, {time}")
         set_("step", step)
@@ -185,8 +191,9 @@ class Snapshot:
 
     # -- construction from raw arrays -------------------------------------------------
     @classmethod
-    def from_arrays(cls, *, box, positions, radii, pairs, fn, ft=None, normal=None,
-                    image=None, **kwargs) -> "Snapshot":
+    def from_arrays(
+        cls, *, box, positions, radii, pairs, fn, ft=None, normal=None, image=None, **kwargs
+    ) -> Snapshot:
         """Build a Snapshot from plain arrays, as produced by other DEM codes.
 
         Parameters
@@ -218,8 +225,16 @@ class Snapshot:
         pos = _validate.array(positions, "positions", (None, 2))
         n = pos.shape[0]
         rad = _validate.array(radii, "radii", (n,))
-        p = np.array(pairs, dtype=np.int64).reshape(-1, 2) if len(pairs) else np.zeros((0, 2),
-                                                                                       np.int64)
+        if np.any(rad <= 0):
+            raise InputError(f"radii must be > 0 m, got min {float(rad.min())!r}")
+        if len(pairs):
+            pf = _validate.array(pairs, "pairs", (None, 2))
+            if np.any(pf != np.round(pf)):
+                bad = float(pf[pf != np.round(pf)][0])
+                raise InputError(f"pairs must hold integer ids, got {bad!r}")
+            p = pf.astype(np.int64)
+        else:
+            p = np.zeros((0, 2), np.int64)
         m = p.shape[0]
         fn = _validate.array(fn, "fn", (m,))
         ft = np.zeros(m) if ft is None else np.array(_validate.array(ft, "ft", (m,)))
@@ -252,8 +267,17 @@ class Snapshot:
         rsum = rad[i] + rad[j]
         overlap = rsum - np.linalg.norm(branch, axis=1)
         point = pos[i] + branch * (rad[i] / rsum)[:, None] if m else np.zeros((0, 2))
-        c = ContactSet(i=i, j=j, fn=fn, ft=ft, normal=nrm, branch=branch, image=img,
-                       point=point, overlap=overlap)
+        c = ContactSet(
+            i=i,
+            j=j,
+            fn=fn,
+            ft=ft,
+            normal=nrm,
+            branch=branch,
+            image=img,
+            point=point,
+            overlap=overlap,
+        )
         return cls(box=box, positions=pos, radii=rad, contacts=c, **kwargs)
 
     # -- derived ------------------------------------------------------------------------
@@ -281,15 +305,18 @@ class Snapshot:
         return porosity(self.box, self.radii)
 
     def coordination(self, exclude_rattlers: bool = False) -> float:
-        return coordination_number(self.contacts, self.n_particles,
-                                   exclude_rattlers=exclude_rattlers)
+        return coordination_number(
+            self.contacts, self.n_particles, exclude_rattlers=exclude_rattlers
+        )
 
-    def with_(self, **changes) -> "Snapshot":
+    def with_(self, **changes) -> Snapshot:
         """A copy with some fields replaced (validated again)."""
         return replace(self, **changes)
 
     def summary(self) -> str:
         s = self.stress
-        return (f"Snapshot(step={self.step}, N={self.n_particles}, contacts={len(self.contacts)}, "
-                f"p={self.pressure:.6g} N/m, sigma_xx={s[0, 0]:.6g}, sigma_yy={s[1, 1]:.6g}, "
-                f"sigma_xy={s[0, 1]:.6g}, porosity={self.porosity:.4f})")
+        return (
+            f"Snapshot(step={self.step}, N={self.n_particles}, contacts={len(self.contacts)}, "
+            f"p={self.pressure:.6g} N/m, sigma_xx={s[0, 0]:.6g}, sigma_yy={s[1, 1]:.6g}, "
+            f"sigma_xy={s[0, 1]:.6g}, porosity={self.porosity:.4f})"
+        )

@@ -211,6 +211,9 @@ def test_bad_snapshot(change, exc, match):
         ({"box": (1.0,)}, r"box must be a Box, \(Lx, Ly\) or \(Lx, Ly, xy\)"),
         ({"fn": [1.0, 2.0]}, r"fn must have shape \(1\), got \(2,\)"),
         ({"positions": [[0.0, 0.0], [0.0, 0.0]]}, "two contacting particles share the same"),
+        ({"pairs": [(0, 1, 1)]}, r"pairs must have shape \(\*, 2\), got \(1, 3\)"),
+        ({"pairs": [(0, 1.5)]}, r"pairs must hold integer ids, got 1\.5"),
+        ({"radii": [0.0, 0.0]}, r"radii must be > 0 m, got min 0\.0"),
     ],
 )
 def test_bad_from_arrays(change, match):
