@@ -77,7 +77,11 @@ for _p in PRESETS.values():
         _p.setdefault(_k, copy.deepcopy(_v))
 
 
-def _param_names():
+def _param_names(engine: str = "dem"):
+    if engine == "pymunk":
+        from sims.pymunk_engine import PymunkParams
+
+        return set(PymunkParams.__dataclass_fields__)
     from sims.dem.engine import DEMParams
 
     return {f.name for f in fields(DEMParams)}
@@ -114,8 +118,16 @@ def get_preset(name: str, *, n: int | None = None, overrides: dict | None = None
         if int(n) != n or n < 2:
             raise InputError(f"n must be an integer >= 2, got {n!r}")
         cfg["n"] = int(n)
-    pnames = _param_names()
-    for key, raw in dict(overrides or {}).items():
+    ov = dict(overrides or {})
+    # engine: "dem" (default) or "pymunk" (rigid discs, walls; sims.pymunk_engine)
+    engine = _coerce(ov.pop("engine", cfg.get("engine", "dem")))
+    if engine not in ("dem", "pymunk"):
+        raise InputError(f"engine must be 'dem' or 'pymunk', got {engine!r}")
+    if engine == "pymunk":
+        cfg["engine"] = engine
+        cfg["params"] = {"mu": cfg["params"].get("mu", 0.5)}  # E, kt: no meaning for rigid
+    pnames = _param_names(engine)
+    for key, raw in ov.items():
         v = _coerce(raw)
         if key in pnames:
             cfg["params"][key] = v
@@ -147,7 +159,12 @@ def validate(cfg: dict) -> None:
     from sims.protocols import hydrostatic_path, isobaric_path
 
     try:
-        DEMParams(**cfg["params"])
+        if cfg.get("engine", "dem") == "pymunk":
+            from sims.pymunk_engine import preset_params
+
+            preset_params(cfg)
+        else:
+            DEMParams(**cfg["params"])
     except TypeError as exc:
         raise InputError(f"bad DEM parameters: {exc}") from None
     g = cfg["grading"]
@@ -191,6 +208,10 @@ def build_path(cfg: dict):
 
 def make_engine(cfg: dict, seed: int, *, threads: int = 1):
     """The DEM engine holding the initial random gas of a configuration."""
+    if cfg.get("engine", "dem") == "pymunk":
+        from sims.pymunk_engine import make_preset_engine
+
+        return make_preset_engine(cfg, seed)
     from sims.dem.engine import DEMEngine, DEMParams, make_gas
     from sims.grading import radii_uniform_by_mass
 

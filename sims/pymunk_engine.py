@@ -50,6 +50,8 @@ __all__ = [
     "IndeterminacyResult",
     "random_gas",
     "prepare",
+    "preset_params",
+    "make_preset_engine",
 ]
 
 # wall ids: 0 left (x-), 1 right (x+), 2 bottom (y-), 3 top (y+)
@@ -1309,4 +1311,38 @@ def prepare(
         eng.set_friction(params.mu, params.wall_mu)
         eng.params = replace(eng.params, indeterminacy=saved)
     eng.relax(crit, progress)
+    return eng
+
+
+def preset_params(cfg: dict) -> PymunkParams:
+    """PymunkParams from a :mod:`sims.presets` configuration.
+
+    Keys of ``cfg["params"]`` that are PymunkParams fields are used (``mu`` among
+    them); the elastic DEM keys (``E``, ``kt_ratio``) have no meaning for rigid
+    discs and are ignored.
+    """
+    names = set(PymunkParams.__dataclass_fields__)
+    kw = {k: v for k, v in dict(cfg.get("params", {})).items() if k in names}
+    try:
+        return PymunkParams(**kw)
+    except TypeError as exc:  # pragma: no cover - names are filtered above
+        raise InputError(f"bad pymunk parameters: {exc}") from None
+
+
+def make_preset_engine(cfg: dict, seed: int) -> PymunkEngine:
+    """The pymunk engine holding the initial gas of a :mod:`sims.presets` configuration."""
+    g = cfg["grading"]
+    eng = PymunkEngine.from_gas(
+        cfg["n"],
+        params=preset_params(cfg),
+        rmin=g["rmin"],
+        rmax=g["rmax"],
+        weighting=g["weighting"],
+        packing_fraction=min(0.45, float(cfg.get("gas_packing_fraction", 0.35))),
+        target=StressTarget.hydrostatic(float(cfg["prepare"]["pressure"])),
+        seed=int(seed),
+    )
+    eng.metadata.update(
+        {"seed": int(seed), "preset": cfg.get("name"), "grading": g, "n_particles": int(cfg["n"])}
+    )
     return eng

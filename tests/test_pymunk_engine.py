@@ -251,3 +251,30 @@ def test_bad_input():
         PymunkParams(mu=0.0, wall_mu=0.2)
     with pytest.raises(InputError, match="dt"):
         PymunkParams(dt=-1.0)
+
+
+def test_preset_runs_on_pymunk(tmp_path):
+    import forcenet
+    from sims.presets import get_preset, run_preset
+
+    cfg = get_preset("quick-hydrostatic", n=60, overrides={"engine": "pymunk"})
+    assert cfg["engine"] == "pymunk" and "E" not in cfg["params"]
+    with pytest.raises(InputError, match="unknown override"):
+        get_preset("quick-hydrostatic", overrides={"engine": "pymunk", "E": "1e9"})
+    with pytest.raises(InputError, match="engine must be"):
+        get_preset("quick-hydrostatic", overrides={"engine": "box2d"})
+    out = tmp_path / "run.gsd"
+    res = run_preset(
+        "quick-hydrostatic",
+        seed=1,
+        out=out,
+        n=60,
+        overrides={"engine": "pymunk", "pressures": "[10, 20]", "indeterminacy_steps": "300"},
+    )
+    assert res["frames"] == 2
+    with forcenet.open(out) as tr:
+        s = tr[-1]
+        assert s.metadata["engine"] == "pymunk" and s.box.periodic == (False, False)
+        assert_allclose(s.pressure, 20.0, rtol=1e-3, atol=0)
+        assert "indeterminacy_r_cold" in s.diagnostics
+        assert_allclose(s.extra["wall_stress"], 20.0, rtol=1e-3, atol=0)

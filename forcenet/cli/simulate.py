@@ -47,7 +47,7 @@ def _run(args) -> int:
         n=args.n,
         threads=args.threads,
         resume=args.resume,
-        overrides=_parse_set(args.set),
+        overrides={**_parse_set(args.set), **({"engine": args.engine} if args.engine else {})},
         progress=not args.no_progress,
     )
     prep = res["preparation"]
@@ -68,6 +68,12 @@ def register(subparsers) -> None:
     p.add_argument(
         "--preset",
         help="paper-hydrostatic, paper-isobaric, quick-hydrostatic, quick-isobaric (see --list)",
+    )
+    p.add_argument(
+        "--engine",
+        choices=["dem", "pymunk"],
+        default=None,
+        help="dem (periodic elastic DEM, default) or pymunk (rigid discs, four walls)",
     )
     p.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
     p.add_argument("--out", help="output trajectory (.gsd)")
