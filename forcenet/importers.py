@@ -1,5 +1,7 @@
 """Snapshots from other codes' output: LAMMPS granular dumps and CSV tables.
 
+User guide with the column tables: ``docs/importers.md``.
+
 LAMMPS
 ------
 forcenet reads two text dumps written at the same time steps of a 2D granular run
