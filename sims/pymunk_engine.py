@@ -894,7 +894,10 @@ class PymunkEngine(Engine):
 
     # -- indeterminacy ---------------------------------------------------------------------------
     def _frozen_solve(self, iterations: int, criterion: Equilibrium, max_steps: int):
-        """Re-solve the current geometry from cold impulses; returns (measure, steps)."""
+        """Re-solve the current geometry from cold impulses.
+
+        Returns the measurement dict, its diagnostics, the number of frozen steps and
+        the engine clone holding the re-solved state."""
         pm = self._pm
         pb = pm.batch
         pos, _, _ = self._bodies_int()
@@ -941,7 +944,65 @@ class PymunkEngine(Engine):
                 d["unbalanced_ratio"] <= criterion.unbalanced_ratio
                 and d["stress_error"] <= criterion.stress_tolerance
             ) or steps >= max_steps:
-                return m, d, steps
+                # leave the bodies on the frozen geometry the last solve used
+                pb.set_space_bodies(clone.space, setf, upd)
+                return m, d, steps, clone
+
+    def resolve(
+        self,
+        *,
+        iterations: int | None = None,
+        criterion: Equilibrium | None = None,
+        max_steps: int | None = None,
+    ) -> Snapshot:
+        """The current geometry re-solved from cold (zero) impulses, as a Snapshot.
+
+        Positions and wall forces are those of the current state; the force set is
+        the one Chipmunk's solver reaches from scratch instead of from the warm-started
+        history. ``metadata["resolved"]`` is ``"cold"``; ``diagnostics["resolve_steps"]``
+        counts the frozen-geometry steps. The engine's own state is not changed.
+        """
+        crit = criterion or self._criterion or Equilibrium()
+        it = int(iterations or self.params.iterations)
+        m, d, steps, clone = self._frozen_solve(
+            it, crit, int(max_steps or self.params.indeterminacy_steps)
+        )
+        clone._indet = None
+        clone._last_diag = {**d, "steps": steps, "step": clone._step, "resolve_steps": steps}
+        snap = clone.snapshot()
+        meta = dict(snap.metadata)
+        meta.update({"resolved": "cold", "resolve_iterations": it})
+        return snap.with_(metadata=meta)
+
+    @classmethod
+    def from_snapshot(cls, snapshot: Snapshot, params: PymunkParams | None = None):
+        """An engine at a (walled) snapshot's geometry, at rest, with its target stress.
+
+        The warm-start history of the run that made the snapshot is not in the file:
+        forces are re-solved from scratch by the first steps.
+        """
+        if not isinstance(snapshot, Snapshot):
+            raise InputError(f"snapshot must be a forcenet Snapshot, got {type(snapshot).__name__}")
+        ts = snapshot.target_stress
+        if ts is None:
+            target = StressTarget.hydrostatic(max(snapshot.pressure, 1e-300))
+        else:
+            sxx = None if not np.isfinite(ts[0, 0]) else float(ts[0, 0])
+            syy = None if not np.isfinite(ts[1, 1]) else float(ts[1, 1])
+            target = StressTarget(sxx, syy, 0.0)
+        meta = snapshot.metadata
+        if params is None and isinstance(meta.get("params"), dict):
+            names = set(PymunkParams.__dataclass_fields__)
+            params = PymunkParams(**{k: v for k, v in meta["params"].items() if k in names})
+        return cls(
+            snapshot.positions,
+            snapshot.radii,
+            snapshot.box,
+            params,
+            target=target,
+            p_ref=meta.get("p_ref"),
+            seed=meta.get("seed"),
+        )
 
     def indeterminacy(
         self,
@@ -975,8 +1036,8 @@ class PymunkEngine(Engine):
         it_alt = int(iterations_alt or p.indeterminacy_iterations or 4 * p.iterations)
         max_steps = int(max_steps or p.indeterminacy_steps)
         m0 = self._measure()
-        m1, d1, s1 = self._frozen_solve(p.iterations, crit, max_steps)
-        m2, d2, s2 = self._frozen_solve(it_alt, crit, max_steps)
+        m1, d1, s1, _ = self._frozen_solve(p.iterations, crit, max_steps)
+        m2, d2, s2, _ = self._frozen_solve(it_alt, crit, max_steps)
         f0, f1, f2 = _match_fn(self.n, m0, m1, m2)
         r01 = _pearson(f0, f1)
         r12 = _pearson(f1, f2)

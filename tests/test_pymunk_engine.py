@@ -196,6 +196,23 @@ def test_indeterminacy_diagnostic(packed):
     assert_array_equal(s1.contacts.fn, s0.contacts.fn)
 
 
+def test_cold_resolve_depends_on_geometry_only(packed):
+    eng, s0 = packed
+    cold = eng.resolve()
+    assert cold.metadata["resolved"] == "cold"
+    assert_allclose(cold.positions, s0.positions, rtol=0, atol=0)
+    assert cold.diagnostics["unbalanced_ratio"] <= 1e-5
+    assert_allclose(cold.extra["wall_stress"], P, rtol=1e-4, atol=0)
+    # the same geometry rebuilt from the written frame gives the same cold force set
+    again = PymunkEngine.from_snapshot(s0).resolve(criterion=Equilibrium())
+    assert_array_equal(again.contacts.i, cold.contacts.i)
+    assert_allclose(again.contacts.fn, cold.contacts.fn, rtol=0, atol=1e-9 * P * 1e-3)
+    # ... which differs from the warm-started one by far more than rounding
+    assert len(cold.contacts) != len(s0.contacts) or not np.allclose(
+        cold.contacts.fn, s0.contacts.fn, rtol=1e-3, atol=0
+    )
+
+
 def test_relax_records_indeterminacy():
     eng = prepare(
         50,
