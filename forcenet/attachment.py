@@ -590,12 +590,25 @@ class KernelEstimate:
         }
 
 
-def _binned(d: AttachmentData, bins: int):
-    """Rows mapped to kernel points: integer degrees, or log bins of s / <s>_group."""
+def _binned(d: AttachmentData, bins: int, log_degrees: bool = False):
+    """Rows mapped to kernel points: integer degrees, or log bins of s / <s>_group.
+
+    With ``log_degrees`` and degrees spanning more than a factor 30, degrees above
+    10 are pooled into about ``bins`` log-spaced bins (centre: geometric mean).
+    """
     g, v = d.group, d.value
     if d.by == "degree":
         key = np.round(v).astype(np.int64)
         xs = np.unique(key)
+        lo = max(int(xs.min()), 1)
+        if log_degrees and xs.max() > 30 * lo and xs.max() > 10:
+            small = np.arange(xs.min(), 11)
+            edges = np.unique(np.round(np.geomspace(11, xs.max() + 1, int(bins) + 1)))
+            edges = np.concatenate([small, edges]).astype(np.int64)
+            idx = np.searchsorted(edges, key, "right") - 1
+            centres = np.sqrt(np.maximum(edges[:-1], 0.5) * np.maximum(edges[1:] - 1, 0.5))
+            centres[: small.size] = small
+            return idx, centres.astype(float), np.diff(edges).astype(float)
         idx = np.searchsorted(xs, key)
         return idx, xs.astype(float), np.ones(xs.size)
     tot = np.bincount(g, v * d.at_risk, d.n_groups)
@@ -719,13 +732,21 @@ def jnb_kernel(
 
 
 def newman_kernel(
-    obj, by: str = "degree", *, bins: int = 20, min_events: int = 5, which: str = "total"
+    obj,
+    by: str = "degree",
+    *,
+    bins: int = 20,
+    min_events: int = 5,
+    which: str = "total",
+    log_degrees: bool = True,
 ) -> KernelEstimate:
     """Newman's kernel: chosen values weighted by ``1 / p_g(x)``, averaged over groups.
 
     ``A(x) = (1 / G_x) sum_g (m_gx / M_g) / (n_gx / N_g)`` over the ``G_x`` groups
     that contain value x; ``alpha`` from a least-squares fit of ``log A`` on
     ``log x`` weighted by the events, over points with at least ``min_events``.
+    With ``log_degrees`` (default) degrees above 10 are pooled into log-spaced bins
+    when they span more than a factor 30 (a hub's degree occurs in few groups).
 
     Examples
     --------
@@ -734,7 +755,7 @@ def newman_kernel(
     1.0
     """
     d = _prepare(obj, by, which)
-    idx, xs, _ = _binned(d, bins)
+    idx, xs, _ = _binned(d, bins, log_degrees=log_degrees)
     ok = idx >= 0
     M = np.bincount(d.group, d.chosen, d.n_groups)
     N = np.bincount(d.group, d.at_risk, d.n_groups)

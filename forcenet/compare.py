@@ -384,9 +384,11 @@ def compare(
         round(z / 2)`` (z: mean degree of the last frame, so the edge count
         matches); ``nonlinear-pa`` the same with the trajectory's degree exponent
         clipped to [0, 3]; ``yule`` ``2 M`` steps with ``p_new = 1/2`` (about M
-        genera, M = contacts in the last frame); ``polya`` one urn whose colours
-        start with the persisting contacts' initial forces (in units of their
-        mean) and whose draws grow the total by the trajectory's load ratio;
+        genera, M = contacts in the last frame), followed from the step where the
+        number of members is the final one divided by the trajectory's load ratio;
+        ``polya`` one urn whose colours start with the persisting contacts'
+        initial forces (in units of their mean) and whose draws grow the total by
+        the trajectory's load ratio;
         ``force-urn`` the same initial forces and relative load increments, shared
         exactly in proportion (Eq. 2), ``force-urn-noisy`` with log-normal noise
         whose variance matches that of ``df / (f dp / p)`` in the trajectory
@@ -503,7 +505,15 @@ def compare(
                 )
             )
         elif model == "yule":
-            y = mdl.yule_process(max(2 * M, 10), 0.5, rng=seed)
+            n_y = max(2 * M, 10)
+            r_load = 10.0 if series is None else float(max(ratio[-1], 1.0 + 1e-9))
+            y = mdl.yule_process(
+                n_y,
+                0.5,
+                rng=seed,
+                start=int(round(n_y / r_load)),
+                n_stages=20 if series is None else max(series.n_stages, 2),
+            )
             rows.append(
                 _row(
                     "Yule-Simon (p_new=0.5)",

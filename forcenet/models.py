@@ -789,7 +789,9 @@ class YuleResult:
         }
 
 
-def yule_process(n_steps: int, p_new: float, *, rng=None, n_stages: int = 20) -> YuleResult:
+def yule_process(
+    n_steps: int, p_new: float, *, rng=None, n_stages: int = 20, start: int | None = None
+) -> YuleResult:
     """Simon's version of the Yule process (H. A. Simon, Biometrika 42, 425 (1955)).
 
     Start with one genus of one member. At each step one member is added: with
@@ -808,6 +810,9 @@ def yule_process(n_steps: int, p_new: float, *, rng=None, n_stages: int = 20) ->
     rng : int, numpy.random.Generator or None
     n_stages : int
         Stages recorded for :meth:`YuleResult.series`.
+    start : int, optional
+        Step of the first stage (default a tenth of the run); the series follows the
+        genera that exist then.
 
     Returns
     -------
@@ -828,7 +833,8 @@ def yule_process(n_steps: int, p_new: float, *, rng=None, n_stages: int = 20) ->
     pick = rng.random(n_steps)
     owner = np.zeros(n_steps + 1, np.int64)  # genus of every member
     n_members, n_genera = 1, 1
-    stages = np.unique(np.linspace(max(1, n_steps // 10), n_steps, int(n_stages)).astype(np.int64))
+    first = max(1, n_steps // 10) if start is None else min(max(1, int(start)), n_steps)
+    stages = np.unique(np.linspace(first, n_steps, int(n_stages)).astype(np.int64))
     series, g0 = [], None
     si = 0
     own = owner  # local alias for speed
