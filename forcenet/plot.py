@@ -325,6 +325,143 @@ def tails_figure(result):
 
 
 # === network ===
+# (the force-network picture of a snapshot is ``force_network`` in the report section)
+
+
+def _labelled(items, kind):
+    """dict label -> result, from a result, a dict or a list of (label, result)."""
+    if isinstance(items, dict):
+        return list(items.items())
+    if isinstance(items, (list, tuple)) and items and isinstance(items[0], tuple):
+        return list(items)
+    if isinstance(items, (list, tuple)):
+        return [(getattr(r, "name", f"{kind} {k}"), r) for k, r in enumerate(items)]
+    return [(getattr(items, "name", kind), items)]
+
+
+def degree_distributions(dists, ax=None, *, ccdf: bool = True, loglog: bool = True):
+    """Degree distributions (``P(K >= k)`` or ``P(k)``) of one or several graphs.
+
+    ``dists``: a DegreeDistribution, a dict label -> DegreeDistribution, or a list
+    of (label, DegreeDistribution).
+    """
+    import numpy as np
+
+    ax = _axes(ax)
+    for label, d in _labelled(dists, "graph"):
+        y = d.ccdf() if ccdf else d.pk
+        ok = (y > 0) & (d.k > 0 if loglog else True)
+        ax.plot(d.k[ok], y[ok], marker="o", ms=2.5, lw=0.8,
+                label=f"{label} (<k> = {d.mean:.2f})")
+    if loglog:
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+    ax.set_xlabel("degree k")
+    ax.set_ylabel(r"$P(K \geq k)$" if ccdf else r"$P(k)$")
+    ax.legend(fontsize=6, frameon=False)
+    del np
+    return ax
+
+
+def _plain_log_ticks(ax, x, integer=False):
+    """Readable ticks on a log x axis spanning less than about two decades."""
+    import numpy as np
+    from matplotlib.ticker import NullFormatter, ScalarFormatter
+
+    x = np.asarray(x, float)
+    x = x[x > 0]
+    if x.size and x.max() / x.min() < 60:
+        if integer:
+            ticks = np.unique(np.round(np.geomspace(x.min(), x.max(), 6)))
+        else:
+            ticks = np.unique(np.round(np.geomspace(x.min(), x.max(), 5), 2))
+        ax.set_xticks(ticks)
+        ax.xaxis.set_major_formatter(ScalarFormatter())
+        ax.xaxis.set_minor_formatter(NullFormatter())
+
+
+def attachment_kernel(estimate, fit=None, ax=None, *, label: str | None = None,
+                      color=None, cumulative: bool = False):
+    """A nonparametric attachment kernel (points) with the ML power law (line).
+
+    Parameters
+    ----------
+    estimate : KernelEstimate
+        From :func:`forcenet.attachment.jnb_kernel` or ``newman_kernel``.
+    fit : KernelFit, optional
+        ML fit; drawn as ``A ~ x^alpha`` through the event-weighted centre of the
+        points, with its interval in the legend.
+    cumulative : bool
+        Plot JNB's cumulative ``kappa(x)`` instead of ``A(x)``.
+    """
+    import numpy as np
+
+    ax = _axes(ax)
+    y = estimate.cumulative if cumulative else estimate.A
+    ok = (estimate.events > 0) & np.isfinite(y) & (y > 0) & (estimate.x > 0)
+    lab = label or estimate.method
+    pts = ax.plot(estimate.x[ok], y[ok], "o", ms=3, color=color,
+                  label=f"{lab}: {estimate.method.split(' (')[0]}")[0]
+    if fit is not None and ok.sum() >= 2 and not cumulative:
+        w = estimate.events[ok]
+        lx = np.log(estimate.x[ok])
+        ly = np.log(y[ok])
+        cx = float(np.average(lx, weights=w))
+        cy = float(np.average(ly - fit.alpha * lx, weights=w)) + fit.alpha * cx
+        xx = np.exp(np.linspace(lx.min(), lx.max(), 50))
+        ax.plot(xx, np.exp(cy + fit.alpha * (np.log(xx) - cx)), "-", lw=1.0,
+                color=pts.get_color(),
+                label=rf"ML $\alpha$ = {fit.alpha:.2f} [{fit.ci[0]:.2f}, {fit.ci[1]:.2f}]")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    _plain_log_ticks(ax, estimate.x[ok], integer=estimate.by == "degree")
+    var = "k" if estimate.by == "degree" else r"s / \langle s \rangle"
+    ax.set_xlabel(f"${var}$")
+    ax.set_ylabel(r"$\kappa$" if cumulative else f"$A({var})$ (relative)")
+    ax.legend(fontsize=6, frameon=False)
+    return ax
+
+
+def heterogeneity_curves(curves, ax=None, *, stat: str = "gini"):
+    """Gini (or CV) of normalised values against the relative load, per system."""
+    ax = _axes(ax)
+    for label, c in _labelled(curves, "series"):
+        y = c.gini if stat == "gini" else c.cv
+        ax.plot(c.relative_load, y, marker="o", ms=2.5, lw=1.0, label=label)
+    ax.set_xlabel("relative load (load / initial load)")
+    ax.set_ylabel("Gini of v / <v>" if stat == "gini" else "CV of v / <v>")
+    ax.legend(fontsize=6, frameon=False)
+    return ax
+
+
+def persistence_curve(curve, ax=None):
+    """Share of contacts still present after a lag (a PersistenceCurve)."""
+    ax = _axes(ax)
+    ax.plot(curve.lag, curve.fraction, marker="o", ms=3)
+    ax.set_xlabel("lag (frames)")
+    ax.set_ylabel("persisting share of contacts")
+    ax.set_ylim(0, 1.02)
+    return ax
+
+
+def kernel_exponents(table, ax=None, *, column: str = "alpha_k"):
+    """ML attachment exponents with intervals, one row per system of a ComparisonTable."""
+    import numpy as np
+
+    ax = _axes(ax, figsize=(4.2, 3.0))
+    rows = [r for r in table.rows if r.get(column) is not None]
+    y = np.arange(len(rows))
+    a = np.array([r[column] for r in rows])
+    ci = np.array([r[column + "_ci"] for r in rows])
+    ax.errorbar(a, y, xerr=[a - ci[:, 0], ci[:, 1] - a], fmt="o", ms=4, capsize=2)
+    ax.axvline(1.0, color="0.5", lw=0.8, ls="--")
+    ax.axvline(0.0, color="0.8", lw=0.8, ls=":")
+    ax.set_yticks(y)
+    ax.set_yticklabels([r["system"] for r in rows], fontsize=7)
+    ax.invert_yaxis()
+    ax.set_xlabel(r"attachment exponent $\alpha$ (" + ("degree" if column == "alpha_k"
+                                                      else "strength") + ")")
+    return ax
 
 
 # === report ===
