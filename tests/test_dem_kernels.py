@@ -1,0 +1,220 @@
+"""The numba DEM kernels against analytic contacts and the pure-numpy reference."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+pytest.importorskip("numba")
+
+from forcenet.box import Box  # noqa: E402
+from sims.base import Equilibrium, StressTarget  # noqa: E402
+from sims.dem import kernels as K  # noqa: E402
+from sims.dem.engine import DEMEngine, DEMParams, make_gas  # noqa: E402
+from sims.dem.reference import ReferenceDEM  # noqa: E402
+from sims.grading import radii_uniform_by_mass  # noqa: E402
+
+E = 1e9
+
+
+def _pair_call(pos, vel, omega, radii, spring, dt, mu=0.5, ktr=1.0, L=None):
+    prm = np.zeros(K.N_PRM)
+    prm[K.P_E], prm[K.P_KTR], prm[K.P_MU] = E, ktr, mu
+    h = np.array([[1.0, 0.0], [0.0, 1.0]])
+    L = np.zeros((2, 2)) if L is None else L
+    pi, pj = np.array([0]), np.array([1])
+    img = np.zeros((1, 2), np.int64)
+    out = [np.zeros(1) for _ in range(6)]
+    sp_out = np.zeros(1)
+    part = np.zeros((K.NCHUNK, 8))
+    K.pair_forces(
+        np.array(pos, float),
+        np.array(vel, float),
+        np.array(omega, float),
+        np.array(radii, float),
+        np.ones(1),
+        h,
+        L,
+        pi,
+        pj,
+        img,
+        np.array([spring], float),
+        sp_out,
+        dt,
+        prm,
+        *out,
+        part,
+    )
+    return out, sp_out[0], part
+
+
+def test_two_disc_normal_force():
+    r1, r2, ov = 1e-3, 0.8e-3, 2e-7
+    out, _, part = _pair_call(
+        [[0, 0], [r1 + r2 - ov, 0]], np.zeros((2, 2)), [0, 0], [r1, r2], 0.0, 1e-7
+    )
+    kn = E * 2 * r1 * r2 / (r1 + r2)
+    assert_allclose(out[0][0], kn * ov, rtol=1e-8, atol=0)
+    assert_allclose(out[2][0], kn * ov, rtol=1e-8, atol=0)  # along +x, on j
+    assert out[1][0] == 0.0
+    assert part[:, 7].sum() == 1.0
+
+
+def test_tangential_spring_and_coulomb_threshold():
+    r, ov, dt = 1e-3, 1e-7, 1e-7
+    kn = E * r
+    pos = [[0, 0], [2 * r - ov, 0]]
+    mu = 0.5
+    # j moves along +t = +y: the spring stretches, the force on j opposes the motion
+    for u, expect_slide in [(1e-3, False), (1.0, True)]:
+        vel = np.array([[0.0, 0.0], [0.0, u]])
+        out, s, _ = _pair_call(pos, vel, [0, 0], [r, r], 0.0, dt, mu=mu)
+        if not expect_slide:
+            assert_allclose(s, u * dt, rtol=1e-12, atol=0)
+            assert_allclose(out[1][0], -kn * u * dt, rtol=1e-12, atol=0)
+        else:
+            assert_allclose(out[1][0], -mu * kn * ov, rtol=1e-8, atol=0)
+            assert_allclose(s, mu * ov, rtol=1e-8, atol=0)
+        assert abs(out[1][0]) <= mu * out[0][0] * (1 + 1e-12)
+    # rotation of i (counter-clockwise) moves its contact point along +t
+    out, s, _ = _pair_call(pos, np.zeros((2, 2)), [1.0, 0.0], [r, r], 0.0, dt)
+    assert_allclose(s, -1.0 * (r - ov / 2) * dt, rtol=1e-12, atol=0)
+    # torques: both discs receive -a * ft
+    assert_allclose(out[4][0], -(r - ov / 2) * out[1][0], rtol=1e-12, atol=0)
+
+
+def test_two_disc_collision_energy():
+    """Elastic collision without damping: peak overlap v0 sqrt(m_eff/kn), restitution 1."""
+    r = 1e-3
+    p = DEMParams(damping=0.0, relax_method="cundall", dt_safety=0.05)
+    eng = DEMEngine([[-1.0005e-3, 0.0], [1.0005e-3, 0.0]], [r, r], Box(0.02, 0.02), p)
+    v0 = 0.05
+    eng.vel[0, 0], eng.vel[1, 0] = v0 / 2, -v0 / 2
+    eng.set_target(StressTarget(None, None, None))
+    ovmax = 0.0
+    for _ in range(600):
+        eng.run(1)
+        ovmax = max(ovmax, eng.stats[5] * r)
+    m = eng.mass[0]
+    kn = E * r
+    assert_allclose(ovmax, v0 * np.sqrt(0.5 * m / kn), rtol=2e-3, atol=0)
+    # leapfrog entry/exit error is O(dt): restitution 1 within 1e-3
+    assert_allclose(eng.vel[1, 0] - eng.vel[0, 0], v0, rtol=1e-3, atol=0)
+    assert_allclose(np.abs(eng.vel[:, 1]).max(), 0.0, rtol=0, atol=1e-12)
+
+
+def _small_packing(n=40, seed=3, p=500.0):
+    r = radii_uniform_by_mass(n, rng=seed)
+    pos, box = make_gas(r, 0.45, rng=seed)
+    eng = DEMEngine(pos, r, box, DEMParams())
+    eng.set_target(StressTarget.hydrostatic(p))
+    eng.relax(Equilibrium(unbalanced_ratio=1e-3, stress_tolerance=1e-2))
+    return eng
+
+
+@pytest.fixture(scope="module")
+def packing():
+    return _small_packing()
+
+
+@pytest.mark.parametrize("damping", [0.0, 0.7])
+def test_kernel_matches_numpy_reference(packing, damping):
+    eng = DEMEngine.from_state_dict(packing.state_dict())
+    eng.set_params(damping=damping)
+    p = eng.params
+    # a stress-controlled step change: the servo, contacts and springs all move
+    eng.set_target(StressTarget(800.0, 600.0, 20.0))
+    ref = ReferenceDEM(
+        eng.pos,
+        eng.radii,
+        eng.mass,
+        1 / eng.inv_i,
+        eng.h,
+        E=p.E,
+        kt_ratio=p.kt_ratio,
+        mu=p.mu,
+        damping=p.damping,
+        dt=eng.dt0,
+        mode=(1, 1, 1),
+        target=(800.0, 600.0, 20.0),
+        beta=p.servo_gain,
+        maxstrain=p.max_strain_step,
+    )
+    ref.v[:] = eng.vel
+    ref.w[:] = eng.omega
+    ref.L[:] = eng.L
+    for i, j, s in zip(eng.pi, eng.pj, eng.spring):
+        if s != 0.0:
+            ref.spring[(int(i), int(j))] = float(s)
+    nsteps = 300
+    eng.run(nsteps)
+    for _ in range(nsteps):
+        ref.step()
+    box = eng.box
+    dx = box.min_image(eng.pos - ref.x)
+    scale = eng.radii.min()
+    assert np.abs(dx).max() / scale < 1e-9
+    assert_allclose(eng.h, ref.h, rtol=1e-9, atol=0)
+    # Cundall damping switches on sign(F v): a rounding-level difference in a force
+    # near v = 0 flips a sign, so velocities agree less tightly with damping on
+    vtol = 1e-9 if damping == 0 else 1e-5
+    assert_allclose(eng.vel, ref.v, rtol=0, atol=vtol * np.abs(ref.v).max())
+    assert_allclose(eng.omega, ref.w, rtol=0, atol=vtol * np.abs(ref.w).max())
+    # the step was large enough to matter
+    assert np.abs(ref.v).max() > 0
+
+
+def test_newton_third_law_and_coulomb(packing):
+    eng = packing
+    s = eng.snapshot()
+    c = s.contacts
+    _, force, _ = eng._evaluate()
+    assert_allclose(c.net_force(s.n_particles), force, rtol=0, atol=1e-12 * np.abs(c.fn).max())
+    assert_allclose(force.sum(axis=0), 0.0, rtol=0, atol=1e-12 * c.fn.sum())
+    assert np.all(np.abs(c.ft) <= eng.params.mu * c.fn * (1 + 1e-12) + 1e-300)
+    # branch = r_j + shift(image) - r_i with the wrapped positions
+    b = s.positions[c.j] + s.box.shift(c.image) - s.positions[c.i]
+    assert_allclose(b, c.branch, rtol=0, atol=1e-12)
+
+
+def test_translation_invariance_under_periodic_shift(packing):
+    a = DEMEngine.from_state_dict(packing.state_dict())
+    b = DEMEngine.from_state_dict(packing.state_dict())
+    shift = np.array([0.37, -0.61]) * a.box.Lx
+    b.pos[:] = b.box.wrap(b.pos + shift)
+    b._rebuild()
+    for e in (a, b):
+        e.set_target(StressTarget(600.0, 400.0, 0.0))
+        e.run(300)
+    d = a.box.min_image(b.pos - a.pos - shift)
+    # the affine field of the deforming cell carries the shift along (x -> (I + L dt) x):
+    # the two runs may differ by a uniform translation only
+    d -= d.mean(axis=0)
+    assert np.abs(d).max() / a.radii.min() < 1e-9
+    sa, sb = a.snapshot(), b.snapshot()
+    assert_allclose(sa.stress, sb.stress, rtol=0, atol=1e-8 * sa.pressure)
+
+
+def test_build_pairs_tilted_cell_matches_brute_force():
+    rng = np.random.default_rng(0)
+    n = 300
+    h = np.array([[0.05, 0.012], [0.0, 0.04]])
+    s = rng.uniform(-0.5, 0.5, (n, 2))
+    pos = s @ h.T
+    radii = rng.uniform(0.75e-3, 1.2e-3, n)
+    skin = 1e-4
+    cap = 20000
+    oi, oj, oimg = np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty((cap, 2), np.int64)
+    K.wrap_positions(pos, h)
+    m = K.build_pairs(pos, radii, h, skin, oi, oj, oimg)
+    box = Box(h[0, 0], h[1, 1], h[0, 1] / h[1, 1])
+    ii, jj = np.triu_indices(n, 1)
+    d = box.min_image(pos[jj] - pos[ii])
+    close = np.linalg.norm(d, axis=1) < radii[ii] + radii[jj] + skin
+    want = set(zip(ii[close].tolist(), jj[close].tolist()))
+    got = set(zip(oi[:m].tolist(), oj[:m].tolist()))
+    assert got == want and len(want) > 50
+    # images reproduce the minimum-image branch vectors
+    br = pos[oj[:m]] + box.shift(oimg[:m]) - pos[oi[:m]]
+    assert_allclose(br, box.min_image(pos[oj[:m]] - pos[oi[:m]]), rtol=0, atol=1e-15)
