@@ -179,6 +179,25 @@ def test_state_dict_resume_matches(packed):
     assert_allclose(eng.snapshot().positions, packed[1].positions, rtol=0, atol=0)
 
 
+def test_independent_wall_stresses(packed):
+    eng, _ = packed
+    state = eng.state_dict()
+    eng.set_target(StressTarget(0.9 * P, 1.1 * P, 0.0))  # isobaric, q/p = 0.1
+    eng.relax(Equilibrium())
+    s = eng.snapshot()
+    assert_allclose(s.extra["wall_stress"], [0.9 * P, 0.9 * P, 1.1 * P, 1.1 * P], rtol=1e-4, atol=0)
+    assert_allclose(np.diag(s.stress), [0.9 * P, 1.1 * P], rtol=1e-3, atol=0)
+    # a strain-controlled axis holds its walls still
+    eng.set_target(StressTarget(None, 1.2 * P, 0.0))
+    lx = s.box.Lx
+    eng.relax(Equilibrium(stress_tolerance=1e-4))
+    s2 = eng.snapshot()
+    assert_allclose(s2.box.Lx, lx, rtol=1e-12, atol=0)
+    assert_allclose(s2.extra["wall_stress"][2:], 1.2 * P, rtol=1e-4, atol=0)
+    assert np.isnan(s2.target_stress[0, 0])
+    eng.load_state_dict(state)
+
+
 def test_indeterminacy_diagnostic(packed):
     eng, s0 = packed
     res = eng.indeterminacy(Equilibrium())
