@@ -15,7 +15,8 @@ Resuming: a simulation stage is skipped when its trajectory is finished (the led
 records its frame count after a successful run and the file still has them, valid);
 an unfinished one is continued from its checkpoint (``simulate --resume``). The report
 stage is skipped when ``report.json`` exists and was built from the same trajectory
-files (size and modification time in the ledger).
+files (size and modification time in the ledger) by the same analysis code (a hash of
+forcenet's sources).
 """
 
 from __future__ import annotations
@@ -220,6 +221,19 @@ def _file_id(path: Path) -> list[int]:
     return [int(st.st_size), int(st.st_mtime_ns)]
 
 
+def _analysis_fingerprint() -> str:
+    """Hash of forcenet's version and analysis sources: a changed analysis redoes the report."""
+    import hashlib
+
+    import forcenet
+
+    h = hashlib.sha256(forcenet.__version__.encode())
+    for f in sorted(Path(forcenet.__file__).parent.glob("*.py")):
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def _n_frames(path: Path) -> int | None:
     """Frames of a valid trajectory, or None if the file is missing or unreadable."""
     import forcenet
@@ -263,6 +277,7 @@ def reproduce(
     force: bool = False,
     threads: int | None = None,
     echo=print,
+    report_options: dict | None = None,
 ) -> dict[str, Any]:
     """Simulate the paper's two loading paths, report on them, compare with the paper.
 
@@ -354,6 +369,7 @@ def reproduce(
                 bar.update()
 
         inputs = {p.name: _file_id(p) for p in paths.values()}
+        inputs["analysis"] = _analysis_fingerprint()
         rep_entry = stages.get("report") or {}
         rj = out / "report.json"
         fresh = False
@@ -377,6 +393,7 @@ def reproduce(
             rep = build_report(
                 {k: p for k, p in paths.items()},
                 progress=progress,
+                **(report_options or {}),
                 title=f"forcenet reproduction of 'Preferential growth of force "
                 f"network in granular media' ({preset} presets, seed "
                 f"{seed})",

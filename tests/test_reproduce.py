@@ -132,12 +132,15 @@ def test_quick_preset_end_to_end(tmp_path):
     pytest.importorskip("sims.presets")
     res = RP.reproduce("quick", tmp_path, seed=1, progress=False, echo=None, report_options=FAST)
     d = json.loads((tmp_path / "report.json").read_text())
-    eq4 = next(t for t in d["tests"] if t["name"] == "hydrostatic_growth")
+    eq4 = next(
+        t for t in d["tests"] if t["name"] == "hydrostatic_growth" and t["run"] == "hydrostatic"
+    )
     assert eq4["status"] == "ok", eq4["reason"]
     assert 0.9 < eq4["estimate"] < 1.1
     for name in ("deviatoric_growth_x", "deviatoric_growth_y"):
-        t = next(t for t in d["tests"] if t["name"] == name)
+        t = next(t for t in d["tests"] if t["name"] == name and t["run"] == "isobaric")
         assert t["status"] == "ok", t["reason"]
+        assert 0.0 < t["estimate"] < 2.0
     for f in d["figures"]:
         assert (tmp_path / f["file"]).stat().st_size > 10_000
     assert res["stages"]["report"] == "ran"
