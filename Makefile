@@ -17,7 +17,8 @@ venv: $(STAMP)
 
 ## demo: set up .venv, reproduce the paper's quick preset, print where the report is
 demo: $(STAMP)
-	$(VENV)/bin/forcenet info data/quick-hydrostatic.gsd
+	$(VENV)/bin/forcenet reproduce --preset quick --out runs/quick
+	@echo "report: $(CURDIR)/runs/quick/report.md"
 
 ## test: set up .venv and run the whole test suite (slow tests excluded; see test-all)
 test: $(STAMP)
