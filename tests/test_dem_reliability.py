@@ -1,0 +1,150 @@
+"""Determinism, checkpoint/resume after SIGKILL, blow-up detection of the DEM engine."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+pytest.importorskip("numba")
+
+import forcenet  # noqa: E402
+from forcenet.box import Box  # noqa: E402
+from forcenet.errors import BlowUpError, InputError  # noqa: E402
+from sims.base import Equilibrium, StressTarget  # noqa: E402
+from sims.dem.engine import DEMEngine, DEMParams, make_gas  # noqa: E402
+from sims.grading import radii_uniform_by_mass  # noqa: E402
+from sims.presets import checkpoint_path  # noqa: E402
+
+
+def _engine(threads, seed=5, n=200):
+    r = radii_uniform_by_mass(n, rng=seed)
+    pos, box = make_gas(r, 0.45, rng=seed)
+    return DEMEngine(pos, r, box, DEMParams(), threads=threads)
+
+
+def _run(eng):
+    eng.set_target(StressTarget(800.0, 700.0, 5.0))
+    eng.run(3000)
+    return eng.state_dict()
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_same_seed_same_threads_is_bitwise_identical(threads):
+    a = _run(_engine(threads))
+    b = _run(_engine(threads))
+    for k in ("pos", "vel", "omega", "h", "spring", "pi", "pj", "img"):
+        assert np.array_equal(a[k], b[k]), k
+
+
+def test_thread_count_does_not_change_results():
+    # chunked reductions with a fixed chunk count: 1 and 2 threads agree bit for bit
+    a = _run(_engine(1))
+    b = _run(_engine(2))
+    assert np.array_equal(a["pos"], b["pos"]) and np.array_equal(a["spring"], b["spring"])
+
+
+def test_state_dict_round_trip_continues_identically():
+    a = _engine(1)
+    a.set_target(StressTarget.hydrostatic(500.0))
+    a.run(1500)
+    b = DEMEngine.from_state_dict(a.state_dict())
+    a.run(1500)
+    b.run(1500)
+    assert np.array_equal(a.pos, b.pos) and np.array_equal(a.vel, b.vel)
+    sa, sb = a.snapshot(), b.snapshot()
+    assert np.array_equal(sa.contacts.fn, sb.contacts.fn)
+
+
+def test_blow_up_on_huge_overlap_raises():
+    eng = DEMEngine([[0.0, 0.0], [1.0e-3, 0.0]], [1e-3, 1e-3], Box(0.02, 0.02))
+    eng.set_target(StressTarget.hydrostatic(10.0))
+    with pytest.raises(BlowUpError, match="overlap"):
+        eng.relax(Equilibrium())
+
+
+def test_invalid_engine_input():
+    with pytest.raises(InputError):
+        DEMEngine([[0.0, 0.0]], [1e-3], Box(0.02, 0.02))
+    with pytest.raises(InputError):
+        DEMEngine([[0.0, 0.0], [0.005, 0.0]], [1e-3, -1e-3], Box(0.02, 0.02))
+    with pytest.raises(InputError):
+        DEMParams(mu=-1)
+    with pytest.raises(InputError):
+        DEMParams(E=0.0)
+    with pytest.raises(InputError):
+        radii_uniform_by_mass(10, 2e-3, 1e-3)
+
+
+def _cmd(out):
+    pressures = json.dumps([10.0] + [20.0 * k for k in range(1, 13)])
+    return [
+        sys.executable,
+        "-m",
+        "forcenet",
+        "simulate",
+        "--preset",
+        "quick-hydrostatic",
+        "--n",
+        "150",
+        "--seed",
+        "3",
+        "--out",
+        str(out),
+        "--no-progress",
+        "--set",
+        f"pressures={pressures}",
+        "--set",
+        "porosity=null",
+        "--resume",
+    ]
+
+
+def _frames(path):
+    with forcenet.open(path) as tr:
+        return [tr[k] for k in range(len(tr))]
+
+
+def test_resume_after_sigkill_gives_identical_frames(tmp_path):
+    env = dict(os.environ, MPLBACKEND="Agg")
+    ref = tmp_path / "ref.gsd"
+    subprocess.run(_cmd(ref), check=True, env=env, capture_output=True, timeout=600)
+    out = tmp_path / "run.gsd"
+    proc = subprocess.Popen(
+        _cmd(out), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    ckpt = checkpoint_path(out)
+    killed = False
+    t0 = time.time()
+    while proc.poll() is None and time.time() - t0 < 600:
+        if ckpt.exists():
+            try:
+                with np.load(ckpt) as z:
+                    frames = json.loads(str(z["runner_json"]))["frames"]
+            except (OSError, ValueError, KeyError):
+                frames = 0
+            if frames >= 4:
+                proc.send_signal(signal.SIGKILL)
+                proc.wait()
+                killed = True
+                break
+        time.sleep(0.05)
+    assert killed, "the run finished before it could be killed"
+    assert len(_frames(out)) < len(_frames(ref))
+    subprocess.run(_cmd(out), check=True, env=env, capture_output=True, timeout=600)
+    a, b = _frames(ref), _frames(out)
+    assert len(a) == len(b) == 13
+    for fa, fb in zip(a, b):
+        assert fa.step == fb.step
+        assert np.array_equal(fa.positions, fb.positions)
+        assert np.array_equal(fa.contacts.fn, fb.contacts.fn)
+        assert np.array_equal(fa.contacts.ft, fb.contacts.ft)
+        assert np.array_equal(fa.contacts.spring, fb.contacts.spring)
+        assert dict(fa.diagnostics) == dict(fb.diagnostics)
+    assert not ckpt.exists()
