@@ -1428,8 +1428,8 @@ _EQ4 = _Spec(
     "df^c / f^c = dp / p  (regression df = b * f dp/p, prediction b = 1)",
     "OLS of df on x = f dp/p through the origin over the contacts persisting between two "
     "consecutive hydrostatic states (forcenet.growth.hydrostatic_growth); p measured "
-    "(Love-Weber); 95% t interval with HC3 heteroscedasticity-robust errors; p-value of "
-    "b = 1.",
+    "(Love-Weber); 95% t interval with HC3 heteroscedasticity-robust errors "
+    "(particle-clustered interval in the details); p-value of b = 1.",
     1.0,
     "slope b of df on f dp/p",
     "dimensionless",
@@ -1496,9 +1496,9 @@ _EQ6 = {
         f"current value with the relative rate of the principal stress sigma_{axis}.",
         f"df_{axis} / f_{axis} = d sigma_{axis} / sigma_{axis}  (prediction slope 1)",
         "OLS of df_i on f_i d sigma_i / sigma_i through the origin, f_i = |f . e_i| in the "
-        "principal frame of the reference state's measured stress, over persisting "
+        "principal frame of the mean measured stress of the two states, over persisting "
         "contacts of the last deviatoric increment (forcenet.growth.deviatoric_growth); "
-        "HC3 95% t interval.",
+        "HC3 95% t interval (particle-clustered interval in the details).",
         1.0,
         f"slope along {axis}",
         "dimensionless",
@@ -1567,6 +1567,8 @@ def _fit_details(fit) -> dict:
         "intercept_ci": list(fit.intercept_ci),
         "r2_with_intercept": fit.r2_free,
         "halfwidth": fit.halfwidth,
+        "ci_dyadic": None if fit.ci_dyadic is None else list(fit.ci_dyadic),
+        "n_clusters": fit.n_clusters,
     }
 
 
