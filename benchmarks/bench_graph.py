@@ -34,6 +34,7 @@ def main(argv=None) -> int:
     ap.add_argument("--json", metavar="FILE", help="write the timings as JSON")
     args = ap.parse_args(argv)
 
+    import networkx  # noqa: F401 - imported up front so its import time is not counted
     import numpy as np
 
     from forcenet import graph

@@ -186,12 +186,13 @@ def to_networkx(snapshot: Snapshot, *, multigraph: bool = False):
     Returns
     -------
     networkx.Graph
-        Nodes ``0..N-1`` with ``radius`` (m) and ``position`` ((2,) m). Edges with
+        Nodes ``0..N-1`` with ``radius`` (m) and ``position`` ((2,) m, read-only). Edges with
         ``fn``, ``ft`` (N), ``weight`` (``|f|``, N), ``force`` ((2,) force by the
         smaller id on the larger, N), ``fx``, ``fy`` (N), ``normal``, ``branch``
         ((2,) m), ``image`` ((2,) int), ``point`` ((2,) m), ``overlap`` (m),
         ``sliding`` (bool), ``spring`` (m) and ``contact`` (its index in
-        ``snapshot.contacts``).
+        ``snapshot.contacts``). Vector attributes are read-only row views of the
+        snapshot's arrays.
 
     Raises
     ------
@@ -221,32 +222,37 @@ def to_networkx(snapshot: Snapshot, *, multigraph: bool = False):
     G.graph.update(step=snapshot.step, time=snapshot.time, pressure=snapshot.pressure)
     pos, rad = snapshot.positions, snapshot.radii
     G.add_nodes_from(
-        (k, {"radius": float(rad[k]), "position": pos[k].copy()})
-        for k in range(snapshot.n_particles)
+        (k, {"radius": float(rad[k]), "position": pos[k]}) for k in range(snapshot.n_particles)
     )
     f = c.forces()
-    mag = c.magnitude("total")
-    fn, ft, ov, spr, sl = (a.tolist() for a in (c.fn, c.ft, c.overlap, c.spring, c.sliding))
+    f.setflags(write=False)
+    ii, jj = c.i.tolist(), c.j.tolist()
+    scalars = {
+        "fn": c.fn,
+        "ft": c.ft,
+        "weight": c.magnitude("total"),
+        "fx": f[:, 0],
+        "fy": f[:, 1],
+        "overlap": c.overlap,
+        "sliding": c.sliding,
+        "spring": c.spring,
+    }
+    # read-only row views of the contact arrays: no per-edge copies
+    vectors = {
+        "force": f,
+        "normal": c.normal,
+        "branch": c.branch,
+        "image": c.image,
+        "point": c.point,
+    }
+    names = list(scalars)
+    rows = list(zip(*(a.tolist() for a in scalars.values())))
+    vnames, varrs = list(vectors), list(vectors.values())
     G.add_edges_from(
         (
-            int(c.i[e]),
-            int(c.j[e]),
-            {
-                "fn": fn[e],
-                "ft": ft[e],
-                "weight": float(mag[e]),
-                "force": f[e].copy(),
-                "fx": float(f[e, 0]),
-                "fy": float(f[e, 1]),
-                "normal": c.normal[e].copy(),
-                "branch": c.branch[e].copy(),
-                "image": c.image[e].copy(),
-                "point": c.point[e].copy(),
-                "overlap": ov[e],
-                "sliding": sl[e],
-                "spring": spr[e],
-                "contact": e,
-            },
+            ii[e],
+            jj[e],
+            {**dict(zip(names, rows[e])), **dict(zip(vnames, (a[e] for a in varrs))), "contact": e},
         )
         for e in range(len(c))
     )
