@@ -282,3 +282,55 @@ def test_rounding_is_stable():
     assert R._num(float("nan")) is None
     assert R.fmt(R._num(12345.678)) == "1.235e+04"
     assert R._clean({"a": np.float64(1.0) / 3, "b": [np.int64(2)]}) == {"a": 0.3333, "b": [2]}
+
+
+def test_cli_report_on_file_and_directory(tmp_path, hydro, capsys):
+    from forcenet.cli import main
+    from forcenet.io import write_trajectory
+
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    write_trajectory(runs / "a.gsd", hydro)
+    write_trajectory(runs / "b.gsd", hydro[:2])
+    out = tmp_path / "rep"
+    assert (
+        main(
+            [
+                "report",
+                str(runs / "a.gsd"),
+                "--out",
+                str(out),
+                "--quiet",
+                "--no-figures",
+                "--no-compare",
+            ]
+        )
+        == 0
+    )
+    d = json.loads((out / "report.json").read_text())
+    assert d["run"]["source"].endswith("a.gsd") and d["figures"] == []
+    assert (
+        main(
+            [
+                "report",
+                str(runs),
+                "--out",
+                str(tmp_path / "both"),
+                "--quiet",
+                "--no-figures",
+                "--no-compare",
+            ]
+        )
+        == 0
+    )
+    d2 = json.loads((tmp_path / "both" / "report.json").read_text())
+    assert set(d2["runs"]) == {"a", "b"} and "run" not in d2
+    assert {t["run"] for t in d2["tests"]} == {"a", "b"}
+    capsys.readouterr()
+    assert main(["report", str(tmp_path / "nope.gsd"), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("forcenet: error:") and "nope.gsd" in err and err.count("\n") == 1
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert main(["report", str(empty), "--out", str(out)]) == 2
+    assert "no *.gsd" in capsys.readouterr().err

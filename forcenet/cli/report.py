@@ -40,6 +40,9 @@ def register(subparsers) -> None:
         help="force magnitude used by the growth tests (default total |f|)",
     )
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument(
+        "--no-compare", action="store_true", help="skip the model comparison (the slowest part)"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
     p.set_defaults(func=run)
 
@@ -58,6 +61,7 @@ def run(args) -> int:
         rng=args.seed,
         which=args.which,
         figures=not args.no_figures,
+        compare=not args.no_compare,
         progress=not args.quiet,
     )
     md = write_report(rep, args.out, html=args.html)
