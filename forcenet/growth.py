@@ -834,7 +834,7 @@ class DirectionGrowth(_Result):
         ``"x"``/``"y"`` when ``e`` is within 10 degrees of that axis, else ``"e1"``/``"e2"``.
     vector : (float, float)
     angle_deg : float
-        Angle of ``e`` from the x axis, degrees in (-90, 90].
+        Angle of the axis ``e`` from the x axis, degrees in (-45, 135].
     sigma, dsigma : float, N/m
         ``e . sigma_ref . e`` and ``e . (sigma_cur - sigma_ref) . e``.
     fit : SlopeFit
@@ -910,14 +910,13 @@ class DeviatoricResult(_Result):
 
 
 def _angle_label(v, k):
-    ang = math.degrees(math.atan2(v[1], v[0]))
-    if ang <= -90:
-        ang += 180
-    elif ang > 90:
-        ang -= 180
+    # an axis, not a vector: fold into (-45, 135] so x-like axes read ~0 and y-like ~90
+    ang = math.degrees(math.atan2(v[1], v[0])) % 180.0
+    if ang > 135.0:
+        ang -= 180.0
     if abs(ang) <= 10:
         return "x", ang
-    if abs(abs(ang) - 90) <= 10:
+    if abs(ang - 90) <= 10:
         return "y", ang
     return f"e{k + 1}", ang
 

@@ -111,8 +111,10 @@ def collapse_cloud(result, ax=None, *, inset: bool = True, max_points: int = 300
     ax.set_xlabel(r"$p/p_0$", fontsize=8)
     ax.set_ylabel(r"$f/f_0$", fontsize=8)
     ax.tick_params(labelsize=7)
-    ax.set_title(f"$p_0$ = {result.p0 / 1e3:.3g} kN/m; persisting: "
-                 rf"$\geq$ {100 * result.persisting_fraction_min:.0f}% of contacts", fontsize=8)
+    pmin = 100 * result.persisting_fraction_min
+    kept = ("all contacts persist" if pmin == 100
+            else rf"persisting $\geq$ {pmin:.0f}% of contacts")
+    ax.set_title(f"$p_0$ = {result.p0 / 1e3:.3g} kN/m; {kept}", fontsize=8)
     ax.legend(fontsize=6, loc="lower right", frameon=False, markerscale=2)
     if inset and result.tracked_f.size:
         ins = ax.inset_axes([0.13, 0.58, 0.36, 0.36])

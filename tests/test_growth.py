@@ -171,7 +171,7 @@ def test_deviatoric_in_a_rotated_principal_frame(packing):
     a = _with_forces(packing.with_(contacts=c.select(keep)), s0[0][keep], s0[1][keep], s0[2])
     b = _with_forces(packing.with_(contacts=c.select(keep)), s1[0][keep], s1[1][keep], s1[2])
     r = deviatoric_growth(a, b)
-    assert_allclose([d.angle_deg for d in r.directions], [30.0, -60.0], rtol=0, atol=1e-9)
+    assert_allclose([d.angle_deg for d in r.directions], [30.0, 120.0], rtol=0, atol=1e-9)
     assert [d.label for d in r.directions] == ["e1", "e2"]
     for d in r.directions:
         assert_allclose(d.fit.slope, 1.0, rtol=0, atol=1e-9)

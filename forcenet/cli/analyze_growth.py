@@ -30,7 +30,8 @@ def register_analyze(subparsers) -> None:
     )
     p.add_argument("file", help="trajectory file (.gsd)")
     sel = p.add_argument_group(
-        "frame selection (default: --ref 0 --to 1; whole file for --path and collapse)"
+        "frame selection (default: --ref 0 --to 1; without --to, --path runs from --ref "
+        "to the end and collapse compares every frame with --ref)"
     )
     sel.add_argument("--ref", type=int, metavar="K", help="reference frame index")
     sel.add_argument("--to", type=int, metavar="K2", help="later frame index")
@@ -99,8 +100,15 @@ def _select(args, traj, whole: bool) -> tuple[int, int, dict]:
     if args.to_p is not None:
         k1 = _nearest(pressures, args.to_p, "--to-p")
         info["to_p_requested"] = args.to_p
+    elif args.to is not None:
+        k1 = args.to
+    elif whole:
+        # a range analysis without an end: the whole file (collapse: every frame
+        # against the reference; path: from the reference, or the start, to the end)
+        k1 = n - 1 if k0 % n != n - 1 else 0
+        info["whole_file"] = True
     else:
-        k1 = (n - 1 if whole else k0 + 1) if args.to is None else args.to
+        k1 = k0 + 1
     for name, k in (("reference", k0), ("later", k1)):
         if not -n <= k < n:
             raise InputError(f"{name} frame {k} out of range for {n} frames in {args.file}")
@@ -138,6 +146,8 @@ def run(args) -> int:
         texts = []
         if args.path or args.test == "collapse":
             lo, hi = sorted((k0, k1))
+            if info.get("whole_file") and args.test == "collapse":
+                lo, hi = 0, len(traj) - 1
             if args.path:
                 r = growth.growth_path(traj, start=lo, stop=hi + 1, which=which, alpha=args.alpha)
                 res["path"] = r.to_dict()
