@@ -21,6 +21,7 @@ For a :class:`~forcenet.snapshot.Snapshot` or :class:`~forcenet.contacts.Contact
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -663,10 +664,14 @@ def assortativity(G, by: str = "degree", weight="total") -> float:
 # --------------------------------------------------------------------------------------
 def _is_frictional(G) -> bool:
     if isinstance(G, Snapshot):
-        mu = G.metadata.get("params", {}) if isinstance(G.metadata.get("params"), dict) else {}
-        mu = mu.get("mu", G.metadata.get("mu"))
-        if mu is not None:
-            return float(mu) > 0
+        params = G.metadata.get("params")
+        for where in (params if isinstance(params, Mapping) else {}, G.metadata):
+            for key in ("mu", "friction"):
+                if where.get(key) is not None:
+                    try:
+                        return float(where[key]) > 0
+                    except (TypeError, ValueError):
+                        pass
         return bool(np.any(G.contacts.ft != 0))
     if isinstance(G, ContactSet):
         return bool(np.any(G.ft != 0))
@@ -685,8 +690,8 @@ def rattlers(G, *, min_contacts: int | None = None) -> np.ndarray:
     two can only balance if collinear, which is unstable), a frictional one 2
     (two contact forces inside their friction cones can balance along the chord).
     A Snapshot counts as frictional when ``metadata["params"]["mu"]`` (or
-    ``metadata["mu"]``) is > 0, else when any contact has ``ft != 0``; a
-    networkx graph counts as frictional (threshold 2).
+    ``"friction"``, or the same keys at the top of ``metadata``) is > 0, else when
+    any contact has ``ft != 0``; a networkx graph counts as frictional (threshold 2).
 
     Parameters
     ----------

@@ -176,3 +176,48 @@ def test_bad_input_gives_clear_errors(ba):
         AttachmentData.from_groups([([-1.0, 2.0], [1, 0])])
     with pytest.raises(DegenerateDataError, match="not identified"):
         at.fit_kernel(AttachmentData.from_groups([([2, 2, 2], [1, 0, 1])]))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "make,truth,by",
+    [
+        (lambda s: models.barabasi_albert(5000, 2, rng=s), 1.0, "degree"),
+        (lambda s: models.nonlinear_pa(5000, 2, 0.5, rng=s), 0.5, "degree"),
+        (lambda s: models.nonlinear_pa(5000, 2, 1.5, rng=s), 1.5, "degree"),
+        (lambda s: models.weighted_growth(2000, 2, 1.0, rng=s), 1.0, "strength"),
+    ],
+    ids=["BA", "NLPA-0.5", "NLPA-1.5", "BBV-strength"],
+)
+def test_acceptance_coverage_over_seeds(make, truth, by):
+    """The README's table: 20 seeded runs each (seeds 100..119)."""
+    fits = [at.fit_kernel(make(100 + s), by) for s in range(20)]
+    covered = sum(f.covers(truth) for f in fits)
+    # P(covered <= 16 | 95% coverage, 20 runs) = 0.016
+    assert covered >= 17, [f.ci for f in fits]
+    assert abs(np.mean([f.alpha for f in fits]) - truth) < 0.01
+
+
+def test_cli_analyze_attachment(tmp_path, capsys):
+    from forcenet.cli import main
+    from forcenet.io import write_trajectory
+
+    cs = np.linspace(0.0, 0.06, 5)[1:]
+    frames = [
+        make_packing(200, seed=5, compression=c, pressure=1000.0 * (1 + 10 * c)).with_(step=k)
+        for k, c in enumerate(cs)
+    ]
+    path = write_trajectory(tmp_path / "run.gsd", frames)
+    out = tmp_path / "a.json"
+    png = tmp_path / "a.png"
+    assert main(["analyze", "attachment", str(path), "--json", str(out), "--plot", str(png)]) == 0
+    text = capsys.readouterr().out
+    assert "A(k) ~ k^alpha" in text and "A(s) ~ s^alpha" in text
+    res = json.loads(out.read_text())
+    direct = at.fit_kernel(frames)
+    assert_allclose(res["degree"]["ml"]["alpha"], direct.alpha, rtol=1e-9, atol=0)
+    assert res["degree"]["ml"]["n_events"] == direct.n_events
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    # one frame selected: a one-line error and exit status 2
+    assert main(["analyze", "attachment", str(path), "--start", "3"]) == 2
+    assert "two frames" in capsys.readouterr().err

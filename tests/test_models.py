@@ -202,3 +202,22 @@ def test_models_are_reproducible():
     assert_array_equal(
         models.weighted_growth(100, 2, rng=8).weights, models.weighted_growth(100, 2, rng=8).weights
     )
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("p_new", [0.5, 0.2])
+def test_yule_gof_over_100_seeds(p_new):
+    p = [models.yule_process(50000, p_new, rng=s).gof().p_value for s in range(100)]
+    # P(>= 5 rejections at 1% | 100 valid tests) = 0.003
+    assert sum(x < 0.01 for x in p) <= 4
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("initial", [(1, 2), (0.5, 0.5), (3, 1)])
+def test_polya_gof_over_200_seeds(initial):
+    p = [
+        models.polya_urn(100, initial, n_urns=2000, rng=1000 + s).gof().p_value for s in range(200)
+    ]
+    # P(>= 8 rejections at 1% | 200 valid tests) = 0.001; the p-values are uniform
+    assert sum(x < 0.01 for x in p) <= 7
+    assert stats.kstest(p, "uniform").pvalue > 0.001
