@@ -267,8 +267,8 @@ def _open_gsd(path: str):
             ) from None
         if text.startswith("Corrupt GSD file"):
             raise FileFormatError(
-                f"{path}: truncated or corrupt GSD file (its frame index points past the "
-                "data; a file copied or cut short, not one left by a killed writer)"
+                f"{path}: truncated or corrupt GSD file (gsd: its index points past the end "
+                "of the data, as in a copy cut short)"
             ) from None
         raise FileFormatError(f"{path}: cannot read GSD file ({text})") from None
     except OSError as exc:
@@ -281,6 +281,21 @@ def _open_gsd(path: str):
     return f
 
 
+def _read_chunk(path: str, f, frame: int, name: str) -> np.ndarray:
+    """``f.read_chunk`` with gsd's errors (and absurd sizes from a damaged index) as
+    FileFormatError."""
+    try:
+        return f.read_chunk(frame, name)
+    except MemoryError:
+        raise FileFormatError(
+            f"{path}: frame {frame} chunk {name} claims an impossible size (damaged index)"
+        ) from None
+    except (RuntimeError, OSError, ValueError, KeyError) as exc:
+        raise FileFormatError(
+            f"{path}: frame {frame} chunk {name} cannot be read (corrupt file: {exc})"
+        ) from None
+
+
 def _check_schema(path: str, f, frame: int) -> tuple[int, int]:
     name = PREFIX + "schema"
     if not f.chunk_exists(frame, name):
@@ -289,7 +304,7 @@ def _check_schema(path: str, f, frame: int) -> tuple[int, int]:
             "(a plain HOOMD/GSD file?)"
         )
     try:
-        info = _decode_json(f.read_chunk(frame, name))
+        info = _decode_json(_read_chunk(path, f, frame, name))
         got, version = info["name"], tuple(int(v) for v in info["version"])
     except (ValueError, KeyError, TypeError, UnicodeDecodeError):
         raise FileFormatError(f"{path}: frame {frame} has an unreadable {name} chunk") from None
@@ -316,7 +331,7 @@ def _read_frame(path: str, f, k: int) -> Snapshot:
         full = PREFIX + name
         if not f.chunk_exists(k, full):
             raise FileFormatError(f"{path}: frame {k} lacks the {full} chunk")
-        return f.read_chunk(k, full)
+        return _read_chunk(path, f, k, full)
 
     try:
         layout = _decode_json(get("layout"))
@@ -430,7 +445,7 @@ class Trajectory(Sequence):
                 self.writer = app
             else:
                 self.schema_version = _check_schema(self.path, self._file, 0)
-                info = _decode_json(self._file.read_chunk(0, PREFIX + "schema"))
+                info = _decode_json(_read_chunk(self.path, self._file, 0, PREFIX + "schema"))
                 self.writer = str(info.get("writer", "unknown"))
             if self.incomplete_frames:
                 warnings.warn(
@@ -481,7 +496,7 @@ class Trajectory(Sequence):
         """Metadata of the first frame ({} for an empty file)."""
         if not self._n:
             return {}
-        return _decode_json(self._file.read_chunk(0, PREFIX + "metadata"))
+        return _decode_json(_read_chunk(self.path, self._file, 0, PREFIX + "metadata"))
 
     # -- life cycle -----------------------------------------------------------------------
     def close(self) -> None:
