@@ -920,12 +920,25 @@ def _test_md(t: Mapping, k: int) -> list[str]:
         L += ["", f"Paper: {t['paper']}"]
     det = {k: v for k, v in t["details"].items() if not isinstance(v, (list, dict))}
     if det:
-        L += ["", "Details: " + "; ".join(f"{k} = {fmt(v)}" for k, v in det.items())]
+        L += [
+            "",
+            "Details: "
+            + "; ".join(f"{k} = {fmt(v)}{_DETAIL_UNITS.get(k, '')}" for k, v in det.items()),
+        ]
     if t["caveats"]:
         L += ["", "Caveats:", ""] + [f"- {c}" for c in t["caveats"]]
     for f in t["figures"]:
         L += ["", f"![{t['name']}]({f})"]
     return L + [""]
+
+
+#: Units shown after detail values in report.md (the JSON holds SI numbers, no units).
+_DETAIL_UNITS = {
+    k: " N/m" for k in ("p_ref", "p_cur", "dp", "p0", "p", "sigma", "dsigma", "frame_pressure")
+}
+_DETAIL_UNITS.update(
+    {"mean_force": " N", "angle_deg": " deg", "f_scale": " N", "amplitude": " N", "intercept": " N"}
+)
 
 
 def _markdown(report: Report) -> str:
