@@ -23,6 +23,7 @@ COMMANDS: list[str] = [
     "report",
     "reproduce",
     "simulate",
+    "ensemble",
 ]
 # Sub-commands of ``forcenet analyze``.
 ANALYSES: list[str] = [
