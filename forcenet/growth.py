@@ -1731,6 +1731,12 @@ class GrowthPathResult(_Result):
         return "\n".join(lines)
 
 
+def _shear(s: Snapshot) -> float:
+    """Deviator magnitude ``q = (sigma_1 - sigma_2) / 2`` of the measured stress, N/m."""
+    w = np.linalg.eigvalsh(0.5 * (s.stress + s.stress.T))
+    return 0.5 * float(w[1] - w[0])
+
+
 class _Path(_TrajectoryAnalysis):
     def __init__(self, which, alpha, min_rel, frame):
         self.which, self.alpha, self.min_rel, self.frame = which, alpha, min_rel, frame
@@ -1748,6 +1754,10 @@ class _Path(_TrajectoryAnalysis):
             notes.append(f"{m.n_persisting} persisting contacts")
         elif not p0 > 0 or abs(b.pressure - p0) <= self.min_rel * abs(p0):
             notes.append("Eq. 4: dp ~ 0")
+        elif abs(b.pressure - p0) < abs(_shear(b) - _shear(a)):
+            # Eq. 4 is the hydrostatic claim; for a mainly deviatoric increment dp is
+            # servo noise and Eq. 6 is the test (same rule as the CLI's --test auto)
+            notes.append("Eq. 4: increment mainly deviatoric (|dp| < |dq|)")
         else:
             try:
                 eq4 = hydrostatic_growth(a, b, which=self.which, alpha=self.alpha, match=m).fit
@@ -1858,6 +1868,8 @@ def growth_path(
     min_rel : float
         A test is skipped for a pair (left None, with a note) when its stress change
         ``|dp| / p`` (Eq. 4) or ``|d sigma_i| / sigma_i`` (Eq. 6) is at most this.
+        Eq. 4 is also skipped where the increment is mainly deviatoric,
+        ``|dp| < |dq|`` with ``q = (sigma_1 - sigma_2) / 2``.
     frame : str or (2, 2) array_like
         Principal frame of each pair's Eq. 6 test, as in :func:`deviatoric_growth`.
 

@@ -264,6 +264,11 @@ def test_growth_path_hydrostatic_and_isobaric_segments(packing):
     # the last two pairs keep p constant: Eq. 4 is skipped, Eq. 6 is exact
     for pt in r.points[1:]:
         assert pt.eq4 is None and "dp" in pt.note
+    # a servo-noise dp on a deviatoric increment does not make Eq. 4 testable
+    noisy = [seq[1], seq[2].with_(stress=seq[2].stress * (1 + 1e-4))]
+    pt = growth_path(noisy).points[0]
+    assert pt.eq4 is None and "mainly deviatoric" in pt.note
+    for pt in r.points[1:]:
         for _, _dsig, ft in pt.eq6:
             assert ft is not None
             assert_allclose(ft.slope, 1.0, rtol=0, atol=1e-9)
