@@ -507,7 +507,8 @@ def _state_row(k: int, s, kind: str, crit: Mapping) -> dict:
         "z_no_rattlers": _num(s.coordination(exclude_rattlers=True)),
         "unbalanced_ratio": _num(ub),
         "stress_error": _num(se),
-        "relax_steps": d.get("steps"),
+        "steps": d.get("steps"),
+        "stage": s.metadata.get("stage"),
         "equilibrium_reached": reached,
     }
 
@@ -860,7 +861,8 @@ def _run_md(run: Mapping) -> list[str]:
         "porosity",
         "unbalanced ratio",
         "stress error",
-        "relax steps",
+        "steps",
+        "stage",
         "equilibrium",
     ]
     rows = []
@@ -880,7 +882,8 @@ def _run_md(run: Mapping) -> list[str]:
                 fmt(r["porosity"]),
                 fmt(r["unbalanced_ratio"]),
                 fmt(r["stress_error"]),
-                fmt(r["relax_steps"]),
+                fmt(r["steps"]),
+                r.get("stage") or "n/a",
                 fmt(r["equilibrium_reached"]),
             ]
         )
