@@ -25,7 +25,7 @@ def register_analyze(subparsers) -> None:
         help="preferential-growth tests (Eqs. 4-6 of the paper) between frames or along a path",
         description="Test df/f = dp/p (Eq. 4), f = f0 p/p0 (Eq. 5) and df_i/f_i = "
         "d sigma_i/sigma_i (Eq. 6) on the persisting contacts of a forcenet trajectory, "
-        "with OLS slopes, HC3 and classical 95%% intervals and binned means. Pressures are "
+        "with OLS slopes, HC3 and classical 95% intervals and binned means. Pressures are "
         "the frames' measured stresses (N/m, compression positive).",
     )
     p.add_argument("file", help="trajectory file (.gsd)")
