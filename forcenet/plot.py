@@ -427,9 +427,13 @@ def attachment_kernel(estimate, fit=None, ax=None, *, label: str | None = None,
 def heterogeneity_curves(curves, ax=None, *, stat: str = "gini"):
     """Gini (or CV) of normalised values against the relative load, per system."""
     ax = _axes(ax)
+    span = 1.0
     for label, c in _labelled(curves, "series"):
         y = c.gini if stat == "gini" else c.cv
         ax.plot(c.relative_load, y, marker="o", ms=2.5, lw=1.0, label=label)
+        span = max(span, float(c.relative_load.max() / max(c.relative_load.min(), 1e-300)))
+    if span > 10:
+        ax.set_xscale("log")
     ax.set_xlabel("relative load (load / initial load)")
     ax.set_ylabel("Gini of v / <v>" if stat == "gini" else "CV of v / <v>")
     ax.legend(fontsize=6, frameon=False)
