@@ -231,17 +231,23 @@ def read_lammps_dump(path) -> list[DumpFrame]:
                     f"time step {step} announces {count} rows but the file ends "
                     f"after {got} (truncated)",
                 )
-            try:
-                data = np.array([[float(v) for v in r.split()] for r in rows], float)
-            except ValueError:
-                bad = next(i for i, r in enumerate(rows) if not _is_numeric_row(r))
-                k = k + 1 + bad
-                need(False, f"non-numeric value in {rows[bad][:60]!r}")
-            if count and (data.ndim != 2 or data.shape[1] != len(columns)):
-                widths = sorted({len(r.split()) for r in rows})
-                need(
-                    False, f"rows have {widths} values but the header lists {len(columns)} columns"
-                )
+            data = np.empty((count, len(columns)))
+            for r, row in enumerate(rows):
+                words = row.split()
+                if len(words) != len(columns):
+                    k = k + 1 + r
+                    need(
+                        False,
+                        f"row has {len(words)} values but the header lists {len(columns)} columns",
+                    )
+                try:
+                    data[r] = [float(v) for v in words]
+                except ValueError:
+                    k = k + 1 + r
+                    need(False, f"non-numeric value in {row[:60]!r}")
+                if not np.all(np.isfinite(data[r])):
+                    k = k + 1 + r
+                    need(False, f"non-finite value in {row[:60]!r}")
             data = data.reshape(count, len(columns))
             frames.append(DumpFrame(step, time, box, centre, columns, data))
             k += 1 + count
@@ -255,14 +261,6 @@ def read_lammps_dump(path) -> list[DumpFrame]:
     if not frames:
         raise FileFormatError(f"{path}: empty file, expected a LAMMPS text dump")
     return frames
-
-
-def _is_numeric_row(row: str) -> bool:
-    try:
-        [float(v) for v in row.split()]
-    except ValueError:
-        return False
-    return True
 
 
 # -- LAMMPS granular -> Snapshot ----------------------------------------------------------------
@@ -348,7 +346,7 @@ def _lammps_snapshot(
 ) -> Snapshot:
     ac = _atom_columns(atoms, atom_path)
     a = atoms.data
-    ids = a[:, ac["id"]].astype(np.int64)
+    ids = _as_int(a[:, ac["id"]], f"{atom_path} column id")
     order = np.argsort(ids, kind="stable")
     ids = ids[order]
     if np.any(np.diff(ids) == 0):
@@ -369,7 +367,9 @@ def _lammps_snapshot(
 
     roles = _pair_roles(pairs, pair_columns, pair_path)
     p = pairs.data
-    pid = np.stack([p[:, roles["id1"]], p[:, roles["id2"]]], axis=1).astype(np.int64)
+    pid = _as_int(
+        np.stack([p[:, roles["id1"]], p[:, roles["id2"]]], axis=1), f"{pair_path} id columns"
+    )
     where = np.searchsorted(ids, pid)
     where = np.minimum(where, len(ids) - 1)
     unknown = ids[where] != pid
@@ -403,7 +403,8 @@ def _lammps_snapshot(
             k = int(np.argmin(fn))
             raise InputError(
                 f"{pair_path}: step {pairs.step} row {k} has an attractive normal force "
-                f"{fn[k]:.6g} N; forcenet needs fn >= 0 (pass attractive='drop' or 'clip', --attractive in the CLI)"
+                f"{fn[k]:.6g} N; forcenet needs fn >= 0 (pass attractive='drop' or 'clip', "
+                "--attractive in the CLI)"
             )
         if attractive == "drop":
             keep = fn >= 0
@@ -716,7 +717,7 @@ def _is_float(v: str) -> bool:
 
 def _as_int(a: np.ndarray, what: str) -> np.ndarray:
     if a.size and not np.all(a == np.round(a)):
-        raise InputError(f"{what} must hold integers, got {a[a != np.round(a)][0]!r}")
+        raise InputError(f"{what} must hold integers, got {float(a[a != np.round(a)][0])!r}")
     return a.astype(np.int64)
 
 
@@ -797,7 +798,12 @@ def read_csv(directory, *, box=None) -> Snapshot:
             kwargs[key] = frame[key]
     for key in ("stress", "target_stress"):
         if frame.get(key) is not None:
-            kwargs[key] = np.array(frame[key], dtype=np.float64)
+            try:
+                kwargs[key] = np.array(frame[key], dtype=np.float64)
+            except (TypeError, ValueError):
+                raise FileFormatError(
+                    f"{fpath}: {key} must be a 2x2 list of numbers, got {frame[key]!r}"[:200]
+                ) from None
     if frame.get("extra"):
         try:
             kwargs["extra"] = {

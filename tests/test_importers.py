@@ -199,8 +199,7 @@ def _write(tmp_path, name, text):
         (
             "ITEM: TIMESTEP\n1\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n"
             "0 1\nITEM: ATOMS id x y radius\n1 0 0\n",
-            r"rows have \[3\] values but the header "
-            "lists 4",
+            r"a\.dump:10: row has 3 values but the header lists 4 columns",
         ),
     ],
 )
@@ -331,3 +330,47 @@ def test_csv_bad_inputs(tmp_path):
     (tmp_path / "frame.json").write_text("{not json")
     with pytest.raises(FileFormatError, match=r"frame\.json: not valid JSON"):
         read_csv(tmp_path)
+
+
+def test_lammps_non_finite_and_fractional_ids(tmp_path):
+    head = ATOM_HEAD + "ITEM: ATOMS id x y radius\n"
+    atoms = _write(tmp_path, "a.dump", head + "1 1 1 0.6\n2 nan 1 0.6\n")
+    with pytest.raises(FileFormatError, match=r"a\.dump:11: non-finite value in '2 nan 1 0\.6'"):
+        read_lammps_dump(atoms)
+    atoms = _write(tmp_path, "b.dump", head + "1 1 1 0.6\n2.5 2 1 0.6\n")
+    with pytest.raises(InputError, match=r"b\.dump column id must hold integers, got 2\.5"):
+        read_lammps(atoms, atoms, pair_columns={"id1": "id", "id2": "x", "force": "radius"})
+
+
+def test_damaged_dumps_fail_cleanly(tmp_path):
+    """Random line deletions, garbled tokens, truncations: only forcenet errors (each
+    naming the file) or a successful read, never a raw Python/numpy exception."""
+    from forcenet.errors import ForcenetError
+
+    rng = np.random.default_rng(7)
+    originals = {"atoms": ATOMS.read_text().splitlines(), "pairs": PAIRS.read_text().splitlines()}
+    bad = tmp_path / "m.dump"
+    n_err = 0
+    for _ in range(120):
+        which = "atoms" if rng.random() < 0.5 else "pairs"
+        lines = list(originals[which])
+        k = int(rng.integers(len(lines)))
+        kind = int(rng.integers(4))
+        if kind == 0:
+            del lines[k]
+        elif kind == 1:
+            lines = lines[:k]
+        elif kind == 2:
+            words = lines[k].split() or ["x"]
+            words[int(rng.integers(len(words)))] = str(rng.choice(["nan", "1e400", "ITEM:", "q"]))
+            lines[k] = " ".join(words)
+        else:
+            lines.insert(k, lines[k])
+        bad.write_text("\n".join(lines) + "\n")
+        args = (bad, PAIRS) if which == "atoms" else (ATOMS, bad)
+        try:
+            read_lammps(*args)
+        except ForcenetError as exc:
+            assert "\n" not in str(exc) and "dump" in str(exc)  # one line, names a file
+            n_err += 1
+    assert n_err > 60
