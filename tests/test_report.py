@@ -71,7 +71,8 @@ STATE_KEYS = {
     "z_no_rattlers",
     "unbalanced_ratio",
     "stress_error",
-    "relax_steps",
+    "steps",
+    "stage",
     "equilibrium_reached",
 }
 
