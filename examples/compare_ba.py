@@ -43,6 +43,14 @@ def synthetic_path(n: int, frames: int, seed: int = 5):
     ]
 
 
+def _num(v):
+    return float(v) if np.isfinite(v) else None
+
+
+def _f2(v):
+    return "-" if v is None else f"{v:.2f}"
+
+
 def load(args):
     import forcenet
 
@@ -114,8 +122,8 @@ def main(argv=None) -> int:
                 "se": fit.se,
                 "true_alpha": truth[name],
                 "covers_truth": None if truth[name] is None else fit.covers(truth[name]),
-                "jnb_alpha": attachment.jnb_kernel(data).alpha,
-                "newman_alpha": ests[name].alpha,
+                "jnb_alpha": _num(attachment.jnb_kernel(data).alpha),
+                "newman_alpha": _num(ests[name].alpha),
                 "n_events": fit.n_events,
                 "mean_degree": dists[name].mean,
                 "k_max": int(dists[name].k[-1]),
@@ -124,7 +132,7 @@ def main(argv=None) -> int:
 
     fig, ax = plt.subplots(2, 2, figsize=(8.4, 7.4), constrained_layout=True)
     plot.degree_distributions(dists, ax=ax[0, 0])
-    ax[0, 0].legend(fontsize=6, frameon=False, loc="lower left")
+    ax[0, 0].legend(fontsize=6, frameon=False, loc="upper right")
     ax[0, 0].set_title("(a) degree distributions", fontsize=9)
     for k, (name, est) in enumerate(ests.items()):
         plot.attachment_kernel(est, fits[name], ax=ax[0, 1], label=name, color=f"C{k}")
@@ -170,7 +178,7 @@ def main(argv=None) -> int:
         md.append(
             f"| {r['system']} | {r['alpha']:.3f} | [{r['ci'][0]:.3f}, {r['ci'][1]:.3f}] | "
             f"{'-' if r['true_alpha'] is None else r['true_alpha']} | "
-            f"{r['jnb_alpha']:.2f} | {r['newman_alpha']:.2f} | {r['n_events']} |"
+            f"{_f2(r['jnb_alpha'])} | {_f2(r['newman_alpha'])} | {r['n_events']} |"
         )
     with open(os.path.join(args.out, "compare_ba.md"), "w") as fh:
         fh.write("\n".join(md) + "\n")

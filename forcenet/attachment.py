@@ -583,11 +583,15 @@ class KernelEstimate:
             "A": self.A.tolist(),
             "events": self.events.tolist(),
             "cumulative": [None if not np.isfinite(v) else float(v) for v in self.cumulative],
-            "alpha": self.alpha,
-            "alpha_se": self.alpha_se,
+            "alpha": _finite_or_none(self.alpha),
+            "alpha_se": _finite_or_none(self.alpha_se),
             "by": self.by,
             "method": self.method,
         }
+
+
+def _finite_or_none(v):
+    return float(v) if np.isfinite(v) else None
 
 
 def _binned(d: AttachmentData, bins: int, log_degrees: bool = False):
@@ -660,6 +664,9 @@ def _cumulative_fit(x, kappa, x0):
 
     res = minimize_scalar(ssr, bounds=(0.05, 6.0), method="bounded", options={"xatol": 1e-8})
     b = float(res.x)
+    if b < 0.05 + 1e-3 or b > 6.0 - 1e-3:
+        # kappa ~ x^(alpha + 1) needs alpha > -1 (else kappa converges): not identified
+        return float("nan"), float("nan")
     h = 1e-4
     curv = (ssr(b + h) - 2 * ssr(b) + ssr(b - h)) / h**2
     dof = max(int(ok.sum()) - 2, 1)
@@ -686,7 +693,9 @@ def jnb_kernel(
     (JNB 2003). As the sum starts at the smallest value ``x0`` present, ``alpha``
     comes from a least-squares fit of ``log kappa = log c + log(x^(alpha+1) -
     x0^(alpha+1))`` over the points with at least ``min_events`` events (a plain
-    log-log slope would be biased low at small x).
+    log-log slope would be biased low at small x). ``alpha`` is NaN when the fit
+    runs to its bounds (``alpha + 1`` outside [0.05, 6]: for ``alpha <= -1`` the
+    cumulative kernel converges and carries no exponent).
 
     Examples
     --------
