@@ -120,11 +120,15 @@ class ContactLifetimes:
 
     def summary(self) -> str:
         full = ~(self.left_censored | self.right_censored)
-        mean_full = self.duration[full].mean() if np.any(full) else float("nan")
+        comp = (
+            f"mean complete lifetime {self.duration[full].mean():.3g} frames"
+            if np.any(full)
+            else "no track both born and ended inside the trajectory"
+        )
+        throughout = int(np.count_nonzero(self.left_censored & self.right_censored))
         return (
             f"contact lifetimes: {self.duration.size} tracks over {self.n_frames} frames, "
-            f"{int(np.count_nonzero(self.left_censored & self.right_censored))} present "
-            f"throughout, mean complete lifetime {mean_full:.3g} frames"
+            f"{throughout} present throughout, {comp}"
         )
 
     def to_dict(self) -> dict:
