@@ -115,7 +115,11 @@ class PymunkParams:
     indeterminacy_steps : int
         Maximum frozen-geometry steps per re-solve.
     spatial_hash : bool
-        Use Chipmunk's spatial hash (cell = max diameter) instead of the BB tree.
+        Use Chipmunk's spatial hash (cell = max diameter) instead of its BB tree.
+        The tree was 1.4-1.7x faster on jammed packings (benchmarks/bench_pymunk.py),
+        but a tree rebuilt on resume visits contacts in another order, and in a
+        rigid (force-indeterminate) packing the solver order changes the forces; the
+        hash resumes to rounding, so it is the default.
     """
 
     mu: float = 0.5
