@@ -210,23 +210,30 @@ def _hoomd_chunks(snap: Snapshot) -> dict[str, np.ndarray]:
     """HOOMD-schema chunks (float32, 3D, z = 0) so gsd.hoomd and OVITO read the frame."""
     n, m = snap.n_particles, len(snap.contacts)
     box = snap.box
-    images = box.image_of(snap.positions)
-    wrapped = snap.positions - box.shift(images)
+    f32 = np.finfo(np.float32).max
+    # A lossy view for other programs: absurd magnitudes (|r| >> box, > 3e38) are clipped
+    # rather than allowed to overflow; the exact values are in the forcenet part.
+    with np.errstate(over="ignore", invalid="ignore"):
+        s = box.fractional(snap.positions)
+        ok = np.all(np.isfinite(s) & (np.abs(s) < 2.0**30), axis=1)
+        images = np.where(ok[:, None], box.image_of(np.where(ok[:, None], snap.positions, 0.0)), 0)
+        wrapped = snap.positions - box.shift(images)
+        diameter = np.clip(2.0 * snap.radii, 0.0, f32).astype(np.float32)
     pos3 = np.zeros((n, 3), np.float32)
-    pos3[:, :2] = wrapped
+    pos3[:, :2] = np.clip(wrapped, -f32, f32)
     vel3 = np.zeros((n, 3), np.float32)
-    vel3[:, :2] = snap.velocities
+    vel3[:, :2] = np.clip(snap.velocities, -f32, f32)
     img3 = np.zeros((n, 3), np.int32)
     img3[:, :2] = images
     return {
         "configuration/step": np.array([snap.step], dtype=np.uint64),
         "configuration/dimensions": np.array([2], dtype=np.uint8),
-        "configuration/box": np.array(box.to_hoomd(), dtype=np.float32),
+        "configuration/box": np.clip(box.to_hoomd(), -f32, f32).astype(np.float32),
         "particles/N": np.array([n], dtype=np.uint32),
         "particles/types": _type_names(["A"]),
         "particles/typeid": np.zeros(n, np.uint32),
         "particles/position": pos3,
-        "particles/diameter": (2.0 * snap.radii).astype(np.float32),
+        "particles/diameter": diameter,
         "particles/velocity": vel3,
         "particles/image": img3,
         "bonds/N": np.array([m], dtype=np.uint32),

@@ -13,6 +13,9 @@ import gsd.fl
 import gsd.hoomd
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
 from numpy.testing import assert_allclose
 
 import forcenet
@@ -472,3 +475,62 @@ def test_random_damage_never_passes_silently(tmp_path, frames):
             assert_same_snapshot(s, ref)
         outcomes["identical"] += 1
     assert outcomes["error"] > 100  # most damage is detected, none slips through
+
+
+finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
+
+
+@st.composite
+def arbitrary_snapshots(draw):
+    """Snapshots whose float fields take any finite float64 (subnormals, -0.0, 1e308)."""
+    n = draw(st.integers(1, 6))
+    m = draw(st.integers(0, 5)) if n > 1 else 0
+    vec = lambda *shape: draw(hnp.arrays(np.float64, shape, elements=finite))  # noqa: E731
+    ii = draw(hnp.arrays(np.int64, m, elements=st.integers(0, max(n - 2, 0))))
+    jj = np.array([draw(st.integers(int(a) + 1, n - 1)) for a in ii], np.int64)
+    theta = draw(hnp.arrays(np.float64, m, elements=st.floats(0, 6.3)))
+    c = ContactSet(
+        i=ii,
+        j=jj,
+        fn=np.abs(vec(m)),
+        ft=vec(m),
+        normal=np.stack([np.cos(theta), np.sin(theta)], 1).reshape(m, 2),
+        branch=vec(m, 2),
+        image=draw(hnp.arrays(np.int64, (m, 2), elements=st.integers(-(2**62), 2**62))),
+        point=vec(m, 2),
+        overlap=vec(m),
+        spring=vec(m),
+        sliding=draw(hnp.arrays(bool, m)),
+    )
+    text = st.text(max_size=8)
+    return Snapshot(
+        box=Box(draw(st.floats(1e-9, 1e9)), draw(st.floats(1e-9, 1e9)), draw(st.floats(-0.5, 0.5))),
+        positions=vec(n, 2),
+        radii=np.abs(vec(n)) + 1e-300,
+        contacts=c,
+        step=draw(st.integers(0, 2**63 - 1)),
+        time=draw(finite),
+        velocities=vec(n, 2),
+        omega=vec(n),
+        stress=vec(2, 2),
+        target_stress=draw(st.none() | st.just(np.array([[1.0, np.nan], [np.nan, 2.0]]))),
+        metadata=draw(
+            st.dictionaries(text, text | st.integers(-(2**60), 2**60) | finite, max_size=3)
+        ),
+        extra={"e": vec(3)},
+    )
+
+
+@settings(max_examples=30, deadline=None)
+@given(arbitrary_snapshots())
+def test_round_trip_is_bitwise_for_any_float(tmp_path_factory, snap):
+    path = tmp_path_factory.mktemp("hyp") / "h.gsd"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the lossy HOOMD view must not warn either
+        fio.write_trajectory(path, [snap])
+    back = fio.read_snapshot(path)
+    assert_same_snapshot(snap, back)
+    for name in ("positions", "radii", "velocities", "omega", "stress"):
+        assert getattr(snap, name).tobytes() == getattr(back, name).tobytes()  # keeps -0.0
+    for name, a in snap.contacts.arrays().items():
+        assert a.tobytes() == getattr(back.contacts, name).tobytes(), name
