@@ -944,6 +944,7 @@ def polya_urn(
     n_urns: int = 1,
     rng=None,
     n_stages: int = 20,
+    method: str = "auto",
 ) -> PolyaResult:
     """Polya urns (F. Eggenberger, G. Polya, ZAMM 3, 279 (1923)).
 
@@ -965,6 +966,13 @@ def polya_urn(
     rng : int, numpy.random.Generator or None
     n_stages : int
         Stages of urn 0 recorded for :meth:`PolyaResult.series`.
+    method : {"auto", "sequential", "definetti"}
+        ``"sequential"`` plays the urn draw by draw; ``"definetti"`` samples the
+        limit shares ``p ~ Dirichlet(a / add)`` and multinomial draws given ``p``
+        between stages (exact in distribution by de Finetti's theorem, since the
+        draws are exchangeable; much faster for many colours and draws).
+        ``"auto"``: sequential up to ``n_draws * K * n_urns = 2e7``. The tests
+        against scipy use the sequential urn.
 
     Returns
     -------
@@ -986,9 +994,31 @@ def polya_urn(
         raise InputError(f"add must be > 0, got {add!r}")
     rng = np.random.default_rng(rng)
     K = a.size
+    if method not in ("auto", "sequential", "definetti"):
+        raise InputError(f"method must be 'auto', 'sequential' or 'definetti', got {method!r}")
+    if method == "auto":
+        method = "sequential" if n_draws * K * n_urns <= 20_000_000 else "definetti"
+    stages = np.unique(np.linspace(0, n_draws, int(n_stages)).astype(np.int64))
+    if method == "definetti":
+        # de Finetti: the draws are exchangeable, multinomial given the limit shares
+        # p ~ Dirichlet(a / add); exact in distribution at every stage, O(K) per stage
+        p = rng.dirichlet(a / add, size=n_urns)
+        counts = np.zeros((n_urns, K), np.int64)
+        series = [a.copy()]
+        for lo, hi in zip(stages[:-1], stages[1:]):
+            for u in range(n_urns):
+                counts[u] += rng.multinomial(int(hi - lo), p[u])
+            series.append(a + add * counts[0])
+        return PolyaResult(
+            draws=counts,
+            initial=a,
+            add=add,
+            n_draws=n_draws,
+            stages=stages,
+            ball_series=np.array(series),
+        )
     balls = np.tile(a, (n_urns, 1))
     draws = np.zeros((n_urns, K), np.int64)
-    stages = np.unique(np.linspace(0, n_draws, int(n_stages)).astype(np.int64))
     series = []
     rows = np.arange(n_urns)
     si = 0

@@ -221,3 +221,24 @@ def test_polya_gof_over_200_seeds(initial):
     # P(>= 8 rejections at 1% | 200 valid tests) = 0.001; the p-values are uniform
     assert sum(x < 0.01 for x in p) <= 7
     assert stats.kstest(p, "uniform").pvalue > 0.001
+
+
+def test_polya_definetti_sampler_agrees_with_the_urn():
+    seq = models.polya_urn(60, (1, 2), n_urns=3000, rng=1, method="sequential")
+    dft = models.polya_urn(60, (1, 2), n_urns=3000, rng=2, method="definetti")
+    assert not seq.gof().rejected(0.001)
+    assert not dft.gof().rejected(0.001)
+    # many colours: same mean shares, same Dirichlet-multinomial spread
+    a = np.array([0.5, 1.0, 2.0, 4.0])
+    s1 = models.polya_urn(200, a, n_urns=6000, rng=3, method="sequential")
+    s2 = models.polya_urn(200, a, n_urns=6000, rng=4, method="definetti")
+    var = 200 * (a / a.sum()) * (1 - a / a.sum()) * (200 + a.sum()) / (1 + a.sum())
+    for s in (s1, s2):
+        assert_array_equal(s.draws.sum(axis=1), 200)
+        # 4 standard errors of the mean over 6000 urns
+        assert np.all(np.abs(s.draws.mean(axis=0) - 200 * a / a.sum()) < 4 * np.sqrt(var / 6000))
+    assert_allclose(s1.draws.var(axis=0), var, rtol=0.15, atol=0)
+    assert_allclose(s2.draws.var(axis=0), var, rtol=0.15, atol=0)
+    assert_allclose(s2.series().load, a.sum() + s2.stages, rtol=1e-12, atol=0)
+    with pytest.raises(InputError, match="method"):
+        models.polya_urn(10, (1, 1), method="fast")
