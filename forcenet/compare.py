@@ -391,8 +391,9 @@ def compare(
         the trajectory's load ratio;
         ``force-urn`` the same initial forces and relative load increments, shared
         exactly in proportion (Eq. 2), ``force-urn-noisy`` with log-normal noise
-        whose variance matches that of ``df / (f dp / p)`` in the trajectory
-        (``exp(sigma^2) - 1 = var``).
+        whose spread matches that of ``r = df / (f dp / p)`` in the trajectory
+        (``exp(sigma^2) - 1 = var(r)``, with a robust 1.4826 MAD spread per frame
+        pair and the median over pairs).
     rng : int, numpy.random.Generator or None
     which : {"total", "normal"}
     name : str
@@ -459,13 +460,19 @@ def compare(
         ratio = series.load / series.load[0]
         rel_inc = np.diff(ratio)
         # sharing noise of the force urn: w_i / f_i ~ LogNormal(-s^2/2, s) makes
-        # r = df / (f dp/p) have mean 1 and variance exp(s^2) - 1
+        # r = df / (f dp/p) have mean 1 and variance exp(s^2) - 1; per stage a robust
+        # spread (1.4826 MAD: weak contacts near f = 0 give huge r), then the median
         fx = series.values[:-1, ok]
         dp_p = (np.diff(series.load) / series.load[:-1])[:, None]
         with np.errstate(divide="ignore", invalid="ignore"):
             r = np.diff(series.values[:, ok], axis=0) / (fx * dp_p)
-        r = r[np.isfinite(r)]
-        sigma = float(np.sqrt(np.log1p(np.var(r)))) if r.size > 1 else 0.0
+        per_stage = []
+        for row in r:
+            row = row[np.isfinite(row)]
+            if row.size > 1:
+                mad = 1.4826 * np.median(np.abs(row - np.median(row)))
+                per_stage.append(np.sqrt(np.log1p(mad**2)))
+        sigma = float(np.median(per_stage)) if per_stage else 0.0
     for k, model in enumerate(MODELS):
         if model not in models:
             continue
