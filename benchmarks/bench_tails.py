@@ -40,17 +40,23 @@ def dataset(name: str, n: int, seed: int) -> np.ndarray:
     raise ValueError(name)
 
 
+def _clock():
+    # wall time and this process's CPU time: the machine may be shared, and CPU
+    # time is the fairer of the two under load
+    return np.array([time.perf_counter(), time.process_time()])
+
+
 def ours(x):
-    t0 = time.perf_counter()
+    t0 = _clock()
     scan = tails.find_xmin(x, "power_law", min_tail=1)
-    t1 = time.perf_counter()
+    t1 = _clock()
     fits = {}
     for f in SHARED:
         try:
             fits[f] = tails.fit_family(x, f, scan.xmin, level=None)
         except DegenerateDataError:  # at a nested family's limit (reported as such)
             fits[f] = None
-    t2 = time.perf_counter()
+    t2 = _clock()
     return scan, fits, t1 - t0, t2 - t1
 
 
@@ -59,12 +65,12 @@ def theirs(x):
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        t0 = time.perf_counter()
+        t0 = _clock()
         fit = powerlaw.Fit(x, verbose=False)
-        t1 = time.perf_counter()
+        t1 = _clock()
         for f in SHARED:
             getattr(fit, f)
-        t2 = time.perf_counter()
+        t2 = _clock()
     return fit, t1 - t0, t2 - t1
 
 
@@ -83,16 +89,20 @@ def main(argv=None):
         row = {
             "dataset": name,
             "n": int(x.size),
-            "forcenet_scan_s": ts,
-            "forcenet_fits_s": tf,
-            "forcenet_total_s": ts + tf,
+            "forcenet_scan_wall_s": ts[0],
+            "forcenet_fits_wall_s": tf[0],
+            "forcenet_total_wall_s": ts[0] + tf[0],
+            "forcenet_total_cpu_s": ts[1] + tf[1],
             "forcenet_exact_ks_candidates": scan.n_exact,
             "n_candidates": scan.n_candidates,
-            "powerlaw_scan_s": ps,
-            "powerlaw_fits_s": pf,
-            "powerlaw_total_s": ps + pf,
-            "speedup_total": (ps + pf) / (ts + tf),
-            "speedup_scan": ps / ts,
+            "powerlaw_scan_wall_s": ps[0],
+            "powerlaw_fits_wall_s": pf[0],
+            "powerlaw_total_wall_s": ps[0] + pf[0],
+            "powerlaw_total_cpu_s": ps[1] + pf[1],
+            "speedup_total_wall": (ps[0] + pf[0]) / (ts[0] + tf[0]),
+            "speedup_total_cpu": (ps[1] + pf[1]) / (ts[1] + tf[1]),
+            "speedup_scan_wall": ps[0] / ts[0],
+            "speedup_fits_wall": pf[0] / tf[0],
             "xmin_forcenet": scan.xmin,
             "xmin_powerlaw": float(pfit.xmin),
             "alpha_forcenet": fits["power_law"].params["alpha"],

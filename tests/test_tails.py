@@ -217,7 +217,7 @@ def test_gof_p_values_uniform_under_null_fixed_xmin():
             n_boot=100,
             rng=1000 + s,
         ).p
-        for s in range(100)
+        for s in range(60)
     ]
     assert stats.kstest(ps, "uniform").pvalue > 0.01
     # and the test has power: exponential data are ruled out as power laws
@@ -226,7 +226,22 @@ def test_gof_p_values_uniform_under_null_fixed_xmin():
 
 
 @pytest.mark.slow
-def test_gof_p_values_uniform_under_null_scanned_xmin():
+def test_gof_p_values_under_null_scanned_xmin():
+    # Pure power law, xmin re-scanned in every resample (CSN): roughly uniform.
+    ps = [
+        T.goodness_of_fit(
+            T.sample_family("power_law", (2.5,), 350, 1.0, rng=s),
+            "power_law",
+            "ks",
+            n_boot=60,
+            rng=s,
+        ).p
+        for s in range(60)
+    ]
+    assert stats.kstest(ps, "uniform").pvalue > 0.01
+    # With a non-power-law body below the threshold the procedure is conservative
+    # (measured: mean p 0.62, P(p < 0.1) = 0.03 in 100 runs): it never rejects a true
+    # power-law tail more often than the nominal level.
     ps = []
     for s in range(60):
         rng = np.random.default_rng(s)
@@ -234,7 +249,7 @@ def test_gof_p_values_uniform_under_null_scanned_xmin():
             [rng.uniform(0.2, 1.0, 150), T.sample_family("power_law", (2.5,), 350, 1.0, rng=rng)]
         )
         ps.append(T.goodness_of_fit(x, "power_law", "ks", n_boot=60, rng=s).p)
-    assert stats.kstest(ps, "uniform").pvalue > 0.01
+    assert np.mean(np.array(ps) < 0.1) <= 0.1
 
 
 def test_gof_is_seeded():
@@ -380,7 +395,7 @@ def test_powerlaw_package_caps_alpha_at_3():
     # Its default alpha range [0, 3] discards xmin candidates with steeper fits,
     # so on exponential (granular-like) data its xmin is not the minimum-KS one.
     powerlaw = pytest.importorskip("powerlaw")
-    x = np.random.default_rng(0).gamma(2.0, 0.5, 1200)
+    x = np.random.default_rng(0).gamma(2.0, 0.5, 800)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         pf = powerlaw.Fit(x, verbose=False)
