@@ -1868,9 +1868,16 @@ def _deviatoric(ctx: _Context) -> None:
             "the principal stress increments have the same sign (not the paper's "
             "isobaric d sigma_y = -d sigma_x)"
         )
-    if res.frame_source != "stress":
+    if res.frame_source in ("increment", "axes"):
         cav.append(
-            f"principal frame taken from the {res.frame_source} (reference stress isotropic)"
+            f"principal frame fell back to the {res.frame_source} (the measured stress is "
+            "isotropic within tolerance)"
+        )
+    sl = [float(np.mean(run.frames[k].contacts.sliding)) for k in (a, b)]
+    if max(sl) > 0.02:
+        cav.append(
+            f"{100 * max(sl):.1f}% of the contacts slide: the paper assumes sliding "
+            "is insignificant at this stress level"
         )
     figs = []
     if _has_plot("deviatoric_panels"):
