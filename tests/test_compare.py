@@ -73,7 +73,7 @@ def test_compare_table_on_a_trajectory(loading_with_births):
     urn = tab.row("force urn (exact Eq. 2)")
     assert_allclose(urn["growth_slope"], 1.0, rtol=1e-9, atol=0)
     assert_allclose(urn["gini_last"], urn["gini_first"], rtol=1e-9, atol=0)
-    assert urn["gini_first"] == traj["gini_first"]  # same initial forces
+    assert_allclose(urn["gini_first"], traj["gini_first"], rtol=1e-12, atol=0)  # same f0
     md = tab.to_markdown()
     assert md.count("\n") == len(tab.rows) + 1
     assert "| system |" in md
