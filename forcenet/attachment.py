@@ -571,10 +571,14 @@ class KernelEstimate:
     method: str
 
     def summary(self) -> str:
+        note = ""
+        if self.method.startswith("Jeong"):
+            note = "; the cumulative fit is meaningful only for alpha > -1"
+        a = "undefined" if not np.isfinite(self.alpha) else f"~ {self.alpha:.3g}"
         return (
-            f"{self.method} attachment kernel ({self.by}): alpha ~ {self.alpha:.3g} "
+            f"{self.method} attachment kernel ({self.by}): alpha {a} "
             f"(+/- {self.alpha_se:.2g}, LS), {self.x.size} points, "
-            f"{int(self.events.sum())} events"
+            f"{int(self.events.sum())} events{note}"
         )
 
     def to_dict(self) -> dict:

@@ -254,3 +254,39 @@ def test_contactset_input_uses_max_id():
     c = ContactSet(i=[0, 1], j=[1, 2], fn=[1.0, 2.0], branch=[[1.0, 0.0], [0.0, 1.0]])
     assert graph.degree(c).tolist() == [1, 2, 1]
     assert graph.strength(c).tolist() == [1.0, 3.0, 2.0]
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    n=st.integers(2, 12),
+    edges=st.lists(
+        st.tuples(st.integers(0, 11), st.integers(0, 11), st.floats(0.0, 10.0)), max_size=40
+    ),
+)
+def test_views_agree_on_random_graphs(n, edges):
+    G = nx.Graph()
+    G.add_nodes_from(range(n))
+    for u, v, w in edges:
+        if u < n and v < n and u != v:
+            G.add_edge(u, v, weight=w)
+    k = graph.degree(G)
+    s = graph.strength(G)
+    assert k.tolist() == [d for _, d in sorted(G.degree())]
+    assert_allclose(s, [d for _, d in sorted(G.degree(weight="weight"))], rtol=1e-12, atol=1e-12)
+    assert_allclose(
+        np.asarray(graph.weight_matrix(G).sum(axis=1)).ravel(), s, rtol=1e-12, atol=1e-12
+    )
+    assert_allclose(
+        graph.weighted_clustering(G),
+        [nx.clustering(G, weight="weight")[u] for u in range(n)],
+        rtol=1e-9,
+        atol=1e-12,
+    )
+    r = graph.rattlers(G, min_contacts=2)
+    # no survivor has fewer than 2 surviving neighbours
+    H = G.subgraph([u for u in range(n) if not r[u]])
+    assert all(d >= 2 for _, d in H.degree())
