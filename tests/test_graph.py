@@ -1,6 +1,8 @@
 import networkx as nx
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
 from forcenet import graph
@@ -254,10 +256,6 @@ def test_contactset_input_uses_max_id():
     c = ContactSet(i=[0, 1], j=[1, 2], fn=[1.0, 2.0], branch=[[1.0, 0.0], [0.0, 1.0]])
     assert graph.degree(c).tolist() == [1, 2, 1]
     assert graph.strength(c).tolist() == [1.0, 3.0, 2.0]
-
-
-from hypothesis import given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
 
 
 @settings(max_examples=40, deadline=None)
