@@ -610,7 +610,9 @@ def weighted_clustering(G, weight="total") -> np.ndarray:
     A.data[:] = 1.0
     k = np.asarray(A.sum(axis=1)).ravel()
     wmax = W.data.max() if W.nnz else 0.0
-    if weight is not None and wmax > 0:
+    if weight is not None:
+        if wmax == 0:  # every weight is zero: no weighted triangle
+            return np.zeros(e.n)
         C = W / wmax
         C.data = np.cbrt(C.data)
     else:

@@ -278,13 +278,16 @@ def test_views_agree_on_random_graphs(n, edges):
     assert_allclose(
         np.asarray(graph.weight_matrix(G).sum(axis=1)).ravel(), s, rtol=1e-12, atol=1e-12
     )
+    r = graph.rattlers(G, min_contacts=2)
+    # no survivor has fewer than 2 surviving neighbours
+    H = G.subgraph([u for u in range(n) if not r[u]])
+    assert all(d >= 2 for _, d in H.degree())
+    if max((w for _, _, w in G.edges(data="weight")), default=0) == 0:
+        assert not graph.weighted_clustering(G).any()  # networkx divides by zero here
+        return
     assert_allclose(
         graph.weighted_clustering(G),
         [nx.clustering(G, weight="weight")[u] for u in range(n)],
         rtol=1e-9,
         atol=1e-12,
     )
-    r = graph.rattlers(G, min_contacts=2)
-    # no survivor has fewer than 2 surviving neighbours
-    H = G.subgraph([u for u in range(n) if not r[u]])
-    assert all(d >= 2 for _, d in H.degree())
