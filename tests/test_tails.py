@@ -252,6 +252,20 @@ def test_gof_p_values_under_null_scanned_xmin():
     assert np.mean(np.array(ps) < 0.1) <= 0.1
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("family", ["gaussian", "truncated_power_law", "stretched_exponential"])
+def test_gof_p_values_two_parameter_families(family):
+    # Parametric bootstrap with two estimated parameters: roughly uniform under the
+    # null (measured KS p-values 0.55, 0.36, 0.997 for 60 runs).
+    ps = [
+        T.goodness_of_fit(
+            T.sample_family(family, CASES[family], 300, 1.0, rng=s), family, 1.0, n_boot=60, rng=s
+        ).p
+        for s in range(60)
+    ]
+    assert stats.kstest(ps, "uniform").pvalue > 0.01
+
+
 def test_gof_is_seeded():
     x = T.sample_family("exponential", (1.5,), 300, 1.0, rng=3)
     a = T.goodness_of_fit(x, "exponential", 1.0, n_boot=30, rng=5)
