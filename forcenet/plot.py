@@ -474,7 +474,7 @@ def kernel_exponents(table, ax=None, *, column: str = "alpha_k"):
 
 
 def force_network(snapshot, ax=None, *, which: str = "total", cmap: str = "inferno_r",
-                  max_width: float = 3.0, particles: bool = True):
+                  max_width: float | None = None, particles: bool = True):
     """Force-network picture of one state, in the manner of a photoelastic image.
 
     Each contact is drawn as a segment between the two disc centres (through the
@@ -489,8 +489,9 @@ def force_network(snapshot, ax=None, *, which: str = "total", cmap: str = "infer
         Force magnitude drawn.
     cmap : str
         Colour map of ``|f| / <|f|>`` (dark = strong).
-    max_width : float, points
-        Line width of the strongest contact.
+    max_width : float, points, optional
+        Line width of the strongest contact (default 3 for N <= 1500, thinner for
+        larger packings so that the chains stay distinct).
     particles : bool
         Outline the discs (thin grey) for N up to 20 000.
     """
@@ -501,7 +502,10 @@ def force_network(snapshot, ax=None, *, which: str = "total", cmap: str = "infer
 
     s = snapshot
     box = s.box
-    ax = _axes(ax, figsize=(4.6, 4.6 * box.Ly / box.Lx + 0.4))
+    w_in = 4.6 if s.n_particles <= 2000 else 6.4
+    ax = _axes(ax, figsize=(w_in, w_in * box.Ly / box.Lx + 0.4))
+    if max_width is None:
+        max_width = 3.0 * min(1.0, (1500.0 / max(s.n_particles, 1)) ** 0.5 * w_in / 4.6)
     c = s.contacts
     f = c.magnitude(which)
     mean = float(f.mean()) if len(f) else 1.0
