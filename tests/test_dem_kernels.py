@@ -206,8 +206,9 @@ def test_build_pairs_tilted_cell_matches_brute_force():
     skin = 1e-4
     cap = 20000
     oi, oj, oimg = np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty((cap, 2), np.int64)
-    K.wrap_positions(pos, h)
-    m = K.build_pairs(pos, radii, h, skin, oi, oj, oimg)
+    per = np.array([1, 1], np.int64)
+    K.wrap_positions(pos, h, per)
+    m = K.build_pairs(pos, radii, h, per, skin, oi, oj, oimg)
     box = Box(h[0, 0], h[1, 1], h[0, 1] / h[1, 1])
     ii, jj = np.triu_indices(n, 1)
     d = box.min_image(pos[jj] - pos[ii])

@@ -89,6 +89,8 @@ class DEMParams:
         Largest FIRE time step as a multiple of ``dt``.
     fire_damping : float
         Local damping used together with FIRE.
+    wall_mu : float
+        Coulomb coefficient of the flat walls of non-periodic axes (0: frictionless).
     overlap_limit : float
         Blow-up if an overlap exceeds this fraction of the smaller radius.
     velocity_limit : float
@@ -112,6 +114,7 @@ class DEMParams:
     relax_method: str = "cundall"
     fire_dtmax: float = 2.0
     fire_damping: float = 0.1
+    wall_mu: float = 0.0
     overlap_limit: float = 0.1
     velocity_limit: float = 0.05
     check_interval: int = 200
@@ -137,6 +140,8 @@ class DEMParams:
             pos(name)
         if not (math.isfinite(self.mu) and self.mu >= 0):
             raise InputError(f"mu must be >= 0, got {self.mu!r}")
+        if not (math.isfinite(self.wall_mu) and self.wall_mu >= 0):
+            raise InputError(f"wall_mu must be >= 0, got {self.wall_mu!r}")
         for name in ("damping", "fire_damping"):
             v = getattr(self, name)
             if not (0 <= v < 1):
@@ -167,7 +172,9 @@ class DEMParams:
         return DEMParams(**d)
 
 
-def make_gas(radii, packing_fraction: float = 0.35, *, aspect: float = 1.0, rng=None):
+def make_gas(
+    radii, packing_fraction: float = 0.35, *, aspect: float = 1.0, rng=None, periodic=(True, True)
+):
     """A random non-overlapping gas of discs in a periodic square-ish cell.
 
     Discs sit on a jittered square lattice of pitch ``>= 2 max(r)`` (in random
@@ -182,6 +189,9 @@ def make_gas(radii, packing_fraction: float = 0.35, *, aspect: float = 1.0, rng=
     aspect : float
         Lx / Ly.
     rng : int, Generator or None
+    periodic : (bool, bool)
+        Periodicity of the cell's axes (a non-periodic axis is bounded by walls;
+        every disc then lies fully inside them).
     """
     rng = np.random.default_rng(rng)
     r = np.asarray(radii, dtype=np.float64)
@@ -192,7 +202,7 @@ def make_gas(radii, packing_fraction: float = 0.35, *, aspect: float = 1.0, rng=
     ny = int(math.ceil(n / nx))
     area = np.pi * np.sum(r * r) / packing_fraction
     a = max(2.0 * r.max() * 1.0001, math.sqrt(area / (nx * ny)))
-    box = Box(nx * a, ny * a)
+    box = Box(nx * a, ny * a, 0.0, tuple(periodic))
     site = rng.permutation(nx * ny)[:n]
     gx = (site % nx + 0.5) * a - box.Lx / 2
     gy = (site // nx + 0.5) * a - box.Ly / 2
@@ -209,7 +219,9 @@ class DEMEngine(Engine):
     positions : (N, 2) array_like, m
     radii : (N,) array_like, m
     box : Box
-        Fully periodic cell (tilted allowed).
+        Periodic cell (tilted allowed), or a rectangular cell with walls on its
+        non-periodic axes (``Box(..., periodic=(True, False))``: flat walls at
+        ``y = +-Ly/2``, pressure- or strain-controlled, frictional with ``wall_mu``).
     params : DEMParams, optional
     threads : int
         Number of numba threads (results are bitwise identical for any count).
@@ -243,8 +255,7 @@ class DEMEngine(Engine):
             raise InputError(f"params must be a DEMParams, got {type(self.params).__name__}")
         if not isinstance(box, Box):
             raise InputError(f"box must be a forcenet Box, got {type(box).__name__}")
-        if not all(box.periodic):
-            raise InputError("DEMEngine needs a fully periodic Box (walls are not supported)")
+        self.per = np.array([1 if p else 0 for p in box.periodic], np.int64)
         pos = np.array(positions, dtype=np.float64)
         rad = np.array(radii, dtype=np.float64)
         if pos.ndim != 2 or pos.shape[1] != 2:
@@ -314,6 +325,7 @@ class DEMEngine(Engine):
         prm[k.P_MAXSTRAIN] = p.max_strain_step
         prm[k.P_OVMAX] = p.overlap_limit
         prm[k.P_VMAX] = p.velocity_limit * self.rmin
+        prm[k.P_WMU] = p.wall_mu
         self.prm = prm
 
     def set_params(self, **kw) -> None:
@@ -342,14 +354,14 @@ class DEMEngine(Engine):
 
     def _rebuild(self):
         k = _kernels()
-        k.wrap_positions(self.pos, self.h)
+        k.wrap_positions(self.pos, self.h, self.per)
         skin = self.prm[k.P_SKIN]
         cap = max(64, int(1.5 * max(self.pi.shape[0], 4 * self.n)))
         while True:
             oi = np.empty(cap, np.int64)
             oj = np.empty(cap, np.int64)
             oimg = np.empty((cap, 2), np.int64)
-            m = k.build_pairs(self.pos, self.radii, self.h, skin, oi, oj, oimg)
+            m = k.build_pairs(self.pos, self.radii, self.h, self.per, skin, oi, oj, oimg)
             if m <= cap:
                 break
             cap = int(1.2 * m) + 16
@@ -375,6 +387,12 @@ class DEMEngine(Engine):
         self._scratch = [np.zeros(m) for _ in range(6)]
         self.force = np.zeros((self.n, 2))
         self.torque = np.zeros(self.n)
+        self.wfn = np.zeros((self.n, 4))
+        self.wft = np.zeros((self.n, 4))
+        self.wf = np.zeros((self.n, 3))
+        self._partw = np.zeros((k.NCHUNK, 4))
+        if not hasattr(self, "sw") or self.sw.shape != (self.n, 4):
+            self.sw = np.zeros((self.n, 4))
         self._part8 = np.zeros((k.NCHUNK, 8))
         self._part5 = np.zeros((k.NCHUNK, 5))
         self._part2 = np.zeros((k.NCHUNK, 2))
@@ -383,7 +401,7 @@ class DEMEngine(Engine):
     @property
     def box(self) -> Box:
         h = self.h
-        return Box(h[0, 0], h[1, 1], h[0, 1] / h[1, 1])
+        return Box(h[0, 0], h[1, 1], h[0, 1] / h[1, 1], tuple(bool(p) for p in self.per))
 
     @property
     def step(self) -> int:
@@ -406,6 +424,13 @@ class DEMEngine(Engine):
         if not isinstance(target, StressTarget):
             raise InputError(f"target must be a StressTarget, got {type(target).__name__}")
         vals = (target.sxx, target.syy, target.sxy)
+        if self.has_walls:
+            if target.sxy not in (None, 0.0) or strain_rate[2] != 0.0:
+                raise InputError(
+                    f"a walled cell cannot be sheared: sigma_xy target must be "
+                    f"None or 0, got {target.sxy!r}"
+                )
+            vals = (target.sxx, target.syy, None)
         for a, v in enumerate(vals):
             self.mode[a] = 0 if v is None else 1
             self.target[a] = 0.0 if v is None else float(v)
@@ -456,6 +481,12 @@ class DEMEngine(Engine):
                 self._part8,
                 self._part5,
                 self._part2,
+                self.per,
+                self.sw,
+                self.wfn,
+                self.wft,
+                self.wf,
+                self._partw,
             )
             left -= done
             if status == k.REBUILD:
@@ -506,8 +537,37 @@ class DEMEngine(Engine):
         )
         force = np.zeros((self.n, 2))
         torque = np.zeros(self.n)
-        k.gather(self.ptr, self.inc, self.pi, s[2], s[3], s[4], s[5], force, torque)
+        self._sw_tmp = self.sw.copy()
+        self._wall_sig = np.zeros(3)
+        self._wall_ovmax = 0.0
+        if self.has_walls:
+            k.wall_forces(
+                self.pos,
+                self.vel,
+                self.omega,
+                self.radii,
+                self.h,
+                self.L,
+                self.per,
+                self.sw,
+                self._sw_tmp,
+                self.fire[k.F_DT],
+                self.prm,
+                self.wfn,
+                self.wft,
+                self.wf,
+                self._partw,
+            )
+            self._wall_sig = self._partw[:, :3].sum(axis=0)
+            self._wall_ovmax = float(self._partw[:, 3].max())
+        else:
+            self.wf[:] = 0.0
+        k.gather(self.ptr, self.inc, self.pi, s[2], s[3], s[4], s[5], self.wf, force, torque)
         return spring_tmp, force, torque
+
+    @property
+    def has_walls(self) -> bool:
+        return not bool(self.per.all())
 
     def diagnostics(self) -> dict:
         """Equilibrium diagnostics of the current state (see :class:`Equilibrium`)."""
@@ -515,11 +575,15 @@ class DEMEngine(Engine):
         s = self._scratch
         part = self._part8
         area = self.h[0, 0] * self.h[1, 1]
-        sig = np.array([part[:, 0].sum(), part[:, 1].sum(), part[:, 2].sum()]) / area
+        sig = (
+            np.array([part[:, 0].sum(), part[:, 1].sum(), part[:, 2].sum()]) + self._wall_sig
+        ) / area
         fmag = np.hypot(s[2], s[3])
         incontact = self._in_contact()
+        wmag = np.hypot(self.wfn, self.wft)[self.wfn > 0]
         nc = int(incontact.sum())
-        mean_f = float(fmag[incontact].mean()) if nc else 0.0
+        nall = nc + wmag.size
+        mean_f = float((fmag[incontact].sum() + wmag.sum()) / nall) if nall else 0.0
         mean_net = float(np.hypot(force[:, 0], force[:, 1]).mean())
         ratio = mean_net / mean_f if mean_f > 0 else float("inf")
         err = 0.0
@@ -539,7 +603,8 @@ class DEMEngine(Engine):
             "sigma_xy": float(sig[2]),
             "contacts": nc,
             "kinetic_energy": ke,
-            "max_overlap_ratio": float(part[:, 6].max()),
+            "max_overlap_ratio": max(float(part[:, 6].max()), self._wall_ovmax),
+            "wall_contacts": int(wmag.size),
             "steps": self.step,
         }
 
@@ -641,6 +706,22 @@ class DEMEngine(Engine):
             spring=self.spring[mask],
         )
         target = self._target.matrix() if self._target is not None else None
+        extra = {}
+        stress = None
+        if self.has_walls:
+            # wall contacts: columns (x-low, x-high, y-low, y-high)
+            extra = {
+                "wall_fn": self.wfn.copy(),
+                "wall_ft": self.wft.copy(),
+                "wall_spring": self.sw.copy(),
+            }
+            f = np.stack([fn, fn], 1) * normal + np.stack([ft, ft], 1) * contacts.tangent
+            stress = (
+                np.einsum("ca,cb->ab", f, d)
+                + np.array(
+                    [[self._wall_sig[0], self._wall_sig[2]], [self._wall_sig[2], self._wall_sig[1]]]
+                )
+            ) / box.area
         meta = {
             "engine": ENGINE_NAME,
             "params": self.params.to_dict(),
@@ -665,6 +746,8 @@ class DEMEngine(Engine):
             target_stress=target,
             diagnostics=diag,
             metadata=meta,
+            stress=stress,
+            extra=extra,
         )
 
     # -- checkpointing ----------------------------------------------------------------------
@@ -686,6 +769,8 @@ class DEMEngine(Engine):
         "fire",
         "stats",
         "radii",
+        "per",
+        "sw",
     )
 
     def state_dict(self) -> dict:
@@ -723,7 +808,8 @@ class DEMEngine(Engine):
     def from_state_dict(cls, state: dict, *, threads: int = 1) -> DEMEngine:
         params = DEMParams(**json.loads(str(state["params_json"])))
         h = np.array(state["h"])
-        box = Box(h[0, 0], h[1, 1], h[0, 1] / h[1, 1])
+        per = tuple(bool(p) for p in np.asarray(state.get("per", (1, 1))))
+        box = Box(h[0, 0], h[1, 1], h[0, 1] / h[1, 1], per)
         eng = cls(np.array(state["pos"]), np.array(state["radii"]), box, params, threads=threads)
         eng.load_state_dict(state)
         return eng

@@ -28,7 +28,8 @@ NCHUNK = 64
 
 # indices into the float parameter vector ``prm``
 P_E, P_KTR, P_MU, P_ALPHA, P_ZETA, P_SKIN, P_RMAX, P_BETA, P_MAXSTRAIN, P_OVMAX, P_VMAX = range(11)
-N_PRM = 11
+P_WMU = 11
+N_PRM = 12
 # indices into the FIRE state vector ``fire`` (float64)
 F_DT, F_A, F_NPOS, F_DTMAX, F_A0, F_FINC, F_FDEC, F_FA, F_NDELAY, F_ON = range(10)
 N_FIRE = 10
@@ -45,27 +46,27 @@ def _chunk(n, c):
 
 
 @njit(cache=True)
-def wrap_positions(pos, h):
-    """Wrap positions into the primary cell in place (Box.wrap rule)."""
+def wrap_positions(pos, h, per):
+    """Wrap positions into the primary cell in place (Box.wrap rule, periodic axes only)."""
     h00, h01, h11 = h[0, 0], h[0, 1], h[1, 1]
     for k in range(pos.shape[0]):
         sy = pos[k, 1] / h11
         sx = (pos[k, 0] - h01 * sy) / h00
-        nx = math.floor(sx + 0.5)
-        ny = math.floor(sy + 0.5)
+        nx = math.floor(sx + 0.5) if per[0] else 0.0
+        ny = math.floor(sy + 0.5) if per[1] else 0.0
         pos[k, 0] -= h00 * nx + h01 * ny
         pos[k, 1] -= h11 * ny
 
 
 @njit(cache=True)
-def _try_pair(i, j, pos, radii, h, skin, out_i, out_j, out_img, m):
+def _try_pair(i, j, pos, radii, h, per, skin, out_i, out_j, out_img, m):
     h00, h01, h11 = h[0, 0], h[0, 1], h[1, 1]
     dx = pos[j, 0] - pos[i, 0]
     dy = pos[j, 1] - pos[i, 1]
     sy = dy / h11
     sx = (dx - h01 * sy) / h00
-    ix = -math.floor(sx + 0.5)
-    iy = -math.floor(sy + 0.5)
+    ix = -math.floor(sx + 0.5) if per[0] else 0.0
+    iy = -math.floor(sy + 0.5) if per[1] else 0.0
     dx += h00 * ix + h01 * iy
     dy += h11 * iy
     rc = radii[i] + radii[j] + skin
@@ -80,7 +81,7 @@ def _try_pair(i, j, pos, radii, h, skin, out_i, out_j, out_img, m):
 
 
 @njit(cache=True)
-def build_pairs(pos, radii, h, skin, out_i, out_j, out_img):
+def build_pairs(pos, radii, h, per, skin, out_i, out_j, out_img):
     """Verlet pair list (i < j, sorted by (i, j)) of pairs closer than ri+rj+skin.
 
     ``pos`` must already be wrapped. Uses a cell list in fractional coordinates
@@ -103,7 +104,7 @@ def build_pairs(pos, radii, h, skin, out_i, out_j, out_img):
     if nbx < 3 or nby < 3:
         for i in range(n):
             for j in range(i + 1, n):
-                m = _try_pair(i, j, pos, radii, h, skin, out_i, out_j, out_img, m)
+                m = _try_pair(i, j, pos, radii, h, per, skin, out_i, out_j, out_img, m)
         return m
     nbin = nbx * nby
     head = -np.ones(nbin, np.int64)
@@ -127,9 +128,17 @@ def build_pairs(pos, radii, h, skin, out_i, out_j, out_img):
     for i in range(n):
         nc = 0
         for oy in range(-1, 2):
-            by = (biny[i] + oy) % nby
+            by = biny[i] + oy
+            if per[1]:
+                by = by % nby
+            elif by < 0 or by >= nby:
+                continue
             for ox in range(-1, 2):
-                bx = (binx[i] + ox) % nbx
+                bx = binx[i] + ox
+                if per[0]:
+                    bx = bx % nbx
+                elif bx < 0 or bx >= nbx:
+                    continue
                 k = head[by * nbx + bx]
                 while k >= 0:
                     if k > i:
@@ -149,7 +158,7 @@ def build_pairs(pos, radii, h, skin, out_i, out_j, out_img):
                 b -= 1
             cand[b + 1] = v
         for a in range(nc):
-            m = _try_pair(i, cand[a], pos, radii, h, skin, out_i, out_j, out_img, m)
+            m = _try_pair(i, cand[a], pos, radii, h, per, skin, out_i, out_j, out_img, m)
     return m
 
 
@@ -313,15 +322,19 @@ def pair_forces(
 
 
 @njit(cache=True, parallel=True)
-def gather(ptr, inc, pi, fx_p, fy_p, ti_p, tj_p, force, torque):
-    """Net contact force and torque on every particle (fixed summation order)."""
+def gather(ptr, inc, pi, fx_p, fy_p, ti_p, tj_p, wf, force, torque):
+    """Net contact force and torque on every particle (fixed summation order).
+
+    ``wf`` (N, 3) holds the wall force (x, y) and torque of each particle (zeros
+    without walls); it is added first.
+    """
     n = force.shape[0]
     for c in prange(NCHUNK):
         lo, hi = _chunk(n, c)
         for k in range(lo, hi):
-            fx = 0.0
-            fy = 0.0
-            tq = 0.0
+            fx = wf[k, 0]
+            fy = wf[k, 1]
+            tq = wf[k, 2]
             for q in range(ptr[k], ptr[k + 1]):
                 p = inc[q]
                 if pi[p] == k:
@@ -362,7 +375,31 @@ def _power(vel, omega, force, torque, part):
 
 @njit(cache=True, parallel=True)
 def _integrate(
-    pos, vel, omega, force, torque, inv_m, inv_i, L, dt, alpha, mix_a, cv, cw, pos0, M, part
+    pos,
+    vel,
+    omega,
+    force,
+    torque,
+    inv_m,
+    inv_i,
+    L,
+    dt,
+    alpha,
+    mix_a,
+    cv,
+    cw,
+    pos0,
+    M,
+    part,
+    do_gather,
+    ptr,
+    inc,
+    pi,
+    fx_p,
+    fy_p,
+    ti_p,
+    tj_p,
+    wf,
 ):
     """Leapfrog update of velocities (local damping or FIRE mixing) and positions.
 
@@ -378,9 +415,28 @@ def _integrate(
         vmax = 0.0
         for k in range(lo, hi):
             im = inv_m[k]
-            fx = force[k, 0]
-            fy = force[k, 1]
-            tq = torque[k]
+            if do_gather:
+                # fused gather (same order as ``gather``): saves a pass over memory
+                fx = wf[k, 0]
+                fy = wf[k, 1]
+                tq = wf[k, 2]
+                for q in range(ptr[k], ptr[k + 1]):
+                    p = inc[q]
+                    if pi[p] == k:
+                        fx -= fx_p[p]
+                        fy -= fy_p[p]
+                        tq += ti_p[p]
+                    else:
+                        fx += fx_p[p]
+                        fy += fy_p[p]
+                        tq += tj_p[p]
+                force[k, 0] = fx
+                force[k, 1] = fy
+                torque[k] = tq
+            else:
+                fx = force[k, 0]
+                fy = force[k, 1]
+                tq = torque[k]
             if alpha > 0.0:
                 # Cundall local non-viscous damping (YADE NewtonIntegrator form)
                 vx = vel[k, 0] + 0.5 * dt * fx * im
@@ -417,6 +473,88 @@ def _integrate(
                 vmax = v2
         part[c, 0] = dmax
         part[c, 1] = math.sqrt(vmax)
+
+
+@njit(cache=True, parallel=True)
+def wall_forces(pos, vel, omega, radii, h, L, per, sw_in, sw_out, dt, prm, wfn, wft, wf, part):
+    """Contacts of the particles with the flat walls of the non-periodic axes.
+
+    Walls sit at ``-L/2`` and ``+L/2`` of each non-periodic axis and move with the
+    cell's affine field. Column ``2 a + s`` of ``sw``/``wfn``/``wft`` is the wall
+    ``s`` (0: low, 1: high) of axis ``a``. Normal stiffness ``E 2 r`` (the pair
+    formula with the wall as an infinite disc), tangential ``kt_ratio`` times it,
+    Coulomb coefficient ``prm[P_WMU]``. ``wf`` receives force (x, y) and torque on
+    each particle; ``part`` (NCHUNK, 4) the chunk partial sums of the wall terms of
+    the stress (times area: xx, yy, xy) and the max overlap ratio.
+    """
+    E, ktr, wmu = prm[P_E], prm[P_KTR], prm[P_WMU]
+    n = pos.shape[0]
+    for c in prange(NCHUNK):
+        lo, hi = _chunk(n, c)
+        sxx = 0.0
+        syy = 0.0
+        sxy = 0.0
+        ovmax = 0.0
+        for k in range(lo, hi):
+            fxk = 0.0
+            fyk = 0.0
+            tqk = 0.0
+            r = radii[k]
+            for a in range(2):
+                for side in range(2):
+                    col = 2 * a + side
+                    if per[a]:
+                        continue
+                    half = 0.5 * (h[0, 0] if a == 0 else h[1, 1])
+                    sg = 1.0 if side == 1 else -1.0
+                    dist = half - sg * pos[k, a]
+                    ov = r - dist
+                    if ov <= 0.0:
+                        sw_out[k, col] = 0.0
+                        wfn[k, col] = 0.0
+                        wft[k, col] = 0.0
+                        continue
+                    nx = sg if a == 0 else 0.0
+                    ny = sg if a == 1 else 0.0
+                    tx = -ny
+                    ty = nx
+                    kn = E * 2.0 * r
+                    kt = ktr * kn
+                    al = r - 0.5 * ov
+                    dvx = -vel[k, 0] + L[0, 0] * al * nx + L[0, 1] * al * ny
+                    dvy = -vel[k, 1] + L[1, 1] * al * ny
+                    vt = dvx * tx + dvy * ty - omega[k] * al
+                    s = sw_in[k, col] + vt * dt
+                    fn = kn * ov
+                    ft = -kt * s
+                    fmax = wmu * fn
+                    if ft > fmax:
+                        ft = fmax
+                        s = -ft / kt if kt > 0.0 else 0.0
+                    elif ft < -fmax:
+                        ft = -fmax
+                        s = -ft / kt if kt > 0.0 else 0.0
+                    sw_out[k, col] = s
+                    wfn[k, col] = fn
+                    wft[k, col] = ft
+                    fx = fn * nx + ft * tx  # force on the wall
+                    fy = fn * ny + ft * ty
+                    fxk -= fx
+                    fyk -= fy
+                    tqk += -al * ft
+                    sxx += al * nx * fx
+                    syy += al * ny * fy
+                    sxy += 0.5 * al * (nx * fy + ny * fx)
+                    rel = ov / r
+                    if rel > ovmax:
+                        ovmax = rel
+            wf[k, 0] = fxk
+            wf[k, 1] = fyk
+            wf[k, 2] = tqk
+        part[c, 0] = sxx
+        part[c, 1] = syy
+        part[c, 2] = sxy
+        part[c, 3] = ovmax
 
 
 @njit(cache=True)
@@ -488,6 +626,12 @@ def run_steps(
     part8,
     part5,
     part2,
+    per,
+    sw,
+    wfn,
+    wft,
+    wf,
+    partw,
 ):
     """Advance up to ``nsteps`` leapfrog steps.
 
@@ -500,6 +644,7 @@ def run_steps(
     [3] sigma_yy, [4] sigma_xy, [5] max overlap ratio, [6] contacts, [7] max |v| dt / rmin.
     """
     skin = prm[P_SKIN]
+    walls = per[0] == 0 or per[1] == 0
     rmax = prm[P_RMAX]
     ovlim = prm[P_OVMAX]
     vlim = prm[P_VMAX]
@@ -548,6 +693,14 @@ def run_steps(
             if part8[c, 6] > ovmax:
                 ovmax = part8[c, 6]
             ncont += part8[c, 7]
+        if walls:
+            wall_forces(pos, vel, omega, radii, h, L, per, sw, sw, dt, prm, wfn, wft, wf, partw)
+            for c in range(NCHUNK):
+                sig[0] += partw[c, 0]
+                sig[1] += partw[c, 1]
+                sig[2] += partw[c, 2]
+                if partw[c, 3] > ovmax:
+                    ovmax = partw[c, 3]
         for a in range(3):
             sig[a] /= area
             kaff[a] /= area
@@ -560,11 +713,12 @@ def run_steps(
             return done, BLOW_OVERLAP
         if not (math.isfinite(sig[0]) and math.isfinite(sig[1]) and math.isfinite(sig[2])):
             return done, BLOW_NAN
-        gather(ptr, inc, pi, fx_p, fy_p, ti_p, tj_p, force, torque)
         mix_a = 0.0
         cv = 0.0
         cw = 0.0
-        if fire[F_ON] > 0.0:
+        fire_on = fire[F_ON] > 0.0
+        if fire_on:
+            gather(ptr, inc, pi, fx_p, fy_p, ti_p, tj_p, wf, force, torque)
             _power(vel, omega, force, torque, part5)
             pw = 0.0
             v2 = 0.0
@@ -624,6 +778,15 @@ def run_steps(
             pos0,
             M,
             part2,
+            not fire_on,
+            ptr,
+            inc,
+            pi,
+            fx_p,
+            fy_p,
+            ti_p,
+            tj_p,
+            wf,
         )
         dmax = 0.0
         vmax = 0.0
