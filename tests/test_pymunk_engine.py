@@ -314,3 +314,41 @@ def test_preset_runs_on_pymunk(tmp_path):
         assert_allclose(s.pressure, 20.0, rtol=1e-3, atol=0)
         assert "indeterminacy_r_cold" in s.diagnostics
         assert_allclose(s.extra["wall_stress"], 20.0, rtol=1e-3, atol=0)
+
+
+@pytest.mark.slow
+def test_compare_engines_example(tmp_path):
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    proc = subprocess.run(
+        [
+            sys.executable,
+            str(root / "examples" / "compare_engines.py"),
+            "--n",
+            "80",
+            "--out",
+            str(tmp_path),
+            "--no-progress",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=900,
+        cwd=root,
+        env=dict(os.environ, MPLBACKEND="Agg"),
+    )
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    res = json.loads((tmp_path / "compare.json").read_text())
+    for e in ("dem", "pymunk"):
+        s = res["engines"][e]
+        assert 0 < s["porosity"] < 0.5 and s["z"] > 2
+        assert_allclose(s["pressure"], 200.0, rtol=1e-3, atol=0)
+        lo, hi = s["growth"]["ci"]
+        assert lo <= s["growth"]["slope"] <= hi
+    assert "r_cold" in res["engines"]["pymunk"]["indeterminacy"]
+    assert "| Eq. 4 R^2 |" in (tmp_path / "compare.md").read_text()
+    assert (tmp_path / "compare.png").stat().st_size > 10_000
