@@ -833,6 +833,17 @@ def compare(x, fit1: TailFit, fit2: TailFit) -> LikelihoodRatio:
     p-value ``2 Phi(-|z|)``. Pairs listed in :data:`NESTED` use Wilks' test of the
     smaller family, with the chi-bar-square p-value (half the chi2(1) tail) when the
     smaller family is on the boundary of the larger one's parameter space.
+
+    Parameters
+    ----------
+    x : (n,) array_like of float64, unit of the fits
+        The data both fits were made on (only values >= xmin are used).
+    fit1, fit2 : TailFit
+        Fits with the same xmin; ``R > 0`` favours ``fit1``.
+
+    Returns
+    -------
+    LikelihoodRatio
     """
     if fit1.xmin != fit2.xmin:
         raise InputError(
@@ -852,8 +863,20 @@ def compare(x, fit1: TailFit, fit2: TailFit) -> LikelihoodRatio:
 def sample_family(family: str, params, n: int, xmin: float, *, rng=None) -> np.ndarray:
     """Draw ``n`` values from a family above ``xmin`` (seeded synthetic data).
 
-    ``params`` is a mapping or a sequence in the order of the family's parameters
-    (see the table in the module docstring).
+    Parameters
+    ----------
+    family : str
+        One of :data:`FAMILIES`.
+    params : mapping or sequence of float
+        Parameters by name, or in the order of the table in the module docstring
+        (units of ``xmin``; lognormal ``mu``, ``sigma`` of ``log x``).
+    n : int
+    xmin : float, any unit
+    rng : int, Generator or None
+
+    Returns
+    -------
+    (n,) ndarray of float64, unit of ``xmin``
     """
     rng = np.random.default_rng(rng)
     fam = _FAM[_check_family(family)]
@@ -882,6 +905,26 @@ def goodness_of_fit(
     scan with ``scan_family``, then the fit), as CSN require; with a fixed xmin only
     the fit is repeated. ``p`` is the fraction of synthetic KS distances at least as
     large as the observed one; CSN rule the family out when p < 0.1.
+
+    Parameters
+    ----------
+    x : (n,) array_like of float64, any unit
+        Positive data; not modified.
+    family : str
+        Family tested, one of :data:`FAMILIES`.
+    xmin : float or "ks"
+        Fixed threshold (unit of ``x``) or the minimum-KS scan.
+    n_boot : int
+        Synthetic data sets.
+    scan_family : {"power_law", "exponential"}
+        Family of the xmin scan when ``xmin == "ks"``.
+    min_tail : int
+        Fewest tail points in the scan.
+    rng : int, Generator or None
+
+    Returns
+    -------
+    GoodnessOfFit
     """
     rng = np.random.default_rng(rng)
     xs = _as_positive(x)
@@ -962,7 +1005,35 @@ def weak_force_exponent(
     lower**(theta+1))`` on ``[lower, upper)`` (default ``upper = <f>``, ``lower = 0``).
     With ``lower = 0`` the MLE is ``theta = -1 - n / sum log(f/upper)`` and the CI is
     exact, since ``(theta+1) * sum log(upper/f) ~ Gamma(n, 1)``; with ``lower > 0``
-    the MLE and a profile-likelihood CI are computed numerically.
+    the MLE and a profile-likelihood CI are computed numerically. If ``P(f)`` is not
+    a pure power law on the range (e.g. ``4 v exp(-2 v)`` of the q-model, whose
+    exponent at 0 is 1), ``theta`` is the effective exponent of the range: choose a
+    smaller ``upper`` to probe ``f -> 0``.
+
+    Parameters
+    ----------
+    x : (n,) array_like of float64, any unit
+        Positive forces (e.g. ``f/<f>``); not modified.
+    upper : float, optional
+        Upper end of the range, unit of ``x`` (default the mean of ``x``).
+    lower : float
+        Lower end, unit of ``x``.
+    level : float
+        Confidence level.
+    min_points : int
+
+    Returns
+    -------
+    WeakForceExponent
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from forcenet.tails import weak_force_exponent
+    >>> f = np.random.default_rng(0).random(4000) ** 0.5   # P(f) = 2 f on (0, 1)
+    >>> w = weak_force_exponent(f, upper=1.0)
+    >>> bool(w.ci[0] < 1.0 < w.ci[1])
+    True
     """
     xs = _as_positive(x)
     up = float(np.mean(xs)) if upper is None else float(upper)
@@ -1027,6 +1098,30 @@ def q_model(
     The mean load at depth ``d`` is ``d * weight``; for uniform q the load divided by
     its mean tends to ``Gamma(N, 1/N)``: ``P(v) = N**N v**(N-1) exp(-N v)/(N-1)!``,
     so the weak-force exponent is ``N - 1`` and the tail exponential.
+
+    Parameters
+    ----------
+    width : int
+        Columns (periodic).
+    depth : int
+        Layers; the loads of layer ``depth`` are returned.
+    n_neighbors : int
+        Sites below that each site feeds (N >= 2).
+    rng : int, Generator or None
+    weight : float, N
+        Weight of each grain.
+    all_layers : bool
+
+    Returns
+    -------
+    (width,) or (depth, width) ndarray of float64, N
+
+    Examples
+    --------
+    >>> from forcenet.tails import q_model
+    >>> w = q_model(256, 50, rng=1)
+    >>> float(w.mean())   # the mean load at depth d is d * weight
+    50.0
     """
     rng = np.random.default_rng(rng)
     width, depth, k = int(width), int(depth), int(n_neighbors)
