@@ -148,3 +148,24 @@ def test_resume_after_sigkill_gives_identical_frames(tmp_path):
         assert np.array_equal(fa.contacts.spring, fb.contacts.spring)
         assert dict(fa.diagnostics) == dict(fb.diagnostics)
     assert not ckpt.exists()
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--preset", "nope"],
+        ["--preset", "quick-hydrostatic", "--set", "mu=-1"],
+        ["--preset", "quick-hydrostatic", "--n", "1"],
+        ["--preset", "quick-hydrostatic", "--set", "porosity=1.5"],
+        ["--preset", "quick-hydrostatic", "--set", "E=0"],
+        ["--preset", "quick-hydrostatic", "--set", "noequals"],
+    ],
+)
+def test_cli_rejects_bad_parameters_before_running(tmp_path, argv, capsys):
+    from forcenet.cli import main
+
+    out = tmp_path / "x.gsd"
+    assert main(["simulate", *argv, "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("forcenet: error:")
+    assert not out.exists()
