@@ -450,6 +450,29 @@ def persistence_curve(curve, ax=None):
     return ax
 
 
+def force_chain_picture(snapshot, chains, ax=None, *, color: str = "C0", width: float = 2.0):
+    """Force chains (a ForceChains result) drawn over the force network of a snapshot.
+
+    The force network is ``force_network`` (report section); chain links are drawn
+    on top in ``color`` through the periodic image each contact uses.
+    """
+    import numpy as np
+    from matplotlib.collections import LineCollection
+
+    ax = force_network(snapshot, ax=ax, particles=False)
+    c = snapshot.contacts
+    e = np.asarray(chains.links, dtype=np.int64)
+    a = snapshot.positions[c.i[e]]
+    b = a + c.branch[e]
+    bj = snapshot.positions[c.j[e]]
+    seg = np.concatenate([np.stack([a, b], 1), np.stack([bj - c.branch[e], bj], 1)])
+    ax.add_collection(LineCollection(seg, colors=color, linewidths=width, alpha=0.8,
+                                     capstyle="round"))
+    ax.set_title(f"{len(chains.chains)} force chains (Peters et al. 2005), "
+                 f"{100 * chains.fraction:.0f}% of particles", fontsize=9)
+    return ax
+
+
 def kernel_exponents(table, ax=None, *, column: str = "alpha_k"):
     """ML attachment exponents with intervals, one row per system of a ComparisonTable."""
     import numpy as np
