@@ -335,3 +335,33 @@ def test_cli_report_on_file_and_directory(tmp_path, hydro, capsys):
     empty.mkdir()
     assert main(["report", str(empty), "--out", str(out)]) == 2
     assert "no *.gsd" in capsys.readouterr().err
+
+
+def test_pymunk_runs_carry_the_indeterminacy_warning():
+    frames = make_scaled_trajectory([200.0, 210.0], n=150, noise=0.01, seed=6)
+    diag = {"unbalanced_ratio": 1e-6, "indeterminacy_r_cold": 0.62, "indeterminacy_eps_equal": 0.08}
+    meta = {"engine": "pymunk", "equilibrium": {"unbalanced_ratio": 1e-5}}
+    frames = [f.with_(diagnostics=diag, metadata={**f.metadata, **meta}) for f in frames]
+    rep = R.build_report(frames, figures=False, **FAST)
+    t = rep.test("hydrostatic_growth")
+    warn = [c for c in t.caveats if c.startswith("pymunk")]
+    assert len(warn) == 1
+    assert "r = 0.62" in warn[0] and "NOT well above" in warn[0]  # dp/p = 0.05 < 3 * 0.08
+    assert any("criterion 1e-05: reached" in c for c in t.caveats)
+
+
+def test_equilibrium_not_reached_is_flagged():
+    frames = make_scaled_trajectory([200.0, 210.0], n=150, noise=0.01, seed=6)
+    meta = {"equilibrium": {"unbalanced_ratio": 1e-5, "stress_tolerance": 1e-4}}
+    frames = [
+        f.with_(
+            diagnostics={"unbalanced_ratio": u, "stress_error": 1e-5},
+            metadata={**f.metadata, **meta},
+        )
+        for f, u in zip(frames, (1e-6, 3e-4))
+    ]
+    rep = R.build_report(frames, figures=False, **FAST)
+    t = rep.test("hydrostatic_growth")
+    assert any("NOT reached in frame(s) [1]" in c for c in t.caveats)
+    states = rep.runs[0].to_dict()["states"]
+    assert [s["equilibrium_reached"] for s in states] == [True, False]
