@@ -241,7 +241,7 @@ class TailFit:
             "params": {k: _f(v) for k, v in self.params.items()},
             "ci": {k: [_f(a), _f(b)] for k, (a, b) in self.ci.items()},
             "ci_method": self.ci_method,
-            "level": self.level,
+            "level": _f(self.level),
             "xmin": self.xmin,
             "n_tail": self.n_tail,
             "loglik": self.loglik,
@@ -386,7 +386,7 @@ class GoodnessOfFit:
 
     def to_dict(self) -> dict[str, Any]:
         d = {k: v for k, v in self.__dict__.items() if k != "ks_boot"}
-        d["ks_boot_quantiles"] = [float(q) for q in np.quantile(self.ks_boot, [0.5, 0.9, 0.99])]
+        d["ks_boot_quantiles"] = [_f(q) for q in np.quantile(self.ks_boot, [0.5, 0.9, 0.99])]
         return d
 
 

@@ -451,7 +451,9 @@ def test_normalised_and_raw_forces_agree():
 def test_results_serialise_and_are_frozen():
     f = T.q_model(1024, 100, rng=2)
     res = T.analyze_tails(f, n_boot=20, rng=3)
-    d = json.loads(json.dumps(res.to_dict()))
+    d = json.loads(json.dumps(res.to_dict(), allow_nan=False))
+    f0 = T.fit_family(f, "truncated_power_law", 1.0, level=None)
+    assert json.loads(json.dumps(f0.to_dict(), allow_nan=False))["ci"]["lam"] == [None, None]
     assert d["xmin"] == res.xmin and set(d["fits"]) == set(res.fits)
     assert d["gof"]["n_boot"] == 20 and 0 <= d["gof"]["p"] <= 1
     assert "best family" in res.summary() and res.scan.summary().startswith("xmin")

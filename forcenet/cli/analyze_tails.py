@@ -94,7 +94,7 @@ def run(args) -> int:
             **res.to_dict(),
         }
         with open(args.json, "w") as fh:
-            json.dump(out, fh, indent=2, default=_json_default)
+            json.dump(out, fh, indent=2, default=_json_default, allow_nan=False)
         print(f"wrote {args.json}")
     if args.plot:
         from forcenet import plot
