@@ -489,8 +489,14 @@ class TailAnalysis:
         raise InputError(f"no comparison of {a!r} with {b!r} in this analysis")
 
     def best(self, level: float = 0.05) -> str:
-        """Family that no other family beats significantly and with the highest
-        log-likelihood among those (nested pairs judged by the nested test)."""
+        """The preferred family at significance ``level``.
+
+        Among the families no other family beats significantly (non-nested pairs by
+        Vuong's test; nested pairs by the nested test, which keeps the smaller family
+        unless it is rejected), those with the fewest parameters, and of these the
+        one with the highest log-likelihood. If every family is beaten (cyclic
+        preferences), the highest log-likelihood overall.
+        """
         names = list(self.fits)
         unbeaten = []
         for a in names:
