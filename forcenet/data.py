@@ -37,8 +37,9 @@ __all__ = ["make_packing", "scaled_sequence", "make_scaled_trajectory"]
 
 def _lattice_shape(n: int, aspect: float) -> tuple[int, int]:
     """Columns and (even) rows of a triangular lattice with at least n sites."""
-    # A row holds nx sites spaced a; rows are a*sqrt(3)/2 apart. Lx/Ly = aspect.
-    ny = max(2, 2 * round(math.sqrt(n / (aspect * 2.0 / math.sqrt(3.0))) / 2))
+    # A row holds nx sites spaced a; rows are a*sqrt(3)/2 apart, so Lx/Ly = aspect needs
+    # nx = aspect * ny * sqrt(3)/2 and nx * ny ~ n.
+    ny = max(2, 2 * round(math.sqrt(2.0 * n / (aspect * math.sqrt(3.0))) / 2))
     nx = max(2, math.ceil(n / ny))
     return nx, ny
 

@@ -42,6 +42,7 @@ def _frame_row(k: int, s) -> dict:
         "sigma_xy": float(0.5 * (st[0, 1] + st[1, 0])),
         "q_over_p": s.deviator_ratio if s.pressure > 0 else float("nan"),
         "porosity": s.porosity,
+        "unbalanced_ratio": s.diagnostics.get("unbalanced_ratio"),
         "target_p": None
         if s.target_stress is None
         else float(0.5 * (s.target_stress[0, 0] + s.target_stress[1, 1])),
@@ -53,7 +54,10 @@ def summarise(path) -> dict:
     from forcenet.io import Trajectory
 
     with Trajectory(path) as t:
-        rows = [_frame_row(k, s) for k, s in enumerate(t)]
+        rows, box = [], None
+        for k, s in enumerate(t):
+            rows.append(_frame_row(k, s))
+            box = s.box.to_dict() if box is None else box
         meta = dict(t.metadata)
     return {
         "file": str(path),
@@ -61,6 +65,7 @@ def summarise(path) -> dict:
         "frames": len(rows),
         "incomplete_frames": t.incomplete_frames,
         "metadata": meta,
+        "box": box,
         "rows": rows,
     }
 
@@ -113,6 +118,13 @@ def run(args) -> int:
     rows = info["rows"]
     if not rows:
         return 0
+    b = info["box"]
+    kinds = "/".join("periodic" if p else "walls" for p in b["periodic"])
+    print(
+        f"box:     Lx={b['Lx']:.6g} m, Ly={b['Ly']:.6g} m, xy={b['xy']:.6g}, x/y {kinds} "
+        f"(frame 0); porosity {rows[0]['porosity']:.4f}",
+        file=out,
+    )
     cols = [
         "frame",
         "step",
@@ -127,7 +139,9 @@ def run(args) -> int:
         "q_over_p",
         "target_p",
     ]
-    widths = {"frame": 6, "N": 7, "contacts": 9, "z": 7}
+    if any(r["unbalanced_ratio"] is not None for r in rows):
+        cols.append("unbalanced_ratio")
+    widths = {"frame": 6, "N": 7, "contacts": 9, "z": 7, "unbalanced_ratio": 17}
     print("".join(f"{c:>{widths.get(c, 11)}}" for c in cols), file=out)
     shown = rows
     if args.max_rows and len(rows) > args.max_rows:
@@ -138,5 +152,9 @@ def run(args) -> int:
             print(f"{'...':>6}  ({len(rows) - args.max_rows} frames not shown)", file=out)
             continue
         print("".join(_fmt(r[c], widths.get(c, 11)) for c in cols), file=out)
-    print("units: time s, p and sigma N/m (compression positive), z = 2M/N", file=out)
+    print(
+        "units: time s, p and sigma N/m (compression positive), z = 2M/N, "
+        "target_p = mean of the target stress",
+        file=out,
+    )
     return 0
