@@ -368,6 +368,11 @@ class _Logit:
                 "no group has events and nodes of different values; the kernel is not identified"
             )
         self.g, self.n, self.c = g, n, c
+        # rows are sorted by group: per-group maxima by reduceat (ufunc.at is slow)
+        order = np.argsort(g, kind="stable")
+        if np.any(order != np.arange(g.size)):
+            raise AssertionError("attachment rows must be sorted by group")  # internal
+        self.starts = np.flatnonzero(np.r_[True, g[1:] != g[:-1]])
         self.M = np.bincount(g, c, self.ng)
         x = np.zeros(v.size)
         pos = ~zero
@@ -384,15 +389,13 @@ class _Logit:
 
     def value(self, theta) -> float:
         eta = self._eta(theta)
-        mx = np.full(self.ng, -np.inf)
-        np.maximum.at(mx, self.g, eta)
+        mx = np.maximum.reduceat(eta, self.starts)
         z = np.bincount(self.g, self.n * np.exp(eta - mx[self.g]), self.ng)
         return float(self.c @ eta - self.M @ (np.log(z) + mx))
 
     def grad_hess(self, theta):
         eta = self._eta(theta)
-        mx = np.full(self.ng, -np.inf)
-        np.maximum.at(mx, self.g, eta)
+        mx = np.maximum.reduceat(eta, self.starts)
         w = self.n * np.exp(eta - mx[self.g])
         z = np.bincount(self.g, w, self.ng)
         p = w / z[self.g]
