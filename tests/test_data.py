@@ -111,3 +111,9 @@ def test_scaled_sequence_bad_input():
         scaled_sequence(s, [[1.0, 2.0, 3.0]])
     with pytest.raises(InputError, match="noise must be >= 0"):
         scaled_sequence(s, [1.0], noise=-0.1)
+
+
+@pytest.mark.parametrize("n, aspect", [(50, 1.0), (400, 1.0), (400, 2.0), (400, 0.5)])
+def test_packing_honours_aspect(n, aspect):
+    s = make_packing(n, seed=0, aspect=aspect)
+    assert_allclose(s.box.Lx / s.box.Ly, aspect, rtol=0.1, atol=0)

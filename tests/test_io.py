@@ -534,3 +534,21 @@ def test_round_trip_is_bitwise_for_any_float(tmp_path_factory, snap):
         assert getattr(snap, name).tobytes() == getattr(back, name).tobytes()  # keeps -0.0
     for name, a in snap.contacts.arrays().items():
         assert a.tobytes() == getattr(back.contacts, name).tobytes(), name
+
+
+def test_metadata_encoding(tmp_path, frames):
+    from sims.base import Equilibrium
+
+    meta = {
+        "crit": Equilibrium(),
+        "arr": np.arange(3),
+        "x": np.float32(0.5),
+        "t": (1, 2),
+        "set": {3, 1},
+        "path": tmp_path,
+    }
+    fio.write_trajectory(tmp_path / "m.gsd", [frames[0].with_(metadata=meta)])
+    back = fio.read_snapshot(tmp_path / "m.gsd").metadata
+    assert back["crit"] == Equilibrium().to_dict()
+    assert back["arr"] == [0, 1, 2] and back["x"] == 0.5 and back["t"] == [1, 2]
+    assert back["set"] == [1, 3] and back["path"] == str(tmp_path)
