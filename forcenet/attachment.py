@@ -367,11 +367,11 @@ class _Logit:
             raise DegenerateDataError(
                 "no group has events and nodes of different values; the kernel is not identified"
             )
+        # per-group maxima by reduceat (ufunc.at is slow) need rows sorted by group
+        if g.size > 1 and np.any(np.diff(g) < 0):
+            order = np.argsort(g, kind="stable")
+            g, v, n, c, zero = g[order], v[order], n[order], c[order], zero[order]
         self.g, self.n, self.c = g, n, c
-        # rows are sorted by group: per-group maxima by reduceat (ufunc.at is slow)
-        order = np.argsort(g, kind="stable")
-        if np.any(order != np.arange(g.size)):
-            raise AssertionError("attachment rows must be sorted by group")  # internal
         self.starts = np.flatnonzero(np.r_[True, g[1:] != g[:-1]])
         self.M = np.bincount(g, c, self.ng)
         x = np.zeros(v.size)

@@ -221,3 +221,17 @@ def test_cli_analyze_attachment(tmp_path, capsys):
     # one frame selected: a one-line error and exit status 2
     assert main(["analyze", "attachment", str(path), "--start", "3"]) == 2
     assert "two frames" in capsys.readouterr().err
+
+
+def test_row_order_does_not_matter():
+    d = AttachmentData.from_groups([([1, 2, 3], [0, 1, 2]), ([1, 1, 4], [1, 0, 1])])
+    perm = np.argsort(np.random.default_rng(0).random(d.value.size))
+    shuffled = AttachmentData(
+        group=d.group[perm],
+        value=d.value[perm],
+        at_risk=d.at_risk[perm],
+        chosen=d.chosen[perm],
+        by="degree",
+        n_groups=d.n_groups,
+    )
+    assert_allclose(at.fit_kernel(shuffled).alpha, at.fit_kernel(d).alpha, rtol=1e-10, atol=0)
