@@ -552,3 +552,26 @@ def test_metadata_encoding(tmp_path, frames):
     assert back["crit"] == Equilibrium().to_dict()
     assert back["arr"] == [0, 1, 2] and back["x"] == 0.5 and back["t"] == [1, 2]
     assert back["set"] == [1, 3] and back["path"] == str(tmp_path)
+
+
+def test_schema_covers_every_field():
+    """A field added to ContactSet or Snapshot must get a chunk (this test then fails)."""
+    import dataclasses
+
+    assert {f.name for f in dataclasses.fields(ContactSet)} == set(fio._CONTACT_FIELDS)
+    stored = {
+        "box",
+        "positions",
+        "radii",
+        "contacts",
+        "step",
+        "time",
+        "velocities",
+        "omega",
+        "stress",
+        "target_stress",
+        "diagnostics",
+        "metadata",
+        "extra",
+    }
+    assert {f.name for f in dataclasses.fields(Snapshot)} == stored
