@@ -231,23 +231,26 @@ def read_lammps_dump(path) -> list[DumpFrame]:
                     f"time step {step} announces {count} rows but the file ends "
                     f"after {got} (truncated)",
                 )
-            data = np.empty((count, len(columns)))
-            for r, row in enumerate(rows):
-                words = row.split()
-                if len(words) != len(columns):
-                    k = k + 1 + r
-                    need(
-                        False,
-                        f"row has {len(words)} values but the header lists {len(columns)} columns",
-                    )
-                try:
-                    data[r] = [float(v) for v in words]
-                except ValueError:
-                    k = k + 1 + r
-                    need(False, f"non-numeric value in {row[:60]!r}")
-                if not np.all(np.isfinite(data[r])):
-                    k = k + 1 + r
-                    need(False, f"non-finite value in {row[:60]!r}")
+            data = _fast_block(rows, len(columns))
+            if data is None:  # find and report the first bad row
+                data = np.empty((count, len(columns)))
+                for r, row in enumerate(rows):
+                    words = row.split()
+                    if len(words) != len(columns):
+                        k = k + 1 + r
+                        need(
+                            False,
+                            f"row has {len(words)} values but the header lists "
+                            f"{len(columns)} columns",
+                        )
+                    try:
+                        data[r] = [float(v) for v in words]
+                    except ValueError:
+                        k = k + 1 + r
+                        need(False, f"non-numeric value in {row[:60]!r}")
+                    if not np.all(np.isfinite(data[r])):
+                        k = k + 1 + r
+                        need(False, f"non-finite value in {row[:60]!r}")
             data = data.reshape(count, len(columns))
             frames.append(DumpFrame(step, time, box, centre, columns, data))
             k += 1 + count
@@ -261,6 +264,20 @@ def read_lammps_dump(path) -> list[DumpFrame]:
     if not frames:
         raise FileFormatError(f"{path}: empty file, expected a LAMMPS text dump")
     return frames
+
+
+def _fast_block(rows: list[str], ncols: int) -> np.ndarray | None:
+    """All rows as one (rows, ncols) float array (numpy's C parser), or None if any row is
+    ragged, non-numeric or non-finite (the caller then finds and reports it)."""
+    if not rows:
+        return np.zeros((0, ncols))
+    try:
+        data = np.loadtxt(rows, dtype=np.float64, ndmin=2, comments=None)
+    except ValueError:
+        return None
+    if data.shape != (len(rows), ncols) or not np.all(np.isfinite(data)):
+        return None
+    return data
 
 
 # -- LAMMPS granular -> Snapshot ----------------------------------------------------------------
