@@ -38,6 +38,11 @@ def _kernels():
     """Import the numba kernels (and pick the OpenMP threading layer) on first use."""
     global _THREADING_SET
     if not _THREADING_SET:
+        import os
+
+        # Spinning OpenMP threads collapse on a shared, oversubscribed machine (measured:
+        # 50x slower on 2 threads); passive waiting costs little when cores are free.
+        os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
         import numba
 
         try:  # numba's default workqueue pool is slower on 2 threads than on 1
