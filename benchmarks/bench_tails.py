@@ -6,7 +6,9 @@ distinct value, then maximum-likelihood fits of the families both packages have
 the chosen xmin. Confidence intervals are off on our side (powerlaw computes none).
 Writes wall times, their ratio and the agreement of xmin and exponents as JSON.
 
-    python benchmarks/bench_tails.py --json bench_tails.json [--n 100000]
+    python benchmarks/bench_tails.py --json bench_tails.json [--n 100000] [--datasets ...]
+
+powerlaw's scan is quadratic: at n = 1e5 it needs about 3 CPU minutes per data set.
 """
 
 from __future__ import annotations
@@ -79,7 +81,12 @@ def main(argv=None):
     ap.add_argument("--json", required=True, help="output JSON file")
     ap.add_argument("--n", type=int, default=100_000)
     ap.add_argument("--seed", type=int, default=2026)
-    ap.add_argument("--datasets", default="power_law_tail,q_model")
+    ap.add_argument(
+        "--datasets",
+        default="power_law_tail",
+        help="comma-separated: power_law_tail (default), q_model (exponential tail; "
+        "powerlaw caps alpha at 3 there)",
+    )
     args = ap.parse_args(argv)
     rows = []
     for name in args.datasets.split(","):
