@@ -162,6 +162,8 @@ def test_xmin_scan_recovers_threshold_and_ties():
     s = T.find_xmin(np.round(x, 3))  # rounding makes ties
     assert 0.9 <= s.xmin <= 1.3
     assert abs(s.param - 2.5) < 0.15
+    r = T.find_xmin(x, xmin_range=(2.0, 5.0))
+    assert 2.0 <= r.xmin <= 5.0 and r.n_candidates < s.n_candidates
 
 
 # --------------------------------------------------------------------------- tests
