@@ -936,6 +936,7 @@ class PymunkEngine(Engine):
         pos_frozen = np.empty((self.n, 2))
         disc = idx < self.n
         pos_frozen[idx[disc]] = rec[disc]
+        prev = None
         while True:
             for _ in range(check):
                 pb.set_space_bodies(clone.space, setf, upd)
@@ -944,10 +945,29 @@ class PymunkEngine(Engine):
             steps += check
             m = clone._measure(pos=pos_frozen)
             d = clone._diagnostics(m)
+            # The cold solve can settle on a stationary force set in which a few discs
+            # are still pushed (e.g. a pair driven apart in the frozen geometry): stop
+            # when the forces no longer change, not only when they balance.
+            stationary = False
             if (
-                d["unbalanced_ratio"] <= criterion.unbalanced_ratio
-                and d["stress_error"] <= criterion.stress_tolerance
-            ) or steps >= max_steps:
+                prev is not None
+                and np.array_equal(prev["i"], m["i"])
+                and np.array_equal(prev["j"], m["j"])
+            ):
+                scale = np.abs(m["f"]).mean()
+                change = np.abs(m["f"] - prev["f"]).max() / scale if scale > 0 else np.inf
+                d["force_change"] = change
+                stationary = change <= 1e-6
+            prev = m
+            d["stationary"] = bool(stationary)
+            if (
+                (
+                    d["unbalanced_ratio"] <= criterion.unbalanced_ratio
+                    and d["stress_error"] <= criterion.stress_tolerance
+                )
+                or stationary
+                or steps >= max_steps
+            ):
                 # leave the bodies on the frozen geometry the last solve used
                 pb.set_space_bodies(clone.space, setf, upd)
                 return m, d, steps, clone
