@@ -633,18 +633,37 @@ class TrajectoryWriter:
         chunks = _forcenet_chunks(snap)
         hoomd = _hoomd_chunks(snap)
         crc = np.array([_checksum(chunks)], dtype=np.uint32)
-        for name, data in hoomd.items():
-            self._file.write_chunk(name, data)
-        for name, data in chunks.items():
-            self._file.write_chunk(PREFIX + name, data)
-        self._file.write_chunk(PREFIX + "checksum", crc)  # last: marks the frame complete
-        self._file.end_frame()
-        self._file.flush()
+        n_before = int(self._file.nframes)
+        try:
+            for name, data in hoomd.items():
+                self._file.write_chunk(name, data)
+            for name, data in chunks.items():
+                self._file.write_chunk(PREFIX + name, data)
+            self._file.write_chunk(PREFIX + "checksum", crc)  # last: marks the frame complete
+            self._file.end_frame()
+            self._file.flush()
+        except (OSError, RuntimeError, ValueError) as exc:
+            # Disk full, file-size limit, I/O error: the frames flushed so far stay valid
+            # (gsd writes data before index entries); drop the half-buffered frame.
+            self._abandon()
+            raise FileFormatError(
+                f"{self.path}: writing frame {n_before} failed ({exc}); the file keeps the "
+                f"{n_before} frame(s) written before, the writer is closed"
+            ) from None
+
+    def _abandon(self) -> None:
+        f, self._file = self._file, None
+        if f is not None:
+            try:
+                f.close()
+            except (OSError, RuntimeError):
+                pass  # its flush fails for the same reason; nothing more to save
 
     def close(self) -> None:
+        """Close the file (every appended frame is already flushed)."""
         if self._file is not None:
-            self._file.close()
-            self._file = None
+            f, self._file = self._file, None
+            f.close()
 
     def __enter__(self) -> TrajectoryWriter:
         return self

@@ -575,3 +575,50 @@ def test_schema_covers_every_field():
         "extra",
     }
     assert {f.name for f in dataclasses.fields(Snapshot)} == stored
+
+
+FULL_DISK_WRITER = textwrap.dedent(
+    """
+    import resource, signal, sys
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # get EFBIG instead of a signal
+    from forcenet.data import make_packing, scaled_sequence
+    from forcenet.errors import FileFormatError
+    from forcenet.io import TrajectoryWriter
+    base = make_packing(2000, seed=1)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (3_000_000, 3_000_000))
+    w = TrajectoryWriter(sys.argv[1])
+    k = 0
+    try:
+        while True:
+            (s,) = scaled_sequence(base, [1000.0 + k])
+            w.append(s.with_(step=k))
+            k += 1
+    except FileFormatError as exc:
+        print(k, exc)
+    w.close()
+    """
+)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="RLIMIT_FSIZE emulation")
+def test_full_disk_keeps_written_frames(tmp_path):
+    """A write that fails (file-size limit standing in for a full disk) raises one
+    FileFormatError, keeps every frame written before and leaves a resumable file."""
+    path = tmp_path / "full.gsd"
+    script = tmp_path / "full.py"
+    script.write_text(FULL_DISK_WRITER)
+    res = subprocess.run(
+        [sys.executable, str(script), str(path)], capture_output=True, text=True, timeout=300
+    )
+    assert res.returncode == 0, res.stderr
+    k, msg = res.stdout.split(" ", 1)
+    k = int(k)
+    assert k >= 2
+    assert f"writing frame {k} failed" in msg and "File too large" in msg
+    assert f"keeps the {k} frame(s) written before" in msg
+    with forcenet.open(path) as t:
+        assert [s.step for s in t] == list(range(k))
+    with fio.TrajectoryWriter(path, "a") as w:  # space is back: resume
+        w.append(make_packing(30, seed=0).with_(step=k))
+    with forcenet.open(path) as t:
+        assert len(t) == k + 1 and t[-1].step == k
