@@ -1423,10 +1423,14 @@ def _network(ctx: _Context) -> None:
         def states():
             from forcenet import plot
 
-            return plot.report_states(info).figure
+            return plot.report_states(info)[0].figure
 
         ctx.fig(
-            "states.png", "Measured stresses of the stored states (loading path).", None, states
+            "states.png",
+            "Measured stresses of the stored states (the loading path) and, below, the "
+            "unbalanced-force ratio of each state against the equilibrium criterion.",
+            None,
+            states,
         )
 
 
