@@ -1060,6 +1060,11 @@ class PymunkEngine(Engine):
         it_alt = int(iterations_alt or p.indeterminacy_iterations or 4 * p.iterations)
         max_steps = int(max_steps or p.indeterminacy_steps)
         m0 = self._measure()
+        if m0["i"].size < 3:
+            raise SimulationError(
+                f"indeterminacy needs a solved state with >= 3 disc contacts, got "
+                f"{m0['i'].size}; run or relax the engine first"
+            )
         m1, d1, s1, _ = self._frozen_solve(p.iterations, crit, max_steps)
         m2, d2, s2, _ = self._frozen_solve(it_alt, crit, max_steps)
         f0, f1, f2 = _match_fn(self.n, m0, m1, m2)
