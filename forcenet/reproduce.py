@@ -124,6 +124,14 @@ def paper_claims(report) -> list[dict]:
             hw = t.details.get("halfwidth")
             if hw is not None:
                 verdict = f"ours {t.estimate:.4g} +/- {hw:.2g}; " + verdict
+        if test == "hydrostatic_collapse" and t.status == "ok":
+            med = t.details.get("last_ratio_median")
+            if med is not None:
+                verdict += f"; median (f/f0)/(p/p0) at the last state {med:.4g}"
+        if test == "hydrostatic_growth" and t.status == "ok":
+            r2 = t.details.get("r2")
+            if r2 is not None:
+                verdict += f"; R^2 = {r2:.3g}"
         out.append(
             {
                 "claim": claim,
