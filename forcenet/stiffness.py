@@ -556,27 +556,30 @@ def _factorize(kpp):
             options={"SymmetricMode": True},
             diag_pivot_thresh=0.1,
         )
-    except RuntimeError as exc:
-        raise DegenerateDataError(
-            f"the stiffness matrix is singular ({exc}): the packing has a floppy mode "
-            "(unjammed cluster, or discs held only by sliding contacts)"
-        ) from None
+    except RuntimeError:  # exactly singular
+        return None
 
 
 def _solve_linear(kpp, rhs, method, cg_rtol, info=None):
     if method == "lu":
         lu = _factorize(kpp)
-        piv = np.abs(lu.U.diagonal())
-        small = piv < _PIVOT_TOL * piv.max()
-        if small.any():
-            # Zero-energy mechanisms (e.g. chains of two-contact discs): they carry no
-            # force, so fix their amplitude with a vanishing diagonal regularisation.
+        if lu is not None:
+            piv = np.abs(lu.U.diagonal())
+            small = piv < _PIVOT_TOL * piv.max()
+        if lu is None or small.any():
+            # Zero-energy mechanisms (e.g. chains of two-contact discs, gear-like
+            # counter-rotations): they carry no force, so fix their amplitude with a
+            # vanishing diagonal regularisation, then refine against the exact matrix.
             eps = _PIVOT_TOL * 100 * float(np.abs(kpp.diagonal()).max())
             lu = _factorize(kpp + eps * sp.identity(kpp.shape[0], format="csr"))
+            if lu is None:
+                raise DegenerateDataError(
+                    "the stiffness matrix is singular even after regularisation: the "
+                    "packing is not a rigid network"
+                )
             if info is not None:
-                info["n_floppy"] = int(small.sum())
-            # Iterative refinement against the exact matrix removes the regularisation
-            # from every non-floppy direction.
+                piv = np.abs(lu.U.diagonal())
+                info["n_floppy"] = int(np.sum(piv < 1e3 * eps))
             x = lu.solve(rhs)
             for _ in range(4):
                 x = x + lu.solve(rhs - kpp @ x)
@@ -791,7 +794,11 @@ class IncrementalResponse:
     slip_iterations : int
     converged : bool
         Whether the sliding and opening sets reached a consistent state within
-        ``max_slip_iterations`` (False: the increment is too large for a linear answer).
+        ``max_slip_iterations`` (False: the increment is too large for a linear answer,
+        or a few contacts cycle between states).
+    n_inconsistent : int
+        Contacts whose state is still inconsistent at the end (0 when converged);
+        a contact that changed state twice is frozen to stop cycles.
     residual : float
         Relative residual of the linear system.
     assembly_seconds, solve_seconds : float, s
@@ -829,6 +836,7 @@ class IncrementalResponse:
     n_opening: int
     slip_iterations: int
     converged: bool
+    n_inconsistent: int
     residual: float
     assembly_seconds: float
     solve_seconds: float
@@ -868,7 +876,8 @@ class IncrementalResponse:
             f"{self.n_opening} opening, {self.n_floppy} floppy; {self.n_dofs} unknowns, "
             f"residual {self.residual:.2e}, "
             f"{self.slip_iterations} slip iteration(s)"
-            f"{'' if self.converged else ' (NOT converged)'}; "
+            f"{'' if self.converged else f' (NOT converged: {self.n_inconsistent} inconsistent)'}"
+            "; "
             f"assembly {self.assembly_seconds:.3f} s, "
             f"solve {self.solve_seconds:.3f} s"
         )
@@ -892,6 +901,7 @@ class IncrementalResponse:
             "n_opening": self.n_opening,
             "slip_iterations": self.slip_iterations,
             "converged": self.converged,
+            "n_inconsistent": self.n_inconsistent,
             "residual": self.residual,
             "assembly_seconds": self.assembly_seconds,
             "solve_seconds": self.solve_seconds,
@@ -1061,9 +1071,11 @@ def incremental_response(
     at_limit = sm.sliding.copy()
     sign = sm._blocks["sign"].copy()
     offset = np.zeros(len(c))
+    flips = np.zeros(len(c), np.int64)
     solve_s = 0.0
     it = 0
     converged = True
+    n_inconsistent = 0
     while True:
         it += 1
         q, ds, dt, rel, n_floppy = _solve(sm, ds, method=method)
@@ -1097,11 +1109,19 @@ def incremental_response(
             new_open |= sm.active_contact & (c.fn + inc["dfn"] < 0)
             new_open &= ~(opened & (c.overlap - inc["gn"] > 0))
             new_open &= bearing0
-        if not unload.any() and not load.any() and np.array_equal(new_open, opened):
+        want = unload | load | (new_open != opened)
+        if not want.any():
             break
-        if it >= max_slip_iterations:
+        # Anti-cycling: a contact that has already changed state twice keeps its state.
+        frozen = want & (flips >= 2)
+        if it >= max_slip_iterations or not (want & ~frozen).any():
             converged = False
+            n_inconsistent = int(want.sum())
             break
+        unload &= ~frozen
+        load &= ~frozen
+        new_open = np.where(frozen, opened, new_open)
+        flips += want & ~frozen
         new = (sm.sliding & ~unload) | load
         sign = new_sign
         offset = np.where(new & ~at_limit, new_offset, 0.0)
@@ -1148,6 +1168,7 @@ def incremental_response(
         n_opening=int(sm.released.sum()),
         slip_iterations=it,
         converged=converged,
+        n_inconsistent=n_inconsistent,
         residual=rel,
         assembly_seconds=assembly,
         solve_seconds=solve_s,
@@ -1185,7 +1206,7 @@ class IncrementComparison:
     Attributes
     ----------
     which : str
-        ``"total"`` (|f|) or ``"normal"`` (fn).
+        ``"total"`` (|f|), ``"normal"`` (fn), ``"x"`` or ``"y"`` (principal components).
     n : int
         Persisting load-bearing contacts compared.
     n_elastic : int
@@ -1302,8 +1323,10 @@ def compare_with_increment(
     ----------
     ref, later : Snapshot
         Two equilibrium states of one packing.
-    which : {"total", "normal"}
-        Force measure: ``|f|`` or ``fn``.
+    which : {"total", "normal", "x", "y"}
+        Force measure: ``|f|``, ``fn``, or the component ``|f . e|`` along the principal
+        stress direction nearest to x or y (then the reference line is Eq. 6,
+        ``df_i = f_i d sigma_i / sigma_i``, instead of Eq. 4).
     response : IncrementalResponse, optional
         A precomputed prediction for ``ref``; default computed here with ``kwargs``
         (passed to :func:`incremental_response`).
@@ -1314,8 +1337,8 @@ def compare_with_increment(
     """
     from forcenet.matching import match_contacts
 
-    if which not in ("total", "normal"):
-        raise InputError(f"which must be 'total' or 'normal', got {which!r}")
+    if which not in ("total", "normal", "x", "y"):
+        raise InputError(f"which must be 'total', 'normal', 'x' or 'y', got {which!r}")
     ds = np.asarray(later.stress, float) - np.asarray(ref.stress, float)
     dsv = (ds[0, 0], ds[1, 1], 0.5 * (ds[0, 1] + ds[1, 0]))
     if response is None:
@@ -1337,10 +1360,20 @@ def compare_with_increment(
         # |f| of the predicted force minus |f| of the reference (exact for weak contacts,
         # where the first-order dmagnitude is not).
         df_pred = np.hypot(cr.fn[ir] + response.dfn[ir], cr.ft[ir] + response.dft[ir]) - f0
-    else:
+    elif which == "normal":
         f0 = cr.fn[ir]
         df_sim = cl.fn[il] - f0
         df_pred = response.dfn[ir]
+    else:
+        # Eq. 6: |f . e_i| along the principal direction of the reference stress closest
+        # to the x (or y) axis.
+        w, vec = np.linalg.eigh(0.5 * (ref.stress + ref.stress.T))
+        k = int(np.argmax(np.abs(vec[0 if which == "x" else 1])))
+        e = vec[:, k]
+        fr = cr.forces()[ir]
+        f0 = np.abs(fr @ e)
+        df_sim = np.abs(cl.forces()[il] @ e) - f0
+        df_pred = np.abs((fr + response.df[ir]) @ e) - f0
     at_limit = np.asarray(cr.sliding, bool) | (
         np.abs(cr.ft) >= response.law.mu * cr.fn * (1 - 1e-6)
     )
@@ -1365,8 +1398,12 @@ def compare_with_increment(
     else:
         rel_max = rel_rms = float("nan")
     p, dp = ref.pressure, later.pressure - ref.pressure
-    # Eq. 4 of the paper: df/f = dp/p; d = deviation from it (the Fig. 2 scatter).
-    x = f0 * dp / p
+    if which in ("x", "y"):
+        # Eq. 6 of the paper: df_i/f_i = dsigma_i/sigma_i (the Fig. 4 scatter).
+        x = f0 * float(e @ ds @ e) / float(e @ ref.stress @ e)
+    else:
+        # Eq. 4 of the paper: df/f = dp/p; d = deviation from it (the Fig. 2 scatter).
+        x = f0 * dp / p
     d_sim, d_pred = df_sim - x, df_pred - x
     ss = float(d_sim @ d_sim)
     share = 1.0 - float((d_sim - d_pred) @ (d_sim - d_pred)) / ss if ss > 0 else float("nan")

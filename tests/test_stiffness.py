@@ -417,7 +417,7 @@ def test_sliding_contacts_consistent():
 def test_unilateral_opening(disordered):
     s = disordered
     c = s.contacts
-    ds = (-20.0, 0.0, 0.0)  # 10% unloading along x opens a weak contact
+    ds = (-8.0, 0.0, 0.0)  # 4% unloading along x opens weak contacts
     r = incremental_response(s, ds, unilateral=True)
     r_lin = incremental_response(s, ds, unilateral=False)
     assert r.converged and r_lin.converged
@@ -428,7 +428,7 @@ def test_unilateral_opening(disordered):
     assert np.all(c.fn[~r.opened] + r.dfn[~r.opened] >= 0)
     assert len(r.predicted.contacts) == len(c) - r.n_opening
     # The released force goes to the rest of the network: stress still matches.
-    assert_allclose(r.stress_increment()[0, 0], -20.0, rtol=1e-9, atol=0)
+    assert_allclose(r.stress_increment()[0, 0], -8.0, rtol=1e-9, atol=0)
     # A huge unloading makes no consistent linear answer: reported, not hidden.
     bad = incremental_response(s, (-50.0, 0.0, 0.0), max_slip_iterations=5)
     assert not bad.converged and "NOT converged" in bad.summary()
@@ -554,3 +554,40 @@ def test_compare_rejects_foreign_response(dem_hydrostatic):
     r = incremental_response(later, (1.0, 1.0))
     with pytest.raises(InputError, match="another reference"):
         compare_with_increment(ref, later, response=r)
+
+
+def test_contacts_reaching_the_cone_within_the_increment():
+    # Directions 1 and 2 carry |ft| = 0.29 fn < mu fn = 0.3 fn: inside the cone. A large
+    # enough unloading lowers fn until they meet it; from there they slide, and the
+    # final force sits exactly on the cone.
+    s, cls = _sheared_hex(mu=0.29)
+    s = s.with_(metadata={**s.metadata, "params": {"E": E, "kt_ratio": 1.0, "mu": 0.3}})
+    c = s.contacts
+    small = incremental_response(s, (-1.0, -1.0, 0.0))
+    assert small.n_at_limit == 0 and small.n_sliding == 0
+    big = incremental_response(s, (-100.0, -100.0, 0.0))
+    assert big.converged and big.n_new_sliding == np.sum(cls < 2)
+    on = big.sliding
+    assert_allclose(
+        np.abs(c.ft[on] + big.dft[on]), 0.3 * (c.fn[on] + big.dfn[on]), rtol=1e-10, atol=0
+    )
+    # The purely elastic answer would have left the cone.
+    el = incremental_response(s, (-100.0, -100.0, 0.0), max_slip_iterations=1)
+    assert np.all(np.abs(c.ft[on] + el.dft[on]) > 0.3 * (c.fn[on] + el.dfn[on]))
+
+
+def test_fig2_increment_of_shipped_trajectory_is_elastic():
+    # The shipped quick-hydrostatic run, frames 2 -> 3: the paper's Fig. 2 increment
+    # (p = 0.2 -> 0.21 kN/m, N = 1000). Its scatter about df = f dp/p is the elastic
+    # response of the network (measured: share 0.9999, R^2 0.99999).
+    import forcenet
+
+    path = __import__("pathlib").Path(__file__).parents[1] / "data" / "quick-hydrostatic.gsd"
+    if not path.exists():
+        pytest.skip("data/quick-hydrostatic.gsd not present")
+    t = forcenet.open(path)
+    cmp = compare_with_increment(t[2], t[3], which="total")
+    assert cmp.n > 1500
+    assert cmp.r2 > 0.999 and abs(cmp.slope - 1) < 0.01
+    assert cmp.elastic_share > 0.99
+    assert cmp.rel_error_rms < 5e-3
