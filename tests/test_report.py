@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -365,3 +366,23 @@ def test_equilibrium_not_reached_is_flagged():
     assert any("NOT reached in frame(s) [1]" in c for c in t.caveats)
     states = rep.runs[0].to_dict()["states"]
     assert [s["equilibrium_reached"] for s in states] == [True, False]
+
+
+DATA = Path(__file__).resolve().parent.parent / "data"
+
+
+@pytest.mark.skipif(not (DATA / "quick-hydrostatic.gsd").exists(), reason="no shipped data")
+def test_shipped_engine_trajectory_full_run_section_and_elastic_share():
+    rep = R.build_report(DATA / "quick-hydrostatic.gsd", figures=False, **FAST)
+    run = rep.runs[0].to_dict()
+    assert run["engine"] != "synthetic" and run["n_particles"] == 1000
+    assert run["porosity"]["target"] == 0.167 and run["porosity"]["note"]
+    assert run["equilibrium_criterion"]["unbalanced_ratio"] == 1e-5
+    assert all(s["equilibrium_reached"] for s in run["states"])
+    assert run["coordination"]["without_rattlers"] > run["coordination"]["with_rattlers"]
+    eq4 = rep.test("hydrostatic_growth")
+    assert eq4.status == "ok" and 0.95 < eq4.estimate < 1.05
+    assert eq4.frames == (2, 3)  # p = 0.2 -> 0.21 kN/m
+    el = rep.test("elastic_response")
+    assert el.status == "ok", el.reason
+    assert el.details["elastic_share"] > 0.9
