@@ -214,6 +214,52 @@ def growth_path_profile(result, ax=None, *, against: str = "auto"):
     return np.array([top, bot])
 
 
+def elastic_response(comparison, ax=None, *, max_points: int = 20000):
+    """The Fig. 2 scatter split into elastic response and rearrangement.
+
+    For a :class:`forcenet.stiffness.IncrementComparison`: the deviation of the DEM
+    increment from the preferential-growth line, ``df_sim - rate f``, against the
+    deviation the exact linear (elastic) response predicts, ``df_pred - rate f``.
+    Points on the 1-to-1 line are scatter that is purely elastic.
+    """
+    import numpy as np
+
+    ax = _axes(ax, figsize=(3.4, 3.4))
+    c = comparison
+    x = c.df_pred - c.rate * c.f
+    y = c.df_sim - c.rate * c.f
+    idx = _subsample(x.size, max_points)
+    el = c.elastic[idx]
+    ax.scatter(x[idx][el], y[idx][el], s=2.0, color="0.45", alpha=0.5, lw=0, rasterized=True,
+               label=f"elastic contacts (n = {int(c.elastic.sum())})")
+    if (~el).any():
+        ax.scatter(x[idx][~el], y[idx][~el], s=5.0, color="tab:red", alpha=0.8, lw=0,
+                   marker="^", label=f"sliding or at the limit (n = {int((~c.elastic).sum())})")
+    both = np.r_[x, y]
+    lim = np.percentile(both, [0.2, 99.8]) if both.size > 100 else (both.min(), both.max())
+    lo, hi = float(lim[0]), float(lim[1])
+    pad = 0.05 * (hi - lo) if hi > lo else 1.0
+    lo, hi = lo - pad, hi + pad
+    _one_to_one(ax, lo, hi, label="scatter purely elastic")
+    ax.set_xlim(lo, hi)
+    ax.set_ylim(lo, hi)
+    ax.set_aspect("equal", adjustable="box")
+    ax.axhline(0, color="0.8", lw=0.5, zorder=0)
+    ax.axvline(0, color="0.8", lw=0.5, zorder=0)
+    hyd = c.which in ("total", "normal")
+    sym = "f\\,dp/p" if hyd else "f_i\\,d\\sigma_i/\\sigma_i"
+    ax.set_xlabel(f"linear response: ${'df' if hyd else 'df_i'}^{{pred}} - {sym}$ (N)",
+                  fontsize=8)
+    ax.set_ylabel(f"DEM: ${'df' if hyd else 'df_i'}^{{sim}} - {sym}$ (N)", fontsize=8)
+    head = (f"p = {c.p / 1e3:.4g} kN/m, dp = {c.dp / 1e3:.3g} kN/m" if hyd else
+            f"{c.which} component, $d\\sigma_i/\\sigma_i$ = {c.rate:.3g}")
+    ax.set_title(f"{head}\nelastic share of the scatter {100 * c.elastic_share:.1f}%, "
+                 f"$R^2$ = {c.r2:.4f}", fontsize=8)
+    ax.legend(fontsize=6, loc="upper left", frameon=False, markerscale=2)
+    ax.tick_params(labelsize=7)
+    return ax
+
+
 # === tails ===
 
 _TAIL_STYLE = {

@@ -1229,6 +1229,9 @@ class IncrementComparison:
         Root mean squares of ``d_sim``, ``d_pred`` and ``df_sim - df_pred``.
     p, dp : float, N/m
         Reference pressure and measured increment.
+    rate : float, dimensionless
+        The preferential-growth rate of the reference line ``df = rate * f``: ``dp/p``
+        (Eq. 4) or ``d sigma_i / sigma_i`` (Eq. 6).
     n_lost, n_new : int
         Contact changes between the two states (not in the regression).
     response : IncrementalResponse
@@ -1253,6 +1256,7 @@ class IncrementComparison:
     scatter_residual: float
     p: float
     dp: float
+    rate: float
     dsigma: np.ndarray
     n_lost: int
     n_new: int
@@ -1298,6 +1302,7 @@ class IncrementComparison:
             "scatter_residual": self.scatter_residual,
             "p": self.p,
             "dp": self.dp,
+            "rate": self.rate,
             "dsigma": [[float(x) for x in row] for row in self.dsigma],
             "n_lost": self.n_lost,
             "n_new": self.n_new,
@@ -1400,10 +1405,11 @@ def compare_with_increment(
     p, dp = ref.pressure, later.pressure - ref.pressure
     if which in ("x", "y"):
         # Eq. 6 of the paper: df_i/f_i = dsigma_i/sigma_i (the Fig. 4 scatter).
-        x = f0 * float(e @ ds @ e) / float(e @ ref.stress @ e)
+        rate = float(e @ ds @ e) / float(e @ ref.stress @ e)
     else:
         # Eq. 4 of the paper: df/f = dp/p; d = deviation from it (the Fig. 2 scatter).
-        x = f0 * dp / p
+        rate = dp / p
+    x = f0 * rate
     d_sim, d_pred = df_sim - x, df_pred - x
     ss = float(d_sim @ d_sim)
     share = 1.0 - float((d_sim - d_pred) @ (d_sim - d_pred)) / ss if ss > 0 else float("nan")
@@ -1424,6 +1430,7 @@ def compare_with_increment(
         scatter_pred=math.sqrt(float(d_pred @ d_pred) / n),
         scatter_residual=math.sqrt(float((df_sim - df_pred) @ (df_sim - df_pred)) / n),
         p=float(p),
+        rate=float(rate),
         dp=float(dp),
         dsigma=ds,
         n_lost=int(m.lost.size),
