@@ -1348,7 +1348,12 @@ def compare_with_increment(
     dsv = (ds[0, 0], ds[1, 1], 0.5 * (ds[0, 1] + ds[1, 0]))
     if response is None:
         response = incremental_response(ref, dsv, **kwargs)
-    elif response.reference is not ref:
+    elif response.reference is not ref and not (
+        response.reference.step == ref.step
+        and response.reference.n_particles == ref.n_particles
+        and np.array_equal(response.reference.positions, ref.positions)
+        and len(response.reference.contacts) == len(ref.contacts)
+    ):
         raise InputError("response was computed for another reference snapshot")
     m = match_contacts(ref, later)
     ir, il = m.ref_index, m.cur_index
