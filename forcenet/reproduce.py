@@ -79,6 +79,18 @@ CLAIMS: tuple[tuple[str, str, str, str], ...] = (
         "force_tail",
         "isobaric",
     ),
+    (
+        "Share of the Fig. 2 scatter (df about f dp/p) that is linear elastic response",
+        "not measured (read as deviation from trivial proportional growth)",
+        "elastic_response",
+        "hydrostatic",
+    ),
+    (
+        "Share of the Fig. 4 scatter (x and y) that is linear elastic response",
+        "not measured",
+        "elastic_response_y",
+        "isobaric",
+    ),
 )
 
 _POROSITY = (
@@ -119,7 +131,21 @@ def paper_claims(report) -> list[dict]:
             )
             continue
         ci = None if t.ci is None else [t.ci[0], t.ci[1]]
+        ours = t.estimate
         verdict = t.verdict if t.status == "ok" else f"{t.status}: {t.reason}"
+        if test.startswith("elastic_response") and t.status == "ok":
+            # the claim is the share, not the slope of df_sim on df_pred
+            ours, ci = t.details.get("elastic_share"), None
+            if test == "elastic_response_y":
+                try:
+                    tx = report.test("elastic_response_x", run)
+                    if tx.status == "ok":
+                        verdict = (
+                            f"x: {100 * tx.details['elastic_share']:.1f}%, y: "
+                            f"{100 * ours:.1f}% elastic; " + verdict
+                        )
+                except KeyError:
+                    pass
         if test.startswith("deviatoric_growth") and t.status == "ok":
             hw = t.details.get("halfwidth")
             if hw is not None:
@@ -136,7 +162,7 @@ def paper_claims(report) -> list[dict]:
             {
                 "claim": claim,
                 "paper": paper,
-                "ours": t.estimate,
+                "ours": ours,
                 "ci": ci,
                 "test": test,
                 "run": run,
