@@ -50,7 +50,7 @@ PRESETS: dict[str, dict] = {
     "paper-hydrostatic": {
         "n": 5000,
         "protocol": "hydrostatic",
-        "prepare": {"pressure": 10.0, "porosity": 0.167, "mu_prep": 0.05, "fast_pressure": 1000.0},
+        "prepare": {"pressure": 10.0, "porosity": 0.167, "mu_prep": 0.06, "fast_pressure": 1000.0},
         "pressures": [10.0, 50.0, 100.0, 200.0, 210.0, 300.0, 400.0, 500.0, 600.0, 800.0, 1000.0],
     },
     "paper-isobaric": {
@@ -62,7 +62,7 @@ PRESETS: dict[str, dict] = {
     "quick-hydrostatic": {
         "n": 1000,
         "protocol": "hydrostatic",
-        "prepare": {"pressure": 10.0, "porosity": 0.167, "mu_prep": 0.05, "fast_pressure": 1000.0},
+        "prepare": {"pressure": 10.0, "porosity": 0.167, "mu_prep": 0.06, "fast_pressure": 1000.0},
         "pressures": [10.0, 100.0, 200.0, 210.0, 300.0, 500.0, 1000.0],
     },
     "quick-isobaric": {
