@@ -169,3 +169,68 @@ def test_cli_rejects_bad_parameters_before_running(tmp_path, argv, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("forcenet: error:")
     assert not out.exists()
+
+
+def test_blow_up_mid_path_keeps_the_frames_written(tmp_path, monkeypatch):
+    from sims.presets import run_preset
+
+    calls = {"n": 0}
+    orig = DEMEngine.relax
+
+    def flaky(self, criterion=None, progress=None):
+        calls["n"] += 1
+        if calls["n"] == 5:  # prepare uses 2 relaxations; then states 1, 2 are written
+            raise BlowUpError("DEM integration blew up (injected)")
+        return orig(self, criterion, progress)
+
+    monkeypatch.setattr(DEMEngine, "relax", flaky)
+    out = tmp_path / "b.gsd"
+    with pytest.raises(BlowUpError):
+        run_preset(
+            "quick-hydrostatic",
+            seed=2,
+            out=out,
+            n=80,
+            overrides={
+                "porosity": "null",
+                "pressures": "[10, 20, 30, 40]",
+                "fast_pressure": "null",
+            },
+        )
+    frames = _frames(out)
+    assert len(frames) == 3  # the prepared state and two equilibrium states
+    assert [round(f.pressure) for f in frames] == [10, 20, 30]
+    assert all(f.diagnostics["unbalanced_ratio"] <= 1e-5 for f in frames)
+    assert checkpoint_path(out).exists()  # a later --resume continues from here
+
+
+@pytest.mark.slow
+def test_quick_hydrostatic_preset_end_to_end(tmp_path):
+    from sims.presets import run_preset
+
+    out = tmp_path / "q.gsd"
+    res = run_preset("quick-hydrostatic", seed=1, out=out)
+    frames = _frames(out)
+    assert res["frames"] == len(frames) == 7
+    ps = [round(f.pressure) for f in frames]
+    assert ps == [10, 100, 200, 210, 300, 500, 1000]
+    for f in frames:
+        assert f.diagnostics["unbalanced_ratio"] <= 1e-5
+        assert f.diagnostics["stress_error"] <= 1e-4
+        assert f.metadata["engine"] == "forcenet-dem" and f.metadata["seed"] == 1
+        assert f.metadata["porosity_target"] == 0.167
+    a, b = frames[2], frames[3]
+    ka = {
+        (int(i), int(j), *map(int, im)): k
+        for k, (i, j, im) in enumerate(zip(a.contacts.i, a.contacts.j, a.contacts.image))
+    }
+    kb = {
+        (int(i), int(j), *map(int, im)): k
+        for k, (i, j, im) in enumerate(zip(b.contacts.i, b.contacts.j, b.contacts.image))
+    }
+    common = [k for k in ka if k in kb]
+    fa = a.contacts.magnitude()[[ka[k] for k in common]]
+    fb = b.contacts.magnitude()[[kb[k] for k in common]]
+    x = fa * (b.pressure - a.pressure) / a.pressure
+    slope = float(x @ (fb - fa) / (x @ x))
+    assert 0.9 <= slope <= 1.1
