@@ -562,29 +562,25 @@ def _factorize(kpp):
 
 def _solve_linear(kpp, rhs, method, cg_rtol, info=None):
     if method == "lu":
-        lu = _factorize(kpp)
-        if lu is not None:
-            piv = np.abs(lu.U.diagonal())
-            small = piv < _PIVOT_TOL * piv.max()
-        if lu is None or small.any():
-            # Zero-energy mechanisms (e.g. chains of two-contact discs, gear-like
-            # counter-rotations): they carry no force, so fix their amplitude with a
-            # vanishing diagonal regularisation, then refine against the exact matrix.
-            eps = _PIVOT_TOL * 100 * float(np.abs(kpp.diagonal()).max())
-            lu = _factorize(kpp + eps * sp.identity(kpp.shape[0], format="csr"))
-            if lu is None:
-                raise DegenerateDataError(
-                    "the stiffness matrix is singular even after regularisation: the "
-                    "packing is not a rigid network"
-                )
-            if info is not None:
-                piv = np.abs(lu.U.diagonal())
-                info["n_floppy"] = int(np.sum(piv < 1e3 * eps))
-            x = lu.solve(rhs)
-            for _ in range(4):
-                x = x + lu.solve(rhs - kpp @ x)
-            return x
-        return lu.solve(rhs)
+        # A vanishing diagonal regularisation fixes the amplitude of zero-energy
+        # mechanisms (chains of two-contact discs, gear-like counter-rotations), which
+        # carry no force; iterative refinement against the exact matrix removes it from
+        # every other direction.
+        eps = _PIVOT_TOL * 0.1 * float(np.abs(kpp.diagonal()).max())
+        lu = _factorize(kpp + eps * sp.identity(kpp.shape[0], format="csr"))
+        if lu is None:
+            raise DegenerateDataError(
+                "the stiffness matrix is singular: the packing is not a rigid network "
+                "(unjammed cluster, or discs held only by sliding contacts)"
+            )
+        piv = np.abs(lu.U.diagonal())
+        n_floppy = int(np.sum(piv < 1e3 * eps))
+        x = lu.solve(rhs)
+        for _ in range(3):
+            x = x + lu.solve(rhs - kpp @ x)
+        if info is not None:
+            info["n_floppy"] = n_floppy
+        return x
     if method == "cg":
         d = kpp.diagonal()
         if np.any(d <= 0):
@@ -1138,6 +1134,12 @@ def incremental_response(
             min_contacts=min_contacts,
         )
         assembly += time.perf_counter() - t1
+    if not np.all(np.isfinite(inc["E"])) or np.abs(inc["E"]).max() > 0.1:
+        raise DegenerateDataError(
+            f"the increment collapses the packing: linearised cell strain "
+            f"{np.abs(inc['E']).max():.3g} after {int(opened.sum())} contacts opened; "
+            "expected a small increment (this one is beyond the packing's stability)"
+        )
     mag = np.hypot(c.fn, c.ft)
     with np.errstate(divide="ignore", invalid="ignore"):
         dmag = np.where(mag > 0, (c.fn * inc["dfn"] + c.ft * inc["dft"]) / mag, inc["dfn"])

@@ -8,7 +8,7 @@ from numpy.testing import assert_allclose
 
 from forcenet.contacts import ContactSet
 from forcenet.data import make_packing
-from forcenet.errors import InputError
+from forcenet.errors import DegenerateDataError, InputError
 from forcenet.snapshot import love_weber_stress
 from forcenet.stiffness import (
     ContactLaw,
@@ -429,9 +429,12 @@ def test_unilateral_opening(disordered):
     assert len(r.predicted.contacts) == len(c) - r.n_opening
     # The released force goes to the rest of the network: stress still matches.
     assert_allclose(r.stress_increment()[0, 0], -8.0, rtol=1e-9, atol=0)
-    # A huge unloading makes no consistent linear answer: reported, not hidden.
-    bad = incremental_response(s, (-50.0, 0.0, 0.0), max_slip_iterations=5)
+    # A larger unloading has no consistent answer within 2 iterations: reported.
+    bad = incremental_response(s, (-50.0, 0.0, 0.0), max_slip_iterations=2)
     assert not bad.converged and "NOT converged" in bad.summary()
+    # Followed to the end, the opening cascade makes the network collapse: an error.
+    with pytest.raises(DegenerateDataError, match="collapses"):
+        incremental_response(s, (-50.0, 0.0, 0.0))
 
 
 def test_summary_and_to_dict(disordered):
