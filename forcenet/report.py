@@ -942,6 +942,7 @@ _DETAIL_UNITS = {
 _DETAIL_UNITS.update(
     {"mean_force": " N", "angle_deg": " deg", "f_scale": " N", "amplitude": " N", "intercept": " N"}
 )
+_DETAIL_UNITS.update({k: " N" for k in ("scatter_sim", "scatter_pred", "scatter_residual")})
 
 
 def _markdown(report: Report) -> str:
