@@ -113,7 +113,7 @@ def collapse_cloud(result, ax=None, *, inset: bool = True, max_points: int = 300
     ax.tick_params(labelsize=7)
     pmin = 100 * result.persisting_fraction_min
     kept = ("all contacts persist" if pmin == 100
-            else rf"persisting $\geq$ {pmin:.0f}% of contacts")
+            else rf"persisting $\geq$ {pmin:.4g}% of contacts")
     ax.set_title(f"$p_0$ = {result.p0 / 1e3:.3g} kN/m; {kept}", fontsize=8)
     ax.legend(fontsize=6, loc="lower right", frameon=False, markerscale=2)
     if inset and result.tracked_f.size:
