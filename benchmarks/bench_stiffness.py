@@ -12,7 +12,8 @@ Two kinds of packings:
 For each packing the benchmark times the assembly of the sparse tangent stiffness, one
 LU factorisation + Schur-complement solve for a stress increment (``solve``), and the
 whole ``incremental_response`` (assembly, solves of every sliding/opening iteration,
-predicted snapshot). Usage::
+predicted snapshot; for the synthetic packings a single iteration, since their
+unbalanced forces make the finite-increment checks meaningless). Usage::
 
     python benchmarks/bench_stiffness.py --json out.json [--sizes 5000 100000] [--repeat 3]
 """
@@ -106,7 +107,10 @@ def _bench_one(kind: str, n: int, repeat: int) -> dict:
         q, _, _, residual, _ = sm.solve((1.0, 1.0, 0.0))
         solve.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
-        r = incremental_response(s, (1.0, 1.0, 0.0))
+        # The synthetic packings are not in equilibrium: their finite-increment checks
+        # (opening, cone) have no meaning, so they are timed with one linear solve.
+        kw = {} if kind == "tiled" else {"unilateral": False, "max_slip_iterations": 1}
+        r = incremental_response(s, (1.0, 1.0, 0.0), **kw)
         total.append(time.perf_counter() - t0)
     return {
         "kind": kind,
