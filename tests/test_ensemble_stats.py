@@ -67,3 +67,30 @@ def test_se_from_ci_inverts_normal_interval():
 def test_bad_input(args, exc, match):
     with pytest.raises(exc, match=match):
         pool(*args)
+
+
+def test_report_on_a_directory_pools_shared_tests(tmp_path):
+    import json
+
+    from forcenet.cli import main
+    from forcenet.data import make_scaled_trajectory
+    from forcenet.io import write_trajectory
+
+    d = tmp_path / "ens"
+    d.mkdir()
+    for seed in (1, 2, 3):
+        traj = make_scaled_trajectory([200.0, 210.0], n=80, seed=seed, noise=0.02)
+        write_trajectory(d / f"m{seed}.gsd", traj)
+    out = tmp_path / "rep"
+    assert (
+        main(["report", str(d), "--out", str(out), "--no-compare", "--no-figures", "--quiet"]) == 0
+    )
+    doc = json.loads((out / "ensemble.json").read_text())
+    by_name = {p["name"]: p for p in doc["pooled"]}
+    hg = by_name["hydrostatic_growth"]
+    assert hg["k"] == 3
+    # the members' own estimates, as written in report.json, are what was pooled
+    rep = json.loads((out / "report.json").read_text())
+    ests = sorted(t["estimate"] for t in rep["tests"] if t["name"] == "hydrostatic_growth")
+    assert sorted(m["estimate"] for m in hg["members"]) == ests
+    assert min(ests) <= hg["estimate"] <= max(ests)

@@ -12,7 +12,8 @@ def register(subparsers) -> None:
         description="Gather every test that applies to the trajectory (growth Eq. 4/5/6, "
         "growth kernel, force tails, preferential attachment, model comparison, network "
         "summary) into DIR/report.md, DIR/report.json and DIR/*.png. Given a directory, "
-        "reports on every *.gsd file in it together.",
+        "reports on every *.gsd file in it together and pools the tests they share "
+        "(random effects, forest plots) into DIR/ensemble.md and DIR/ensemble.json.",
     )
     p.add_argument("trajectory", help="trajectory file (.gsd), or a directory of them")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
@@ -68,4 +69,12 @@ def run(args) -> int:
     if not args.quiet:
         print(rep.summary())
     print(md)
+    if src.is_dir() and len(rep.runs) >= 2:
+        # several trajectories (e.g. an ensemble directory): pool every shared test
+        from forcenet.ensemble import pool_tests, write_pooled
+
+        pooled = pool_tests(rep.tests)
+        if pooled:
+            files = write_pooled(pooled, args.out, figures=not args.no_figures)
+            print(files["markdown"])
     return 0
