@@ -27,13 +27,20 @@ def main(argv=None):
     from sims.ensemble import make_members, run_ensemble
 
     members = make_members(args.preset, range(1, args.members + 1), n=args.n)
-    out = {"preset": args.preset, "n": args.n, "members": args.members,
-           "cpu_count": os.cpu_count(), "machine": platform.machine(), "seconds": {}}
+    out = {
+        "preset": args.preset,
+        "n": args.n,
+        "members": args.members,
+        "cpu_count": os.cpu_count(),
+        "machine": platform.machine(),
+        "seconds": {},
+    }
     with tempfile.TemporaryDirectory() as tmp:
         for workers in (1, 2):
             t0 = time.perf_counter()
-            s = run_ensemble(members, os.path.join(tmp, f"w{workers}"), workers=workers,
-                             progress=False)
+            s = run_ensemble(
+                members, os.path.join(tmp, f"w{workers}"), workers=workers, progress=False
+            )
             if s["failed"]:
                 raise SystemExit(f"members failed: {s['failed']}")
             out["seconds"][f"workers{workers}"] = time.perf_counter() - t0

@@ -47,19 +47,48 @@ def _growth_panel(ax, x, y, bins, fit, *, xscale=1.0, max_points=20000, ms=2.0):
 
     idx = _subsample(x.size, max_points)
     xs, ys = x[idx] / xscale, y[idx] / xscale
-    ax.scatter(xs, ys, s=ms, color="0.55", alpha=0.35, lw=0, rasterized=True,
-               label=f"persisting contacts (n = {fit.n})")
-    lim = np.percentile(np.r_[xs, ys], [0.2, 99.8]) if xs.size > 50 else (
-        min(xs.min(), ys.min()), max(xs.max(), ys.max()))
+    ax.scatter(
+        xs,
+        ys,
+        s=ms,
+        color="0.55",
+        alpha=0.35,
+        lw=0,
+        rasterized=True,
+        label=f"persisting contacts (n = {fit.n})",
+    )
+    lim = (
+        np.percentile(np.r_[xs, ys], [0.2, 99.8])
+        if xs.size > 50
+        else (min(xs.min(), ys.min()), max(xs.max(), ys.max()))
+    )
     lo, hi = float(min(lim[0], 0.0)), float(max(lim[1], 0.0))
     pad = 0.04 * (hi - lo)
     lo, hi = lo - pad, hi + pad
     _one_to_one(ax, lo, hi)
-    ax.plot([lo, hi], [fit.slope * lo, fit.slope * hi], color="tab:blue", ls="--", lw=1.0,
-            zorder=4, label=f"fit: {fit.slope:.3f} $\\pm$ {fit.halfwidth:.3f} (95% HC3)")
-    ax.errorbar(bins.x_mean / xscale, bins.y_mean / xscale, yerr=1.96 * bins.y_se / xscale,
-                fmt="s", ms=4, color="tab:red", mec="darkred", ecolor="darkred",
-                elinewidth=0.9, capsize=2, zorder=5, label="binned means $\\pm$ 1.96 SE")
+    ax.plot(
+        [lo, hi],
+        [fit.slope * lo, fit.slope * hi],
+        color="tab:blue",
+        ls="--",
+        lw=1.0,
+        zorder=4,
+        label=f"fit: {fit.slope:.3f} $\\pm$ {fit.halfwidth:.3f} (95% HC3)",
+    )
+    ax.errorbar(
+        bins.x_mean / xscale,
+        bins.y_mean / xscale,
+        yerr=1.96 * bins.y_se / xscale,
+        fmt="s",
+        ms=4,
+        color="tab:red",
+        mec="darkred",
+        ecolor="darkred",
+        elinewidth=0.9,
+        capsize=2,
+        zorder=5,
+        label="binned means $\\pm$ 1.96 SE",
+    )
     ax.set_xlim(lo, hi)
     ax.set_ylim(lo, hi)
     ax.set_aspect("equal", adjustable="box")
@@ -79,8 +108,11 @@ def growth_scatter(result, ax=None, *, max_points: int = 20000):
     d = "ds" if result.level == "particle" else "df"
     ax.set_xlabel(f"${q}$ (N)", fontsize=8)
     ax.set_ylabel(f"${d}$ (N)", fontsize=8)
-    ax.set_title(f"p = {result.p_ref / 1e3:.4g} kN/m, dp = {result.dp / 1e3:.3g} kN/m, "
-                 f"$R^2$ = {result.fit.r2:.3f}", fontsize=8)
+    ax.set_title(
+        f"p = {result.p_ref / 1e3:.4g} kN/m, dp = {result.dp / 1e3:.3g} kN/m, "
+        f"$R^2$ = {result.fit.r2:.3f}",
+        fontsize=8,
+    )
     ax.legend(fontsize=6, loc="upper left", frameon=False, markerscale=2)
     return ax
 
@@ -94,17 +126,36 @@ def collapse_cloud(result, ax=None, *, inset: bool = True, max_points: int = 300
 
     ax = _axes(ax, figsize=(3.4, 3.2))
     idx = _subsample(result.p_ratio.size, max_points)
-    ax.scatter(result.p_ratio[idx], result.f_ratio[idx], s=1.5, color="0.55", alpha=0.3,
-               lw=0, rasterized=True, label="persisting contacts")
+    ax.scatter(
+        result.p_ratio[idx],
+        result.f_ratio[idx],
+        s=1.5,
+        color="0.55",
+        alpha=0.3,
+        lw=0,
+        rasterized=True,
+        label="persisting contacts",
+    )
     pr = np.array([s.p_ratio for s in result.states] + [1.0])
     fm = np.array([s.f_ratio_mean for s in result.states] + [1.0])
     fe = np.array([s.f_ratio_se for s in result.states] + [0.0])
     o = np.argsort(pr)
     lo, hi = min(pr.min(), 1.0), pr.max()
     ax.plot([lo, hi], [lo, hi], color="k", lw=1.0, zorder=4, label="Eq. 5 (1-to-1)")
-    ax.errorbar(pr[o], fm[o], yerr=1.96 * fe[o], fmt="s", ms=3.5, color="tab:red",
-                mec="darkred", ecolor="darkred", elinewidth=0.9, capsize=2, zorder=5,
-                label="mean $\\pm$ 1.96 SE")
+    ax.errorbar(
+        pr[o],
+        fm[o],
+        yerr=1.96 * fe[o],
+        fmt="s",
+        ms=3.5,
+        color="tab:red",
+        mec="darkred",
+        ecolor="darkred",
+        elinewidth=0.9,
+        capsize=2,
+        zorder=5,
+        label="mean $\\pm$ 1.96 SE",
+    )
     top = np.percentile(result.f_ratio, 99.5)
     ax.set_ylim(0, max(top, hi) * 1.05)
     ax.set_xlim(0, hi * 1.03)
@@ -112,8 +163,7 @@ def collapse_cloud(result, ax=None, *, inset: bool = True, max_points: int = 300
     ax.set_ylabel(r"$f/f_0$", fontsize=8)
     ax.tick_params(labelsize=7)
     pmin = 100 * result.persisting_fraction_min
-    kept = ("all contacts persist" if pmin == 100
-            else rf"persisting $\geq$ {pmin:.4g}% of contacts")
+    kept = "all contacts persist" if pmin == 100 else rf"persisting $\geq$ {pmin:.4g}% of contacts"
     ax.set_title(f"$p_0$ = {result.p0 / 1e3:.3g} kN/m; {kept}", fontsize=8)
     ax.legend(fontsize=6, loc="lower right", frameon=False, markerscale=2)
     if inset and result.tracked_f.size:
@@ -122,8 +172,13 @@ def collapse_cloud(result, ax=None, *, inset: bool = True, max_points: int = 300
         o = np.argsort(p)
         for k in range(result.tracked_f.shape[0]):
             line = ins.plot(p[o], result.tracked_f[k, o], "o", ms=1.8)[0]
-            ins.plot(p[o], result.tracked_f0[k] * result.tracked_p[o] / result.p0, "-",
-                     lw=0.7, color=line.get_color())
+            ins.plot(
+                p[o],
+                result.tracked_f0[k] * result.tracked_p[o] / result.p0,
+                "-",
+                lw=0.7,
+                color=line.get_color(),
+            )
         ins.set_xlabel("p (kN/m)", fontsize=6, labelpad=1)
         ins.set_ylabel("f (N)", fontsize=6, labelpad=1)
         ins.tick_params(labelsize=5, length=2, pad=1)
@@ -146,15 +201,17 @@ def deviatoric_panels(result, ax=None, *, max_points: int = 20000):
         _, ax = plt.subplots(2, 1, figsize=(3.4, 6.2), constrained_layout=True)
     axes = np.atleast_1d(ax)
     for a, d in zip(axes, result.directions):
-        _growth_panel(a, d.x, d.df, d.bins, d.fit, xscale=abs(d.dsigma),
-                      max_points=max_points)
+        _growth_panel(a, d.x, d.df, d.bins, d.fit, xscale=abs(d.dsigma), max_points=max_points)
         sub = d.label if d.label in ("x", "y") else d.label[1:]
-        a.set_xlabel(f"$f_{sub}\\, d\\sigma_{sub}/(\\sigma_{sub} |d\\sigma_{sub}|)$ (m)",
-                     fontsize=8)
+        a.set_xlabel(
+            f"$f_{sub}\\, d\\sigma_{sub}/(\\sigma_{sub} |d\\sigma_{sub}|)$ (m)", fontsize=8
+        )
         a.set_ylabel(f"$df_{sub} / |d\\sigma_{sub}|$ (m)", fontsize=8)
-        a.set_title(f"{d.label}: $\\sigma$ = {d.sigma / 1e3:.4g} kN/m, $d\\sigma$ = "
-                    f"{d.dsigma / 1e3:+.3g} kN/m, angle {d.angle_deg:.0f}$^\\circ$",
-                    fontsize=7.5)
+        a.set_title(
+            f"{d.label}: $\\sigma$ = {d.sigma / 1e3:.4g} kN/m, $d\\sigma$ = "
+            f"{d.dsigma / 1e3:+.3g} kN/m, angle {d.angle_deg:.0f}$^\\circ$",
+            fontsize=7.5,
+        )
         a.legend(fontsize=6, loc="upper left", frameon=False, markerscale=2)
     return axes
 
@@ -171,8 +228,14 @@ def growth_path_profile(result, ax=None, *, against: str = "auto"):
     import numpy as np
 
     if ax is None:
-        _, ax = plt.subplots(2, 1, figsize=(3.4, 4.2), sharex=True, constrained_layout=True,
-                             gridspec_kw={"height_ratios": [2, 1]})
+        _, ax = plt.subplots(
+            2,
+            1,
+            figsize=(3.4, 4.2),
+            sharex=True,
+            constrained_layout=True,
+            gridspec_kw={"height_ratios": [2, 1]},
+        )
     top, bot = np.atleast_1d(ax)
     if against == "auto":
         against = "p" if result.kind == "hydrostatic" else "q/p"
@@ -195,16 +258,37 @@ def growth_path_profile(result, ax=None, *, against: str = "auto"):
         lo = np.array([f.ci[0] for f in fits if f is not None])
         hi = np.array([f.ci[1] for f in fits if f is not None])
         off = (n - 1) * 0.006 * span
-        top.errorbar(xv[m] + off, s, yerr=[s - lo, hi - s], fmt=mk, ms=3.5, color=col,
-                     elinewidth=0.8, capsize=1.5, label=label)
+        top.errorbar(
+            xv[m] + off,
+            s,
+            yerr=[s - lo, hi - s],
+            fmt=mk,
+            ms=3.5,
+            color=col,
+            elinewidth=0.8,
+            capsize=1.5,
+            label=label,
+        )
     top.axhline(1.0, color="k", lw=0.8, ls="--")
     top.set_ylabel("slope (95% HC3 CI)", fontsize=8)
     top.legend(fontsize=6, frameon=False, loc="best")
     top.tick_params(labelsize=7)
-    bot.plot(xv, [100 * p.sliding_share for p in pts], "o-", ms=3, color="tab:red",
-             label="sliding (persisting)")
-    bot.plot(xv, [100 * p.change_share for p in pts], "s--", ms=3, color="tab:green",
-             label="contact changes")
+    bot.plot(
+        xv,
+        [100 * p.sliding_share for p in pts],
+        "o-",
+        ms=3,
+        color="tab:red",
+        label="sliding (persisting)",
+    )
+    bot.plot(
+        xv,
+        [100 * p.change_share for p in pts],
+        "s--",
+        ms=3,
+        color="tab:green",
+        label="contact changes",
+    )
     shares = [100 * max(p.sliding_share, p.change_share) for p in pts]
     bot.set_ylim(0, max(5.0, 1.15 * max(shares, default=0.0)))
     bot.set_ylabel("share (%)", fontsize=8)
@@ -230,11 +314,27 @@ def elastic_response(comparison, ax=None, *, max_points: int = 20000):
     y = c.df_sim - c.rate * c.f
     idx = _subsample(x.size, max_points)
     el = c.elastic[idx]
-    ax.scatter(x[idx][el], y[idx][el], s=2.0, color="0.45", alpha=0.5, lw=0, rasterized=True,
-               label=f"elastic contacts (n = {int(c.elastic.sum())})")
+    ax.scatter(
+        x[idx][el],
+        y[idx][el],
+        s=2.0,
+        color="0.45",
+        alpha=0.5,
+        lw=0,
+        rasterized=True,
+        label=f"elastic contacts (n = {int(c.elastic.sum())})",
+    )
     if (~el).any():
-        ax.scatter(x[idx][~el], y[idx][~el], s=5.0, color="tab:red", alpha=0.8, lw=0,
-                   marker="^", label=f"sliding or at the limit (n = {int((~c.elastic).sum())})")
+        ax.scatter(
+            x[idx][~el],
+            y[idx][~el],
+            s=5.0,
+            color="tab:red",
+            alpha=0.8,
+            lw=0,
+            marker="^",
+            label=f"sliding or at the limit (n = {int((~c.elastic).sum())})",
+        )
     both = np.r_[x, y]
     lim = np.percentile(both, [0.2, 99.8]) if both.size > 100 else (both.min(), both.max())
     lo, hi = float(lim[0]), float(lim[1])
@@ -248,13 +348,17 @@ def elastic_response(comparison, ax=None, *, max_points: int = 20000):
     ax.axvline(0, color="0.8", lw=0.5, zorder=0)
     hyd = c.which in ("total", "normal")
     sym = "f\\,dp/p" if hyd else "f_i\\,d\\sigma_i/\\sigma_i"
-    ax.set_xlabel(f"linear response: ${'df' if hyd else 'df_i'}^{{pred}} - {sym}$ (N)",
-                  fontsize=8)
+    ax.set_xlabel(f"linear response: ${'df' if hyd else 'df_i'}^{{pred}} - {sym}$ (N)", fontsize=8)
     ax.set_ylabel(f"DEM: ${'df' if hyd else 'df_i'}^{{sim}} - {sym}$ (N)", fontsize=8)
-    head = (f"p = {c.p / 1e3:.4g} kN/m, dp = {c.dp / 1e3:.3g} kN/m" if hyd else
-            f"{c.which} component, $d\\sigma_i/\\sigma_i$ = {c.rate:.3g}")
-    ax.set_title(f"{head}\nelastic share of the scatter {100 * c.elastic_share:.1f}%, "
-                 f"$R^2$ = {c.r2:.4f}", fontsize=8)
+    head = (
+        f"p = {c.p / 1e3:.4g} kN/m, dp = {c.dp / 1e3:.3g} kN/m"
+        if hyd
+        else f"{c.which} component, $d\\sigma_i/\\sigma_i$ = {c.rate:.3g}"
+    )
+    ax.set_title(
+        f"{head}\nelastic share of the scatter {100 * c.elastic_share:.1f}%, $R^2$ = {c.r2:.4f}",
+        fontsize=8,
+    )
     ax.legend(fontsize=6, loc="upper left", frameon=False, markerscale=2)
     ax.tick_params(labelsize=7)
     return ax
@@ -303,14 +407,18 @@ def tails_ccdf(result, ax=None, *, scale: str = "loglog", families=None):
     ax.step(x, ccdf, where="post", color="0.3", lw=1.0, label=f"data (n = {n})")
     frac = result.n_tail / n
     hi = x[-1]
-    grid = (np.geomspace(result.xmin, hi, 300) if scale == "loglog"
-            else np.linspace(result.xmin, hi, 300))
+    grid = (
+        np.geomspace(result.xmin, hi, 300)
+        if scale == "loglog"
+        else np.linspace(result.xmin, hi, 300)
+    )
     for name, fit in result.fits.items():
         if families is not None and name not in families:
             continue
         col, ls = _TAIL_STYLE.get(name, ("k", "-"))
-        ax.plot(grid, frac * fit.sf(grid), color=col, ls=ls, lw=1.3,
-                label=_TAIL_LABEL.get(name, name))
+        ax.plot(
+            grid, frac * fit.sf(grid), color=col, ls=ls, lw=1.3, label=_TAIL_LABEL.get(name, name)
+        )
     ax.axvline(result.xmin, color="0.6", lw=0.8, ls=":")
     ax.set_yscale("log")
     ax.set_xscale("log" if scale == "loglog" else "linear")
@@ -339,16 +447,25 @@ def tails_pdf(result, ax=None, *, bins: int = 60, families=None):
     dens = h / (n * width)
     mid = 0.5 * (edges[1:] + edges[:-1])
     ok = h > 0
-    ax.errorbar(mid[ok], dens[ok], yerr=np.sqrt(h[ok]) / (n * width[ok]), fmt="o", ms=2.5,
-                color="0.25", lw=0.6, label="data")
+    ax.errorbar(
+        mid[ok],
+        dens[ok],
+        yerr=np.sqrt(h[ok]) / (n * width[ok]),
+        fmt="o",
+        ms=2.5,
+        color="0.25",
+        lw=0.6,
+        label="data",
+    )
     frac = result.n_tail / n
     grid = np.linspace(result.xmin, float(x[-1]), 300)
     for name, fit in result.fits.items():
         if families is not None and name not in families:
             continue
         col, ls = _TAIL_STYLE.get(name, ("k", "-"))
-        ax.plot(grid, frac * fit.pdf(grid), color=col, ls=ls, lw=1.2,
-                label=_TAIL_LABEL.get(name, name))
+        ax.plot(
+            grid, frac * fit.pdf(grid), color=col, ls=ls, lw=1.2, label=_TAIL_LABEL.get(name, name)
+        )
     ax.axvline(result.xmin, color="0.6", lw=0.8, ls=":")
     ax.set_yscale("log")
     ax.set_ylim(0.3 / (n * width.mean()), dens.max() * 3)
@@ -399,8 +516,7 @@ def degree_distributions(dists, ax=None, *, ccdf: bool = True, loglog: bool = Tr
     for label, d in _labelled(dists, "graph"):
         y = d.ccdf() if ccdf else d.pk
         ok = (y > 0) & (d.k > 0 if loglog else True)
-        ax.plot(d.k[ok], y[ok], marker="o", ms=2.5, lw=0.8,
-                label=f"{label} (<k> = {d.mean:.2f})")
+        ax.plot(d.k[ok], y[ok], marker="o", ms=2.5, lw=0.8, label=f"{label} (<k> = {d.mean:.2f})")
     if loglog:
         ax.set_xscale("log")
         ax.set_yscale("log")
@@ -428,8 +544,9 @@ def _plain_log_ticks(ax, x, integer=False):
         ax.xaxis.set_minor_formatter(NullFormatter())
 
 
-def attachment_kernel(estimate, fit=None, ax=None, *, label: str | None = None,
-                      color=None, cumulative: bool = False):
+def attachment_kernel(
+    estimate, fit=None, ax=None, *, label: str | None = None, color=None, cumulative: bool = False
+):
     """A nonparametric attachment kernel (points) with the ML power law (line).
 
     Parameters
@@ -448,8 +565,14 @@ def attachment_kernel(estimate, fit=None, ax=None, *, label: str | None = None,
     y = estimate.cumulative if cumulative else estimate.A
     ok = (estimate.events > 0) & np.isfinite(y) & (y > 0) & (estimate.x > 0)
     lab = label or estimate.method
-    pts = ax.plot(estimate.x[ok], y[ok], "o", ms=3, color=color,
-                  label=f"{lab}: {estimate.method.split(' (')[0]}")[0]
+    pts = ax.plot(
+        estimate.x[ok],
+        y[ok],
+        "o",
+        ms=3,
+        color=color,
+        label=f"{lab}: {estimate.method.split(' (')[0]}",
+    )[0]
     if fit is not None and ok.sum() >= 2 and not cumulative:
         w = estimate.events[ok]
         lx = np.log(estimate.x[ok])
@@ -457,9 +580,14 @@ def attachment_kernel(estimate, fit=None, ax=None, *, label: str | None = None,
         cx = float(np.average(lx, weights=w))
         cy = float(np.average(ly - fit.alpha * lx, weights=w)) + fit.alpha * cx
         xx = np.exp(np.linspace(lx.min(), lx.max(), 50))
-        ax.plot(xx, np.exp(cy + fit.alpha * (np.log(xx) - cx)), "-", lw=1.0,
-                color=pts.get_color(),
-                label=rf"ML $\alpha$ = {fit.alpha:.2f} [{fit.ci[0]:.2f}, {fit.ci[1]:.2f}]")
+        ax.plot(
+            xx,
+            np.exp(cy + fit.alpha * (np.log(xx) - cx)),
+            "-",
+            lw=1.0,
+            color=pts.get_color(),
+            label=rf"ML $\alpha$ = {fit.alpha:.2f} [{fit.ci[0]:.2f}, {fit.ci[1]:.2f}]",
+        )
     ax.set_xscale("log")
     ax.set_yscale("log")
     _plain_log_ticks(ax, estimate.x[ok], integer=estimate.by == "degree")
@@ -512,10 +640,14 @@ def force_chain_picture(snapshot, chains, ax=None, *, color: str = "C0", width: 
     b = a + c.branch[e]
     bj = snapshot.positions[c.j[e]]
     seg = np.concatenate([np.stack([a, b], 1), np.stack([bj - c.branch[e], bj], 1)])
-    ax.add_collection(LineCollection(seg, colors=color, linewidths=width, alpha=0.8,
-                                     capstyle="round"))
-    ax.set_title(f"{len(chains.chains)} force chains (Peters et al. 2005), "
-                 f"{100 * chains.fraction:.0f}% of particles", fontsize=9)
+    ax.add_collection(
+        LineCollection(seg, colors=color, linewidths=width, alpha=0.8, capstyle="round")
+    )
+    ax.set_title(
+        f"{len(chains.chains)} force chains (Peters et al. 2005), "
+        f"{100 * chains.fraction:.0f}% of particles",
+        fontsize=9,
+    )
     return ax
 
 
@@ -534,16 +666,24 @@ def kernel_exponents(table, ax=None, *, column: str = "alpha_k"):
     ax.set_yticks(y)
     ax.set_yticklabels([r["system"] for r in rows], fontsize=7)
     ax.invert_yaxis()
-    ax.set_xlabel(r"attachment exponent $\alpha$ (" + ("degree" if column == "alpha_k"
-                                                      else "strength") + ")")
+    ax.set_xlabel(
+        r"attachment exponent $\alpha$ (" + ("degree" if column == "alpha_k" else "strength") + ")"
+    )
     return ax
 
 
 # === report ===
 
 
-def force_network(snapshot, ax=None, *, which: str = "total", cmap: str = "inferno_r",
-                  max_width: float | None = None, particles: bool = True):
+def force_network(
+    snapshot,
+    ax=None,
+    *,
+    which: str = "total",
+    cmap: str = "inferno_r",
+    max_width: float | None = None,
+    particles: bool = True,
+):
     """Force-network picture of one state, in the manner of a photoelastic image.
 
     Each contact is drawn as a segment between the two disc centres (through the
@@ -592,20 +732,37 @@ def force_network(snapshot, ax=None, *, which: str = "total", cmap: str = "infer
     norm = Normalize(0.0, max(wmax, 1e-12))
     if particles and s.n_particles <= 20_000:
         d = 2 * s.radii
-        ax.add_collection(EllipseCollection(d, d, np.zeros_like(d), units="x",
-                                            offsets=s.positions, offset_transform=ax.transData,
-                                            facecolors="none", edgecolors="0.75",
-                                            linewidths=0.25))
+        ax.add_collection(
+            EllipseCollection(
+                d,
+                d,
+                np.zeros_like(d),
+                units="x",
+                offsets=s.positions,
+                offset_transform=ax.transData,
+                facecolors="none",
+                edgecolors="0.75",
+                linewidths=0.25,
+            )
+        )
     # width grows faster than linearly so the strong chains stand out, as in a
     # photoelastic picture
-    lc = LineCollection(seg[order],
-                        linewidths=0.1 + max_width * np.clip(ww[order] / wmax, 0, 1) ** 1.5,
-                        cmap=cmap, norm=norm, capstyle="round")
+    lc = LineCollection(
+        seg[order],
+        linewidths=0.1 + max_width * np.clip(ww[order] / wmax, 0, 1) ** 1.5,
+        cmap=cmap,
+        norm=norm,
+        capstyle="round",
+    )
     lc.set_array(ww[order])
     ax.add_collection(lc)
     hx, hy = box.Lx / 2, box.Ly / 2
-    ax.plot([-hx, hx, hx + box.xy * box.Ly, -hx + box.xy * box.Ly, -hx],
-            [-hy, -hy, hy, hy, -hy], color="k", lw=0.6)
+    ax.plot(
+        [-hx, hx, hx + box.xy * box.Ly, -hx + box.xy * box.Ly, -hx],
+        [-hy, -hy, hy, hy, -hy],
+        color="k",
+        lw=0.6,
+    )
     ax.set_xlim(-hx - 0.02 * box.Lx, hx + 0.02 * box.Lx + max(box.xy * box.Ly, 0))
     ax.set_ylim(-hy - 0.02 * box.Ly, hy + 0.02 * box.Ly)
     ax.set_aspect("equal")
@@ -614,10 +771,14 @@ def force_network(snapshot, ax=None, *, which: str = "total", cmap: str = "infer
     for sp in ax.spines.values():
         sp.set_visible(False)
     cb = plt.colorbar(lc, ax=ax, fraction=0.046, pad=0.02, shrink=0.8)
-    cb.set_label(r"$|f| \,/\, \langle |f| \rangle$" if which == "total"
-                 else r"$f_n \,/\, \langle f_n \rangle$")
-    ax.set_title(f"N = {s.n_particles}, {len(c)} contacts, p = {s.pressure / 1e3:.3g} kN/m",
-                 fontsize=9)
+    cb.set_label(
+        r"$|f| \,/\, \langle |f| \rangle$"
+        if which == "total"
+        else r"$f_n \,/\, \langle f_n \rangle$"
+    )
+    ax.set_title(
+        f"N = {s.n_particles}, {len(c)} contacts, p = {s.pressure / 1e3:.3g} kN/m", fontsize=9
+    )
     return ax
 
 
@@ -634,13 +795,20 @@ def report_states(run: dict, ax=None):
     import numpy as np
 
     st = run["states"]
-    ub = np.array([np.nan if r["unbalanced_ratio"] is None else r["unbalanced_ratio"]
-                   for r in st], dtype=float)
+    ub = np.array(
+        [np.nan if r["unbalanced_ratio"] is None else r["unbalanced_ratio"] for r in st],
+        dtype=float,
+    )
     if ax is None:
         if np.isfinite(ub).any():
-            _, ax = plt.subplots(2, 1, figsize=(3.6, 4.0), sharex=True,
-                                 constrained_layout=True,
-                                 gridspec_kw={"height_ratios": [3, 2]})
+            _, ax = plt.subplots(
+                2,
+                1,
+                figsize=(3.6, 4.0),
+                sharex=True,
+                constrained_layout=True,
+                gridspec_kw={"height_ratios": [3, 2]},
+            )
         else:
             _, ax = plt.subplots(figsize=(3.6, 2.6), constrained_layout=True)
     axes = np.atleast_1d(ax)
@@ -703,8 +871,13 @@ def forest(result, ax=None):
     ax.errorbar(est, ys, xerr=err, fmt="none", ecolor="0.3", elinewidth=1, capsize=2)
     ax.scatter(est, ys, s=20 + 200 * w / w.max(), marker="s", color="tab:blue", zorder=3)
     lo, hi = result.ci
-    ax.fill([lo, result.estimate, hi, result.estimate], [0.5, 0.8, 0.5, 0.2],
-            color="tab:red", zorder=3, label="pooled (random effects)")
+    ax.fill(
+        [lo, result.estimate, hi, result.estimate],
+        [0.5, 0.8, 0.5, 0.2],
+        color="tab:red",
+        zorder=3,
+        label="pooled (random effects)",
+    )
     if result.prediction is not None:
         ax.axvline(result.prediction, color="k", ls="--", lw=0.8, label="prediction")
     ax.set_yticks(list(ys) + [0.5])

@@ -74,7 +74,7 @@ class StressTarget:
             raise InputError(f"target sxy must be finite, got {self.sxy!r}")
 
     @classmethod
-    def hydrostatic(cls, p: float) -> "StressTarget":
+    def hydrostatic(cls, p: float) -> StressTarget:
         return cls(p, p, 0.0)
 
     def matrix(self) -> np.ndarray:

@@ -41,8 +41,9 @@ class _Parser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     from forcenet import __version__
 
-    parser = _Parser(prog="forcenet", description="Granular contact-force networks "
-                     "as weighted dynamic networks.")
+    parser = _Parser(
+        prog="forcenet", description="Granular contact-force networks as weighted dynamic networks."
+    )
     parser.add_argument("--version", action="version", version=f"forcenet {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
