@@ -262,7 +262,13 @@ def test_contactset_input_uses_max_id():
 @given(
     n=st.integers(2, 12),
     edges=st.lists(
-        st.tuples(st.integers(0, 11), st.integers(0, 11), st.floats(0.0, 10.0)), max_size=40
+        st.tuples(
+            st.integers(0, 11),
+            st.integers(0, 11),
+            # networkx's clustering overflows (NaN) on subnormal weights; ours gives 0
+            st.floats(0.0, 10.0, allow_subnormal=False),
+        ),
+        max_size=40,
     ),
 )
 def test_views_agree_on_random_graphs(n, edges):
