@@ -1,0 +1,106 @@
+"""Collector comparing the increments with the exact linear (elastic) response.
+
+Uses :mod:`forcenet.stiffness` on the same frame pairs as the Eq. 4 and Eq. 6 tests.
+"""
+
+from __future__ import annotations
+
+from forcenet.errors import DegenerateDataError, ForcenetError
+from forcenet.report.collect import _Context, _equilibrium_caveats, _ok, _skip, _Spec
+from forcenet.report.growth_tests import _deviatoric_pair, _hydrostatic_pair
+
+
+# ---------------------------------------------------------------------------------------
+# collector: the increments against the exact linear (elastic) response
+# ---------------------------------------------------------------------------------------
+def _elastic_spec(name: str, what: str, eq: str) -> _Spec:
+    return _Spec(
+        name,
+        f"Elastic share of the {what} increment",
+        "The simulated force increment is the linear elastic response of the packing to "
+        "the stress increment (contact stiffness matrix with the pre-stress terms, sliding "
+        "contacts on their cone, no rearrangement); the elastic share says how much of "
+        f"the scatter about {eq} that response explains.",
+        "df_sim = b df_pred  (prediction b = 1); elastic share = 1 - sum (d_sim - "
+        "d_pred)^2 / sum d_sim^2 with d = df - (growth-rule prediction)",
+        "forcenet.stiffness.compare_with_increment: sparse stiffness matrix of the "
+        "reference state solved for the measured stress increment, then OLS of the "
+        "simulated df on the predicted df over the persisting load-bearing contacts "
+        "(95% CI).",
+        1.0,
+        "slope of df_sim on df_pred",
+        "dimensionless",
+    )
+
+
+_ELASTIC = {
+    "total": _elastic_spec("elastic_response", "hydrostatic (Eq. 4)", "df = f dp/p"),
+    "x": _elastic_spec(
+        "elastic_response_x", "deviatoric x (Eq. 6)", "df_x = f_x d sigma_x / sigma_x"
+    ),
+    "y": _elastic_spec(
+        "elastic_response_y", "deviatoric y (Eq. 6)", "df_y = f_y d sigma_y / sigma_y"
+    ),
+}
+
+
+def _elastic(ctx: _Context) -> None:
+    from forcenet import stiffness
+
+    run = ctx.run
+    jobs = []
+    try:
+        jobs.append(("total", _hydrostatic_pair(run, ctx.options)))
+    except DegenerateDataError as exc:
+        _skip(ctx, _ELASTIC["total"], str(exc).splitlines()[0])
+    try:
+        pair = _deviatoric_pair(run, ctx.options)
+        jobs += [("x", pair), ("y", pair)]
+    except DegenerateDataError as exc:
+        for w in ("x", "y"):
+            _skip(ctx, _ELASTIC[w], str(exc).splitlines()[0])
+    response = {}
+    for which, (a, b) in jobs:
+        spec = _ELASTIC[which]
+        try:
+            resp = response.get((a, b))
+            res = stiffness.compare_with_increment(
+                run.frames[a], run.frames[b], which=which, response=resp
+            )
+            response[(a, b)] = res.response
+        except ForcenetError as exc:
+            _skip(ctx, spec, str(exc).splitlines()[0])
+            continue
+        verdict = (
+            f"{100 * res.elastic_share:.1f}% of the scatter about the growth rule is "
+            f"the elastic response, {100 * res.rearrangement_share:.1f}% "
+            f"rearrangement; slope {res.slope:.4g}, R^2 {res.r2:.4g}"
+        )
+        cav = _equilibrium_caveats(run, (a, b))
+        cav.append(
+            f"{res.n - res.n_elastic} of {res.n} contacts slide or sit at the Coulomb "
+            f"limit; {res.n_lost} lost and {res.n_new} new contacts are not compared"
+        )
+        _ok(
+            ctx,
+            spec,
+            n=res.n,
+            estimate=res.slope,
+            ci=res.slope_ci,
+            verdict=verdict,
+            caveats=cav,
+            frames=(a, b),
+            details={
+                "elastic_share": res.elastic_share,
+                "rearrangement_share": res.rearrangement_share,
+                "r2": res.r2,
+                "slope_with_intercept": res.slope_with_intercept,
+                "intercept": res.intercept,
+                "rel_error_max": res.rel_error_max,
+                "rel_error_rms": res.rel_error_rms,
+                "scatter_sim": res.scatter_sim,
+                "scatter_pred": res.scatter_pred,
+                "scatter_residual": res.scatter_residual,
+                "n_elastic": res.n_elastic,
+            },
+        )

@@ -1,0 +1,337 @@
+"""The report data model: HypothesisTest, RunInfo, Report, ReportOptions.
+
+Also the number handling every part of a report shares: each float is rounded once
+to :data:`SIG_DIGITS` significant digits (:func:`_num`, :func:`_clean`) and printed
+with exactly those digits (:func:`fmt`, :func:`_fmt_ci`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from forcenet.errors import InputError
+
+SCHEMA = "forcenet-report/1"
+#: Significant digits kept for every float of a report (JSON and Markdown alike).
+SIG_DIGITS = 4
+
+
+# ---------------------------------------------------------------------------------------
+# number handling: round once, print the same digits everywhere
+# ---------------------------------------------------------------------------------------
+def _num(x):
+    """Round a number to SIG_DIGITS significant digits (None/NaN -> None)."""
+    if x is None:
+        return None
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return x
+    if not math.isfinite(v):
+        return None
+    return float(f"{v:.{SIG_DIGITS}g}")
+
+
+def _clean(obj):
+    """JSON-ready copy of ``obj`` with every float rounded by :func:`_num`."""
+    if isinstance(obj, Mapping):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return [_clean(v) for v in obj.tolist()]
+    if isinstance(obj, (str, type(None))):
+        return obj
+    if isinstance(obj, (bool, np.bool_, int, np.integer, float, np.floating)):
+        return _num(obj)
+    return str(obj)
+
+
+def fmt(x) -> str:
+    """Format a report number exactly as stored (``"n/a"`` for None).
+
+    Examples
+    --------
+    >>> fmt(_num(0.123456)), fmt(None), fmt(12)
+    ('0.1235', 'n/a', '12')
+    """
+    if x is None:
+        return "n/a"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, int):
+        return str(x)
+    if isinstance(x, float):
+        return f"{x:.{SIG_DIGITS}g}"
+    return str(x)
+
+
+def _fmt_ci(ci) -> str:
+    if not ci or ci[0] is None or ci[1] is None:
+        return "n/a"
+    return f"[{fmt(ci[0])}, {fmt(ci[1])}]"
+
+
+# ---------------------------------------------------------------------------------------
+# the report data model
+# ---------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class HypothesisTest:
+    """One test of a report: a claim, how it was tested and what came out.
+
+    Parameters
+    ----------
+    name : str
+        Stable identifier (``hydrostatic_growth``, ``deviatoric_growth_x``, ...).
+    title, hypothesis, equation, method : str
+        The claim in words, as an equation, and the statistical method.
+    status : {"ok", "skipped", "error"}
+        ``skipped``: the trajectory lacks what the test needs (``reason`` says what);
+        ``error``: the analysis raised an unexpected exception (``reason`` holds it).
+    run : str
+        Label of the run (trajectory) the test was applied to.
+    n : int or None
+        Sample size (contacts, particles or events).
+    estimate : float or None
+        The tested quantity (``parameter`` names it, ``unit`` gives its unit).
+    ci : tuple of float or None
+        95% confidence interval of ``estimate``.
+    p_value : float or None
+        p-value of the test against ``prediction`` where the analysis gives one.
+    prediction : float or None
+        Value predicted by the paper's hypothesis.
+    verdict : str
+        One line, from the analysis result where it gives one.
+    caveats : tuple of str
+    frames : tuple of int
+        Frame indices used.
+    details : dict
+        Further numbers of the analysis result (rounded), e.g. R^2, HC3 CI.
+    figures : tuple of str
+        File names of the figures of this test.
+    paper : str or None
+        The paper's own number for this claim, when it gives one.
+    """
+
+    name: str
+    title: str
+    hypothesis: str
+    equation: str
+    method: str
+    status: str = "ok"
+    run: str = "run"
+    n: int | None = None
+    estimate: float | None = None
+    ci: tuple | None = None
+    p_value: float | None = None
+    prediction: float | None = None
+    parameter: str = ""
+    unit: str = ""
+    verdict: str = ""
+    reason: str | None = None
+    caveats: tuple = ()
+    frames: tuple = ()
+    details: Mapping[str, Any] = field(default_factory=dict)
+    figures: tuple = ()
+    paper: str | None = None
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict under the keys documented in ``docs/report-json.md``."""
+        ci = None if self.ci is None else [_num(self.ci[0]), _num(self.ci[1])]
+        return {
+            "name": self.name,
+            "title": self.title,
+            "run": self.run,
+            "status": self.status,
+            "reason": self.reason,
+            "hypothesis": self.hypothesis,
+            "equation": self.equation,
+            "method": self.method,
+            "parameter": self.parameter,
+            "unit": self.unit,
+            "n": None if self.n is None else int(self.n),
+            "estimate": _num(self.estimate),
+            "ci": ci,
+            "p_value": _num(self.p_value),
+            "prediction": _num(self.prediction),
+            "verdict": self.verdict,
+            "caveats": list(self.caveats),
+            "frames": [int(f) for f in self.frames],
+            "paper": self.paper,
+            "details": _clean(dict(self.details)),
+            "figures": list(self.figures),
+        }
+
+    def summary(self) -> str:
+        if self.status != "ok":
+            return f"{self.name}: {self.status} ({self.reason})"
+        return (
+            f"{self.name}: {self.parameter} = {fmt(self.estimate)} "
+            f"95% CI {_fmt_ci(self.ci)} (n={fmt(self.n)}, p={fmt(self.p_value)}, "
+            f"prediction {fmt(self.prediction)}): {self.verdict}"
+        )
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """The run section of a report: what was simulated and in which states.
+
+    ``data`` holds the JSON-ready values (keys in ``docs/report-json.md``).
+    """
+
+    label: str
+    data: Mapping[str, Any]
+
+    def to_dict(self) -> dict:
+        return dict(self.data)
+
+
+@dataclass(frozen=True)
+class Report:
+    """A complete report of one or several trajectories.
+
+    Attributes
+    ----------
+    title : str
+    runs : tuple of RunInfo
+    tests : tuple of HypothesisTest
+    network : dict
+        Network summary per run label (degree, strength, clustering, ...).
+    figures : tuple of dict
+        ``{"file", "caption", "test", "run"}``; the PNGs are produced by
+        :func:`write_report` from ``_figure_makers``.
+    claims : tuple of dict
+        Paper claims next to our numbers (filled by :mod:`forcenet.reproduce`).
+    created : str
+        UTC time stamp of the report (ISO 8601).
+    """
+
+    title: str
+    runs: tuple
+    tests: tuple
+    network: Mapping[str, Any] = field(default_factory=dict)
+    comparison: Mapping[str, Any] = field(default_factory=dict)
+    figures: tuple = ()
+    claims: tuple = ()
+    created: str = ""
+    notes: tuple = ()
+    _figure_makers: tuple = field(default=(), repr=False, compare=False)
+
+    def test(self, name: str, run: str | None = None) -> HypothesisTest:
+        """The test named ``name`` (of run ``run`` if given); KeyError if absent."""
+        for t in self.tests:
+            if t.name == name and (run is None or t.run == run):
+                return t
+        raise KeyError(f"no test named {name!r}" + (f" in run {run!r}" if run else ""))
+
+    def to_dict(self) -> dict:
+        """The JSON document (schema ``forcenet-report/1``)."""
+        from forcenet import __version__
+
+        out = {
+            "schema": SCHEMA,
+            "forcenet_version": __version__,
+            "title": self.title,
+            "created": self.created,
+            "runs": {r.label: r.to_dict() for r in self.runs},
+        }
+        if len(self.runs) == 1:
+            out["run"] = self.runs[0].to_dict()
+        out["tests"] = [t.to_dict() for t in self.tests]
+        out["network"] = _clean(dict(self.network))
+        out["comparison"] = _clean(dict(self.comparison))
+        out["figures"] = [dict(f) for f in self.figures]
+        out["claims"] = [_clean(dict(c)) for c in self.claims]
+        out["notes"] = list(self.notes)
+        return out
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
+
+    def summary(self) -> str:
+        lines = [self.title]
+        for t in self.tests:
+            lines.append("  " + t.summary())
+        return "\n".join(lines)
+
+    def to_markdown(self) -> str:
+        from forcenet.report.markdown import _markdown
+
+        return _markdown(self)
+
+    def to_html(self, figure_dir: str | os.PathLike | None = None) -> str:
+        from forcenet.report.html import _html_page
+
+        return _html_page(self, figure_dir)
+
+    def with_claims(self, claims: Sequence[Mapping], notes: Sequence[str] = ()) -> Report:
+        """A copy with the claim-by-claim table (used by :mod:`forcenet.reproduce`)."""
+        from dataclasses import replace
+
+        return replace(
+            self, claims=tuple(dict(c) for c in claims), notes=tuple(self.notes) + tuple(notes)
+        )
+
+
+@dataclass(frozen=True)
+class ReportOptions:
+    """What a report computes and draws.
+
+    Parameters
+    ----------
+    ref_p : float, N/m
+        Reference pressure of the hydrostatic tests: the Eq. 4 increment starts at the
+        hydrostatic frame whose measured pressure is nearest (paper: 0.2 kN/m), and it
+        is p0 of the Eq. 5 collapse.
+    hydrostatic_pair : tuple of int, optional
+        Frame indices (ref, to) of the Eq. 4 test, overriding ``ref_p``.
+    deviatoric_pair : tuple of int, optional
+        Frame indices of the Eq. 6 test (default: the last pair of consecutive
+        deviatoric frames, i.e. the final increment of an isobaric run).
+    tails_frame : int
+        Frame whose force distribution the tail test fits (default -1, the last).
+    bootstrap : int
+        Bootstrap resamples of the tail goodness-of-fit (0: none, faster).
+    figures : bool
+        Draw the figures.
+    rng : int, Generator or None
+        Seed of every randomised analysis (bootstrap, null models).
+    which : {"total", "normal"}
+        Force magnitude used by the growth tests.
+    """
+
+    ref_p: float = 200.0
+    hydrostatic_pair: tuple | None = None
+    deviatoric_pair: tuple | None = None
+    tails_frame: int = -1
+    bootstrap: int = 0
+    figures: bool = True
+    rng: Any = 0
+    which: str = "total"
+    attachment: bool = True
+    compare: bool = True
+
+    def __post_init__(self):
+        if not (
+            isinstance(self.ref_p, (int, float)) and math.isfinite(self.ref_p) and self.ref_p > 0
+        ):
+            raise InputError(f"ref_p must be a pressure > 0 N/m, got {self.ref_p!r}")
+        if self.which not in ("total", "normal"):
+            raise InputError(f"which must be 'total' or 'normal', got {self.which!r}")
+        for name in ("hydrostatic_pair", "deviatoric_pair"):
+            v = getattr(self, name)
+            if v is not None and (len(v) != 2 or not all(isinstance(k, int) for k in v)):
+                raise InputError(f"{name} must be two frame indices, got {v!r}")
+        if not isinstance(self.bootstrap, int) or self.bootstrap < 0:
+            raise InputError(f"bootstrap must be an int >= 0, got {self.bootstrap!r}")
