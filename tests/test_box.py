@@ -110,7 +110,8 @@ def test_tilted_shift_and_coordinates(bp, nx, ny):
     n = box.fractional(w2 - w1)
     assert_allclose(n, np.round(n), rtol=0, atol=1e-8)
     m = Box.from_matrix(box.matrix)
-    assert_allclose([m.Lx, m.Ly, m.xy], [box.Lx, box.Ly, box.xy], rtol=1e-15, atol=0)
+    # atol: a subnormal tilt (e.g. 5e-324) cannot survive xy * Ly / Ly exactly
+    assert_allclose([m.Lx, m.Ly, m.xy], [box.Lx, box.Ly, box.xy], rtol=1e-15, atol=1e-300)
     back = Box.from_hoomd(box.to_hoomd())
     assert_allclose([back.Lx, back.Ly, back.xy], [box.Lx, box.Ly, box.xy], rtol=1e-15, atol=0)
 
