@@ -342,6 +342,8 @@ class DEMEngine(Engine):
         self.params = self.params.replace(**kw)
         self._init_mass()
         self._reset_fire()
+        if hasattr(self, "_pk"):  # kn of every pair depends on E
+            self._pair_tables()
 
     def _reset_fire(self):
         k = _kernels()
@@ -381,6 +383,8 @@ class DEMEngine(Engine):
         k = _kernels()
         m = self.pi.shape[0]
         self.ptr, self.inc = k.build_incidence(self.n, self.pi, self.pj)
+        self._pair_tables()
+        self._cb = np.zeros((2 * m, 3))
         mi = self.mass[self.pi]
         mj = self.mass[self.pj]
         self.meff = mi * mj / (mi + mj)
@@ -401,6 +405,13 @@ class DEMEngine(Engine):
         self._part8 = np.zeros((k.NCHUNK, 8))
         self._part5 = np.zeros((k.NCHUNK, 5))
         self._part2 = np.zeros((k.NCHUNK, 2))
+
+    def _pair_tables(self):
+        """Per-pair tables of the time-step kernels (pair ends, incidence rows, image, kn)."""
+        k = _kernels()
+        self._pk, self._pf = k.build_pair_tables(
+            self.n, self.pi, self.pj, self.img, self.radii, self.prm[k.P_E], self.ptr, self.inc
+        )
 
     # -- Engine interface ------------------------------------------------------------------
     @property
@@ -449,7 +460,6 @@ class DEMEngine(Engine):
         numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))
         left = int(nsteps)
         while left > 0:
-            s = self._scratch
             done, status = k.run_steps(
                 left,
                 self.pos,
@@ -461,11 +471,10 @@ class DEMEngine(Engine):
                 self.meff,
                 self.h,
                 self.L,
-                self.pi,
-                self.pj,
-                self.img,
                 self.ptr,
-                self.inc,
+                self._pk,
+                self._pf,
+                self._cb,
                 self.spring,
                 self.pos0,
                 self.h0inv,
@@ -475,12 +484,6 @@ class DEMEngine(Engine):
                 self.rate,
                 self.fire,
                 self.stats,
-                s[0],
-                s[1],
-                s[2],
-                s[3],
-                s[4],
-                s[5],
                 self.force,
                 self.torque,
                 self._part8,
@@ -492,6 +495,7 @@ class DEMEngine(Engine):
                 self.wft,
                 self.wf,
                 self._partw,
+                self.threads == 1,
             )
             left -= done
             if status == k.REBUILD:

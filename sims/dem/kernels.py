@@ -321,6 +321,178 @@ def pair_forces(
         part[c, 7] = ncont
 
 
+@njit(cache=True)
+def build_pair_tables(n, pi, pj, img, radii, E, ptr, inc):
+    """Per-pair tables of the time-step kernels (rebuilt with the pair list).
+
+    Returns ``pk`` (M, 4) int32: i, j and the rows ``si``/``sj`` of the pair's
+    contributions to i and to j in the incidence (CSR) order of
+    :func:`build_incidence`; and ``pf`` (M, 3) float64: the integer image as
+    floats and ``kn = E 2 ri rj / (ri + rj)`` (the expression of
+    :func:`pair_forces`, so the value is bitwise the same).
+    """
+    m = pi.shape[0]
+    pk = np.empty((m, 4), np.int32)
+    pf = np.empty((m, 3))
+    for p in range(m):
+        i = pi[p]
+        j = pj[p]
+        pk[p, 0] = i
+        pk[p, 1] = j
+        pf[p, 0] = float(img[p, 0])
+        pf[p, 1] = float(img[p, 1])
+        ri = radii[i]
+        rj = radii[j]
+        rs = ri + rj
+        pf[p, 2] = E * 2.0 * ri * rj / rs
+    for k in range(n):
+        for q in range(ptr[k], ptr[k + 1]):
+            p = inc[q]
+            if pi[p] == k:
+                pk[p, 2] = q
+            else:
+                pk[p, 3] = q
+    return pk, pf
+
+
+@njit(cache=True, inline="always")
+def _pair_step_chunk(c, pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring, dt, prm, cb, part):
+    # Same arithmetic, in the same order, as ``pair_forces`` (bitwise identical
+    # results); the force on i and on j go straight to their incidence rows ``cb``.
+    ktr, mu, zeta = prm[P_KTR], prm[P_MU], prm[P_ZETA]
+    h00, h01, h11 = h[0, 0], h[0, 1], h[1, 1]
+    L00, L01, L11 = L[0, 0], L[0, 1], L[1, 1]
+    lo, hi = _chunk(pk.shape[0], c)
+    sxx = 0.0
+    syy = 0.0
+    sxy = 0.0
+    kxx = 0.0
+    kyy = 0.0
+    kxy = 0.0
+    ovmax = 0.0
+    ncont = 0.0
+    for p in range(lo, hi):
+        i = pk[p, 0]
+        j = pk[p, 1]
+        dx = pos[j, 0] + h00 * pf[p, 0] + h01 * pf[p, 1] - pos[i, 0]
+        dy = pos[j, 1] + h11 * pf[p, 1] - pos[i, 1]
+        ri = radii[i]
+        rj = radii[j]
+        rs = ri + rj
+        d2 = dx * dx + dy * dy
+        qi = pk[p, 2]
+        qj = pk[p, 3]
+        if d2 >= rs * rs:
+            spring[p] = 0.0
+            # i receives -f: x - 0.0 == x + (-0.0) bitwise
+            cb[qi, 0] = -0.0
+            cb[qi, 1] = -0.0
+            cb[qi, 2] = 0.0
+            cb[qj, 0] = 0.0
+            cb[qj, 1] = 0.0
+            cb[qj, 2] = 0.0
+            continue
+        dist = math.sqrt(d2)
+        nx = dx / dist
+        ny = dy / dist
+        tx = -ny
+        ty = nx
+        ov = rs - dist
+        kn = pf[p, 2]
+        kt = ktr * kn
+        ai = ri - 0.5 * ov
+        aj = rj - 0.5 * ov
+        dvx = vel[j, 0] - vel[i, 0] + L00 * dx + L01 * dy
+        dvy = vel[j, 1] - vel[i, 1] + L11 * dy
+        vn = dvx * nx + dvy * ny
+        vt = dvx * tx + dvy * ty - omega[i] * ai - omega[j] * aj
+        s = spring[p] + vt * dt
+        fel = kn * ov
+        ft = -kt * s
+        fmax = mu * fel
+        if ft > fmax:
+            ft = fmax
+            s = -ft / kt
+        elif ft < -fmax:
+            ft = -fmax
+            s = -ft / kt
+        fn = fel
+        if zeta > 0.0:
+            fn = fel - 2.0 * zeta * math.sqrt(kn * meff_pair[p]) * vn
+            if fn < 0.0:
+                fn = 0.0
+        spring[p] = s
+        fx = fn * nx + ft * tx
+        fy = fn * ny + ft * ty
+        cb[qi, 0] = -fx
+        cb[qi, 1] = -fy
+        cb[qi, 2] = -ai * ft
+        cb[qj, 0] = fx
+        cb[qj, 1] = fy
+        cb[qj, 2] = -aj * ft
+        sxx += fx * dx
+        syy += fy * dy
+        sxy += 0.5 * (fx * dy + fy * dx)
+        kxx += (kn * nx * nx + kt * tx * tx) * dx * dx
+        kyy += (kn * ny * ny + kt * ty * ty) * dy * dy
+        kxy += (kn * nx * nx + kt * tx * tx) * dy * dy
+        mr = min(ri, rj)
+        # ov / mr > ovmax implies ov > ovmax mr: skip the division when it cannot win
+        if ov > 0.9999999 * ovmax * mr:
+            rel = ov / mr
+            if rel > ovmax:
+                ovmax = rel
+        ncont += 1.0
+    part[c, 0] = sxx
+    part[c, 1] = syy
+    part[c, 2] = sxy
+    part[c, 3] = kxx
+    part[c, 4] = kyy
+    part[c, 5] = kxy
+    part[c, 6] = ovmax
+    part[c, 7] = ncont
+
+
+@njit(cache=True, parallel=True)
+def pair_step(pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring, dt, prm, cb, part):
+    """Time-step form of :func:`pair_forces` (threaded): updates ``spring`` in place and
+    writes each pair's force and torque on i and on j to rows ``pk[p, 2]`` and
+    ``pk[p, 3]`` of ``cb`` (2M, 3); ``part`` as in :func:`pair_forces`."""
+    for c in prange(NCHUNK):
+        _pair_step_chunk(
+            c, pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring, dt, prm, cb, part
+        )
+
+
+@njit(cache=True)
+def pair_step_serial(pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring, dt, prm, cb, part):
+    """:func:`pair_step` on the calling thread (no thread-pool launch; same results)."""
+    for c in range(NCHUNK):
+        _pair_step_chunk(
+            c, pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring, dt, prm, cb, part
+        )
+
+
+@njit(cache=True, parallel=True)
+def gather_rows(ptr, cb, wf, force, torque):
+    """Net force and torque per particle from the incidence rows ``cb`` (same sums,
+    in the same order, as :func:`gather`)."""
+    n = force.shape[0]
+    for c in prange(NCHUNK):
+        lo, hi = _chunk(n, c)
+        for k in range(lo, hi):
+            fx = wf[k, 0]
+            fy = wf[k, 1]
+            tq = wf[k, 2]
+            for q in range(ptr[k], ptr[k + 1]):
+                fx += cb[q, 0]
+                fy += cb[q, 1]
+                tq += cb[q, 2]
+            force[k, 0] = fx
+            force[k, 1] = fy
+            torque[k] = tq
+
+
 @njit(cache=True, parallel=True)
 def gather(ptr, inc, pi, fx_p, fy_p, ti_p, tj_p, wf, force, torque):
     """Net contact force and torque on every particle (fixed summation order).
@@ -475,6 +647,199 @@ def _integrate(
         part[c, 1] = math.sqrt(vmax)
 
 
+@njit(cache=True, inline="always")
+def _step_integrate_chunk(
+    c,
+    pos,
+    vel,
+    omega,
+    force,
+    torque,
+    inv_m,
+    inv_i,
+    L,
+    dt,
+    alpha,
+    mix_a,
+    cv,
+    cw,
+    pos0,
+    M,
+    part,
+    do_gather,
+    walls,
+    ptr,
+    cb,
+    wf,
+):
+    # ``_integrate`` with the gather summing the incidence rows ``cb`` (same order)
+    n = pos.shape[0]
+    L00, L01, L11 = L[0, 0], L[0, 1], L[1, 1]
+    M00, M01, M10, M11 = M[0, 0], M[0, 1], M[1, 0], M[1, 1]
+    lo, hi = _chunk(n, c)
+    dmax = 0.0
+    vmax = 0.0
+    for k in range(lo, hi):
+        im = inv_m[k]
+        if do_gather:
+            if walls:
+                fx = wf[k, 0]
+                fy = wf[k, 1]
+                tq = wf[k, 2]
+            else:  # wf holds +0.0 without walls
+                fx = 0.0
+                fy = 0.0
+                tq = 0.0
+            for q in range(ptr[k], ptr[k + 1]):
+                fx += cb[q, 0]
+                fy += cb[q, 1]
+                tq += cb[q, 2]
+            force[k, 0] = fx
+            force[k, 1] = fy
+            torque[k] = tq
+        else:
+            fx = force[k, 0]
+            fy = force[k, 1]
+            tq = torque[k]
+        if alpha > 0.0:
+            vx = vel[k, 0] + 0.5 * dt * fx * im
+            vy = vel[k, 1] + 0.5 * dt * fy * im
+            wz = omega[k] + 0.5 * dt * tq * inv_i[k]
+            fx *= 1.0 - alpha * (1.0 if fx * vx > 0.0 else (-1.0 if fx * vx < 0.0 else 0.0))
+            fy *= 1.0 - alpha * (1.0 if fy * vy > 0.0 else (-1.0 if fy * vy < 0.0 else 0.0))
+            tq *= 1.0 - alpha * (1.0 if tq * wz > 0.0 else (-1.0 if tq * wz < 0.0 else 0.0))
+        vx = vel[k, 0] + dt * fx * im
+        vy = vel[k, 1] + dt * fy * im
+        wz = omega[k] + dt * tq * inv_i[k]
+        if mix_a > 0.0:
+            vx = (1.0 - mix_a) * vx + mix_a * cv * force[k, 0]
+            vy = (1.0 - mix_a) * vy + mix_a * cv * force[k, 1]
+            wz = (1.0 - mix_a) * wz + mix_a * cw * torque[k]
+        vel[k, 0] = vx
+        vel[k, 1] = vy
+        omega[k] = wz
+        x = pos[k, 0]
+        y = pos[k, 1]
+        nxp = x + dt * (L00 * x + L01 * y + vx)
+        nyp = y + dt * (L11 * y + vy)
+        pos[k, 0] = nxp
+        pos[k, 1] = nyp
+        ex = nxp - (M00 * pos0[k, 0] + M01 * pos0[k, 1])
+        ey = nyp - (M10 * pos0[k, 0] + M11 * pos0[k, 1])
+        d2 = ex * ex + ey * ey
+        if d2 > dmax:
+            dmax = d2
+        v2 = vx * vx + vy * vy
+        if v2 > vmax:
+            vmax = v2
+    part[c, 0] = dmax
+    part[c, 1] = math.sqrt(vmax)
+
+
+@njit(cache=True, parallel=True)
+def step_integrate(
+    pos,
+    vel,
+    omega,
+    force,
+    torque,
+    inv_m,
+    inv_i,
+    L,
+    dt,
+    alpha,
+    mix_a,
+    cv,
+    cw,
+    pos0,
+    M,
+    part,
+    do_gather,
+    walls,
+    ptr,
+    cb,
+    wf,
+):
+    """:func:`_integrate` gathering from the incidence rows of :func:`pair_step`."""
+    for c in prange(NCHUNK):
+        _step_integrate_chunk(
+            c,
+            pos,
+            vel,
+            omega,
+            force,
+            torque,
+            inv_m,
+            inv_i,
+            L,
+            dt,
+            alpha,
+            mix_a,
+            cv,
+            cw,
+            pos0,
+            M,
+            part,
+            do_gather,
+            walls,
+            ptr,
+            cb,
+            wf,
+        )
+
+
+@njit(cache=True)
+def step_integrate_serial(
+    pos,
+    vel,
+    omega,
+    force,
+    torque,
+    inv_m,
+    inv_i,
+    L,
+    dt,
+    alpha,
+    mix_a,
+    cv,
+    cw,
+    pos0,
+    M,
+    part,
+    do_gather,
+    walls,
+    ptr,
+    cb,
+    wf,
+):
+    """:func:`step_integrate` on the calling thread (same results)."""
+    for c in range(NCHUNK):
+        _step_integrate_chunk(
+            c,
+            pos,
+            vel,
+            omega,
+            force,
+            torque,
+            inv_m,
+            inv_i,
+            L,
+            dt,
+            alpha,
+            mix_a,
+            cv,
+            cw,
+            pos0,
+            M,
+            part,
+            do_gather,
+            walls,
+            ptr,
+            cb,
+            wf,
+        )
+
+
 @njit(cache=True, parallel=True)
 def wall_forces(pos, vel, omega, radii, h, L, per, sw_in, sw_out, dt, prm, wfn, wft, wf, part):
     """Contacts of the particles with the flat walls of the non-periodic axes.
@@ -601,11 +966,10 @@ def run_steps(
     meff_pair,
     h,
     L,
-    pi,
-    pj,
-    img,
     ptr,
-    inc,
+    pk,
+    pf,
+    cb,
     spring,
     pos0,
     h0inv,
@@ -615,12 +979,6 @@ def run_steps(
     rate,
     fire,
     stats,
-    fn_p,
-    ft_p,
-    fx_p,
-    fy_p,
-    ti_p,
-    tj_p,
     force,
     torque,
     part8,
@@ -632,6 +990,7 @@ def run_steps(
     wft,
     wf,
     partw,
+    serial,
 ):
     """Advance up to ``nsteps`` leapfrog steps.
 
@@ -655,29 +1014,12 @@ def run_steps(
     while done < nsteps:
         dt = fire[F_DT]
         area = h[0, 0] * h[1, 1]
-        pair_forces(
-            pos,
-            vel,
-            omega,
-            radii,
-            meff_pair,
-            h,
-            L,
-            pi,
-            pj,
-            img,
-            spring,
-            spring,
-            dt,
-            prm,
-            fn_p,
-            ft_p,
-            fx_p,
-            fy_p,
-            ti_p,
-            tj_p,
-            part8,
-        )
+        if serial:
+            pair_step_serial(
+                pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring, dt, prm, cb, part8
+            )
+        else:
+            pair_step(pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring, dt, prm, cb, part8)
         for a in range(3):
             sig[a] = 0.0
             kaff[a] = 0.0
@@ -718,7 +1060,7 @@ def run_steps(
         cw = 0.0
         fire_on = fire[F_ON] > 0.0
         if fire_on:
-            gather(ptr, inc, pi, fx_p, fy_p, ti_p, tj_p, wf, force, torque)
+            gather_rows(ptr, cb, wf, force, torque)
             _power(vel, omega, force, torque, part5)
             pw = 0.0
             v2 = 0.0
@@ -761,33 +1103,54 @@ def run_steps(
         M[1, 0] = 0.0
         M[1, 1] = h11 * h0inv[1, 1]
         alpha = prm[P_ALPHA]
-        _integrate(
-            pos,
-            vel,
-            omega,
-            force,
-            torque,
-            inv_m,
-            inv_i,
-            L,
-            dt,
-            alpha,
-            mix_a,
-            cv,
-            cw,
-            pos0,
-            M,
-            part2,
-            not fire_on,
-            ptr,
-            inc,
-            pi,
-            fx_p,
-            fy_p,
-            ti_p,
-            tj_p,
-            wf,
-        )
+        if serial:
+            step_integrate_serial(
+                pos,
+                vel,
+                omega,
+                force,
+                torque,
+                inv_m,
+                inv_i,
+                L,
+                dt,
+                alpha,
+                mix_a,
+                cv,
+                cw,
+                pos0,
+                M,
+                part2,
+                not fire_on,
+                walls,
+                ptr,
+                cb,
+                wf,
+            )
+        else:
+            step_integrate(
+                pos,
+                vel,
+                omega,
+                force,
+                torque,
+                inv_m,
+                inv_i,
+                L,
+                dt,
+                alpha,
+                mix_a,
+                cv,
+                cw,
+                pos0,
+                M,
+                part2,
+                not fire_on,
+                walls,
+                ptr,
+                cb,
+                wf,
+            )
         dmax = 0.0
         vmax = 0.0
         for c in range(NCHUNK):
