@@ -495,7 +495,6 @@ class DEMEngine(Engine):
                 self.wft,
                 self.wf,
                 self._partw,
-                self.threads == 1,
             )
             left -= done
             if status == k.REBUILD:

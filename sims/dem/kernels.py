@@ -464,15 +464,6 @@ def pair_step(pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring, dt, prm, 
         )
 
 
-@njit(cache=True)
-def pair_step_serial(pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring, dt, prm, cb, part):
-    """:func:`pair_step` on the calling thread (no thread-pool launch; same results)."""
-    for c in range(NCHUNK):
-        _pair_step_chunk(
-            c, pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring, dt, prm, cb, part
-        )
-
-
 @njit(cache=True, parallel=True)
 def gather_rows(ptr, cb, wf, force, torque):
     """Net force and torque per particle from the incidence rows ``cb`` (same sums,
@@ -694,9 +685,7 @@ def _step_integrate_chunk(
                 fx += cb[q, 0]
                 fy += cb[q, 1]
                 tq += cb[q, 2]
-            force[k, 0] = fx
-            force[k, 1] = fy
-            torque[k] = tq
+            # ``force``/``torque`` are not written here: only FIRE (gather_rows) reads them
         else:
             fx = force[k, 0]
             fy = force[k, 1]
@@ -762,58 +751,6 @@ def step_integrate(
 ):
     """:func:`_integrate` gathering from the incidence rows of :func:`pair_step`."""
     for c in prange(NCHUNK):
-        _step_integrate_chunk(
-            c,
-            pos,
-            vel,
-            omega,
-            force,
-            torque,
-            inv_m,
-            inv_i,
-            L,
-            dt,
-            alpha,
-            mix_a,
-            cv,
-            cw,
-            pos0,
-            M,
-            part,
-            do_gather,
-            walls,
-            ptr,
-            cb,
-            wf,
-        )
-
-
-@njit(cache=True)
-def step_integrate_serial(
-    pos,
-    vel,
-    omega,
-    force,
-    torque,
-    inv_m,
-    inv_i,
-    L,
-    dt,
-    alpha,
-    mix_a,
-    cv,
-    cw,
-    pos0,
-    M,
-    part,
-    do_gather,
-    walls,
-    ptr,
-    cb,
-    wf,
-):
-    """:func:`step_integrate` on the calling thread (same results)."""
-    for c in range(NCHUNK):
         _step_integrate_chunk(
             c,
             pos,
@@ -990,7 +927,6 @@ def run_steps(
     wft,
     wf,
     partw,
-    serial,
 ):
     """Advance up to ``nsteps`` leapfrog steps.
 
@@ -1014,12 +950,7 @@ def run_steps(
     while done < nsteps:
         dt = fire[F_DT]
         area = h[0, 0] * h[1, 1]
-        if serial:
-            pair_step_serial(
-                pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring, dt, prm, cb, part8
-            )
-        else:
-            pair_step(pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring, dt, prm, cb, part8)
+        pair_step(pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring, dt, prm, cb, part8)
         for a in range(3):
             sig[a] = 0.0
             kaff[a] = 0.0
@@ -1103,54 +1034,29 @@ def run_steps(
         M[1, 0] = 0.0
         M[1, 1] = h11 * h0inv[1, 1]
         alpha = prm[P_ALPHA]
-        if serial:
-            step_integrate_serial(
-                pos,
-                vel,
-                omega,
-                force,
-                torque,
-                inv_m,
-                inv_i,
-                L,
-                dt,
-                alpha,
-                mix_a,
-                cv,
-                cw,
-                pos0,
-                M,
-                part2,
-                not fire_on,
-                walls,
-                ptr,
-                cb,
-                wf,
-            )
-        else:
-            step_integrate(
-                pos,
-                vel,
-                omega,
-                force,
-                torque,
-                inv_m,
-                inv_i,
-                L,
-                dt,
-                alpha,
-                mix_a,
-                cv,
-                cw,
-                pos0,
-                M,
-                part2,
-                not fire_on,
-                walls,
-                ptr,
-                cb,
-                wf,
-            )
+        step_integrate(
+            pos,
+            vel,
+            omega,
+            force,
+            torque,
+            inv_m,
+            inv_i,
+            L,
+            dt,
+            alpha,
+            mix_a,
+            cv,
+            cw,
+            pos0,
+            M,
+            part2,
+            not fire_on,
+            walls,
+            ptr,
+            cb,
+            wf,
+        )
         dmax = 0.0
         vmax = 0.0
         for c in range(NCHUNK):
