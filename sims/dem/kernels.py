@@ -325,26 +325,28 @@ def pair_forces(
 def build_pair_tables(n, pi, pj, img, radii, E, ptr, inc):
     """Per-pair tables of the time-step kernels (rebuilt with the pair list).
 
-    Returns ``pk`` (M, 4) int32: i, j and the rows ``si``/``sj`` of the pair's
+    Returns ``pk`` (M, 8) int32: i, j, the rows ``si``/``sj`` of the pair's
     contributions to i and to j in the incidence (CSR) order of
-    :func:`build_incidence`; and ``pf`` (M, 3) float64: the integer image as
-    floats and ``kn = E 2 ri rj / (ri + rj)`` (the expression of
-    :func:`pair_forces`, so the value is bitwise the same).
+    :func:`build_incidence`, the integer image (2 columns), a flag set by the
+    time step while the pair is apart and its rows and spring already hold the
+    apart values (0 here: not yet written), and padding; and ``pf`` (M,) float64:
+    ``kn = E 2 ri rj / (ri + rj)`` (the expression of :func:`pair_forces`, so the
+    value is bitwise the same).
     """
     m = pi.shape[0]
-    pk = np.empty((m, 4), np.int32)
-    pf = np.empty((m, 3))
+    pk = np.zeros((m, 8), np.int32)
+    pf = np.empty(m)
     for p in range(m):
         i = pi[p]
         j = pj[p]
         pk[p, 0] = i
         pk[p, 1] = j
-        pf[p, 0] = float(img[p, 0])
-        pf[p, 1] = float(img[p, 1])
+        pk[p, 4] = img[p, 0]
+        pk[p, 5] = img[p, 1]
         ri = radii[i]
         rj = radii[j]
         rs = ri + rj
-        pf[p, 2] = E * 2.0 * ri * rj / rs
+        pf[p] = E * 2.0 * ri * rj / rs
     for k in range(n):
         for q in range(ptr[k], ptr[k + 1]):
             p = inc[q]
@@ -374,8 +376,10 @@ def _pair_step_chunk(c, pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring,
     for p in range(lo, hi):
         i = pk[p, 0]
         j = pk[p, 1]
-        dx = pos[j, 0] + h00 * pf[p, 0] + h01 * pf[p, 1] - pos[i, 0]
-        dy = pos[j, 1] + h11 * pf[p, 1] - pos[i, 1]
+        imx = float(pk[p, 4])
+        imy = float(pk[p, 5])
+        dx = pos[j, 0] + h00 * imx + h01 * imy - pos[i, 0]
+        dy = pos[j, 1] + h11 * imy - pos[i, 1]
         ri = radii[i]
         rj = radii[j]
         rs = ri + rj
@@ -383,6 +387,9 @@ def _pair_step_chunk(c, pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring,
         qi = pk[p, 2]
         qj = pk[p, 3]
         if d2 >= rs * rs:
+            if pk[p, 6] == 1:  # apart at the previous step too: nothing changes
+                continue
+            pk[p, 6] = 1
             spring[p] = 0.0
             # i receives -f: x - 0.0 == x + (-0.0) bitwise
             cb[qi, 0] = -0.0
@@ -392,13 +399,15 @@ def _pair_step_chunk(c, pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring,
             cb[qj, 1] = 0.0
             cb[qj, 2] = 0.0
             continue
+        if pk[p, 6] == 1:
+            pk[p, 6] = 0
         dist = math.sqrt(d2)
         nx = dx / dist
         ny = dy / dist
         tx = -ny
         ty = nx
         ov = rs - dist
-        kn = pf[p, 2]
+        kn = pf[p]
         kt = ktr * kn
         ai = ri - 0.5 * ov
         aj = rj - 0.5 * ov
