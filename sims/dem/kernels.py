@@ -545,108 +545,6 @@ def _power(vel, omega, force, torque, part):
         part[c, 4] = t2
 
 
-@njit(cache=True, parallel=True)
-def _integrate(
-    pos,
-    vel,
-    omega,
-    force,
-    torque,
-    inv_m,
-    inv_i,
-    L,
-    dt,
-    alpha,
-    mix_a,
-    cv,
-    cw,
-    pos0,
-    M,
-    part,
-    do_gather,
-    ptr,
-    inc,
-    pi,
-    fx_p,
-    fy_p,
-    ti_p,
-    tj_p,
-    wf,
-):
-    """Leapfrog update of velocities (local damping or FIRE mixing) and positions.
-
-    ``part[c, 0]`` receives the chunk max of |x - M x0|^2 (displacement since the
-    last pair-list build, in the current affine frame), ``part[c, 1]`` the max |v|.
-    """
-    n = pos.shape[0]
-    L00, L01, L11 = L[0, 0], L[0, 1], L[1, 1]
-    M00, M01, M10, M11 = M[0, 0], M[0, 1], M[1, 0], M[1, 1]
-    for c in prange(NCHUNK):
-        lo, hi = _chunk(n, c)
-        dmax = 0.0
-        vmax = 0.0
-        for k in range(lo, hi):
-            im = inv_m[k]
-            if do_gather:
-                # fused gather (same order as ``gather``): saves a pass over memory
-                fx = wf[k, 0]
-                fy = wf[k, 1]
-                tq = wf[k, 2]
-                for q in range(ptr[k], ptr[k + 1]):
-                    p = inc[q]
-                    if pi[p] == k:
-                        fx -= fx_p[p]
-                        fy -= fy_p[p]
-                        tq += ti_p[p]
-                    else:
-                        fx += fx_p[p]
-                        fy += fy_p[p]
-                        tq += tj_p[p]
-                force[k, 0] = fx
-                force[k, 1] = fy
-                torque[k] = tq
-            else:
-                fx = force[k, 0]
-                fy = force[k, 1]
-                tq = torque[k]
-            if alpha > 0.0:
-                # Cundall local non-viscous damping (YADE NewtonIntegrator form)
-                vx = vel[k, 0] + 0.5 * dt * fx * im
-                vy = vel[k, 1] + 0.5 * dt * fy * im
-                wz = omega[k] + 0.5 * dt * tq * inv_i[k]
-                fx *= 1.0 - alpha * (1.0 if fx * vx > 0.0 else (-1.0 if fx * vx < 0.0 else 0.0))
-                fy *= 1.0 - alpha * (1.0 if fy * vy > 0.0 else (-1.0 if fy * vy < 0.0 else 0.0))
-                tq *= 1.0 - alpha * (1.0 if tq * wz > 0.0 else (-1.0 if tq * wz < 0.0 else 0.0))
-            vx = vel[k, 0] + dt * fx * im
-            vy = vel[k, 1] + dt * fy * im
-            wz = omega[k] + dt * tq * inv_i[k]
-            if mix_a > 0.0:
-                # FIRE mixing towards the force direction (cv = |v|/|F|, cw = |w|/|T|)
-                vx = (1.0 - mix_a) * vx + mix_a * cv * force[k, 0]
-                vy = (1.0 - mix_a) * vy + mix_a * cv * force[k, 1]
-                wz = (1.0 - mix_a) * wz + mix_a * cw * torque[k]
-            vel[k, 0] = vx
-            vel[k, 1] = vy
-            omega[k] = wz
-            x = pos[k, 0]
-            y = pos[k, 1]
-            # affine remap (I + L dt) x plus the fluctuating displacement
-            nxp = x + dt * (L00 * x + L01 * y + vx)
-            nyp = y + dt * (L11 * y + vy)
-            pos[k, 0] = nxp
-            pos[k, 1] = nyp
-            ex = nxp - (M00 * pos0[k, 0] + M01 * pos0[k, 1])
-            ey = nyp - (M10 * pos0[k, 0] + M11 * pos0[k, 1])
-            d2 = ex * ex + ey * ey
-            if d2 > dmax:
-                dmax = d2
-            v2 = vx * vx + vy * vy
-            if v2 > vmax:
-                vmax = v2
-        part[c, 0] = dmax
-        part[c, 1] = math.sqrt(vmax)
-
-
 @njit(cache=True, inline="always")
 def _step_integrate_chunk(
     c,
@@ -672,7 +570,6 @@ def _step_integrate_chunk(
     cb,
     wf,
 ):
-    # ``_integrate`` with the gather summing the incidence rows ``cb`` (same order)
     n = pos.shape[0]
     L00, L01, L11 = L[0, 0], L[0, 1], L[1, 1]
     M00, M01, M10, M11 = M[0, 0], M[0, 1], M[1, 0], M[1, 1]
@@ -700,6 +597,7 @@ def _step_integrate_chunk(
             fy = force[k, 1]
             tq = torque[k]
         if alpha > 0.0:
+            # Cundall local non-viscous damping (YADE NewtonIntegrator form)
             vx = vel[k, 0] + 0.5 * dt * fx * im
             vy = vel[k, 1] + 0.5 * dt * fy * im
             wz = omega[k] + 0.5 * dt * tq * inv_i[k]
@@ -710,6 +608,7 @@ def _step_integrate_chunk(
         vy = vel[k, 1] + dt * fy * im
         wz = omega[k] + dt * tq * inv_i[k]
         if mix_a > 0.0:
+            # FIRE mixing towards the force direction (cv = |v|/|F|, cw = |w|/|T|)
             vx = (1.0 - mix_a) * vx + mix_a * cv * force[k, 0]
             vy = (1.0 - mix_a) * vy + mix_a * cv * force[k, 1]
             wz = (1.0 - mix_a) * wz + mix_a * cw * torque[k]
@@ -718,6 +617,7 @@ def _step_integrate_chunk(
         omega[k] = wz
         x = pos[k, 0]
         y = pos[k, 1]
+        # affine remap (I + L dt) x plus the fluctuating displacement
         nxp = x + dt * (L00 * x + L01 * y + vx)
         nyp = y + dt * (L11 * y + vy)
         pos[k, 0] = nxp
@@ -758,7 +658,16 @@ def step_integrate(
     cb,
     wf,
 ):
-    """:func:`_integrate` gathering from the incidence rows of :func:`pair_step`."""
+    """Leapfrog update of velocities (local damping or FIRE mixing) and positions.
+
+    With ``do_gather`` the net force and torque of each particle are first summed
+    from its rows ``ptr[k]:ptr[k+1]`` of ``cb`` (written by :func:`pair_step`),
+    starting from the wall force ``wf`` when ``walls``; otherwise they are read
+    from ``force``/``torque`` (FIRE, after :func:`gather_rows`).
+
+    ``part[c, 0]`` receives the chunk max of |x - M x0|^2 (displacement since the
+    last pair-list build, in the current affine frame), ``part[c, 1]`` the max |v|.
+    """
     for c in prange(NCHUNK):
         _step_integrate_chunk(
             c,
