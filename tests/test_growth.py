@@ -552,3 +552,28 @@ def test_quick_isobaric_increment_regression_values():
     assert_allclose([d.fit.slope for d in r.directions], [0.7354, 0.8174], rtol=0, atol=2e-3)
     assert all(d.fit.halfwidth < 0.06 for d in r.directions)
     assert not any(d.fit.consistent for d in r.directions)
+
+
+def test_cli_growth_warns_on_rigid_pymunk_frames(tmp_path, capsys):
+    import json
+
+    from forcenet.cli import main
+    from forcenet.data import make_scaled_trajectory
+    from forcenet.io import write_trajectory
+
+    frames = make_scaled_trajectory([200.0, 210.0], n=80, seed=3)
+    diag = {"indeterminacy_r_cold": 0.68, "indeterminacy_eps_equal": 0.73}
+    frames = [s.with_(metadata={"engine": "pymunk"}, diagnostics=diag) for s in frames]
+    path = tmp_path / "pm.gsd"
+    write_trajectory(path, frames)
+    out = tmp_path / "g.json"
+    assert main(["analyze", "growth", str(path), "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "WARNING: rigid pymunk contacts" in text and "NOT well above" in text
+    assert "r = 0.68" in json.loads(out.read_text())["warnings"][0]
+    # elastic (DEM) frames carry no such warning
+    plain = tmp_path / "dem.gsd"
+    write_trajectory(plain, make_scaled_trajectory([200.0, 210.0], n=80, seed=3))
+    assert main(["analyze", "growth", str(plain), "--json", str(out)]) == 0
+    assert "WARNING" not in capsys.readouterr().out
+    assert "warnings" not in json.loads(out.read_text())

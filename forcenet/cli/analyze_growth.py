@@ -128,6 +128,42 @@ def _kind(a, b) -> str:
     return "hydrostatic" if dp >= abs(q(b) - q(a)) else "deviatoric"
 
 
+def _rigid_warning(a, b) -> str | None:
+    """A warning when the frames come from a rigid (pymunk) engine whose force network
+    is indeterminate; None for elastic engines. Same diagnostic as ``forcenet report``."""
+    engine = str(a.metadata.get("engine", ""))
+    if not engine.lower().startswith("pymunk"):
+        return None
+    diags = [a.diagnostics, b.diagnostics]
+    r_cold = [
+        float(d["indeterminacy_r_cold"]) for d in diags if d.get("indeterminacy_r_cold") is not None
+    ]
+    eps = [
+        float(d["indeterminacy_eps_equal"])
+        for d in diags
+        if d.get("indeterminacy_eps_equal") is not None
+    ]
+    sa, sb = np.diag(a.stress), np.diag(b.stress)
+    rel = float(np.max(np.abs(sb - sa) / np.abs(sa)))
+    msg = (
+        "rigid pymunk contacts: the force network of a given geometry is not unique "
+        "(warm-started impulse solver)"
+    )
+    if r_cold:
+        msg += f"; cold re-solve correlates at r = {min(r_cold):.3g} with the recorded forces"
+    if eps:
+        e = max(eps)
+        msg += f"; solver noise equals the growth signal at dsigma/sigma = {e:.3g}"
+        if rel < 3 * e:
+            msg += (
+                f", and this increment ({rel:.3g}) is NOT well above it: the slope "
+                "measures solver history, not the packing"
+            )
+    else:
+        msg += "; no indeterminacy diagnostic recorded in these frames"
+    return msg
+
+
 def run(args) -> int:
     import forcenet
     from forcenet import growth
@@ -162,6 +198,10 @@ def run(args) -> int:
                 figure = figure or ("collapse", r)
         else:
             a, b = traj[k0], traj[k1]
+            warning = _rigid_warning(a, b)
+            if warning:
+                out["warnings"] = [warning]
+                texts.append(f"WARNING: {warning}")
             test = _kind(a, b) if args.test == "auto" else args.test
             out["test"] = test
             if test == "hydrostatic":
