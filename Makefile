@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 export MPLBACKEND := Agg
 
-.PHONY: demo test test-all bench lint format venv clean
+.PHONY: demo test test-all bench bench-quick lint format venv clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -28,10 +28,28 @@ test: $(STAMP)
 test-all: $(STAMP)
 	$(PY) -m pytest -q --timeout=3600
 
+## bench: every benchmark at full size (long: tens of minutes on 2 cores), JSON in benchmarks/results/
 bench: $(STAMP)
 	mkdir -p benchmarks/results
 	for b in benchmarks/bench_*.py; do \
 	  n=$$(basename $$b .py); $(PY) $$b --json benchmarks/results/$$n.json || exit 1; done
+
+## bench-quick: every benchmark at reduced size (a few minutes)
+bench-quick: $(STAMP)
+	mkdir -p benchmarks/results/quick
+	$(PY) benchmarks/bench_engine.py --json benchmarks/results/quick/bench_engine.json \
+	  --steps 500 --repeat 1 --prepare-n 1000 --skip-baseline --presets quick-hydrostatic
+	$(PY) benchmarks/bench_pymunk.py --json benchmarks/results/quick/bench_pymunk.json \
+	  --sizes 300 --steps 200 --max-steps 20000
+	$(PY) benchmarks/bench_tails.py --json benchmarks/results/quick/bench_tails.json --n 10000
+	$(PY) benchmarks/bench_stiffness.py --json benchmarks/results/quick/bench_stiffness.json \
+	  --sizes 2000 --repeat 1
+	$(PY) benchmarks/bench_graph.py --json benchmarks/results/quick/bench_graph.json \
+	  --contacts 20000 --repeat 1
+	$(PY) benchmarks/bench_io.py --json benchmarks/results/quick/bench_io.json \
+	  --sizes 1000 --frames 5
+	$(PY) benchmarks/bench_ensemble.py --json benchmarks/results/quick/bench_ensemble.json \
+	  --n 200 --members 4
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check forcenet sims tests benchmarks examples
