@@ -196,6 +196,72 @@ def build_incidence(n, pi, pj):
     return cnt, inc
 
 
+@njit(cache=True, inline="always")
+def _contact_law(
+    dx,
+    dy,
+    d2,
+    rs,
+    ri,
+    rj,
+    kn,
+    ktr,
+    mu,
+    zeta,
+    meff,
+    vix,
+    viy,
+    vjx,
+    vjy,
+    wi,
+    wj,
+    L00,
+    L01,
+    L11,
+    s0,
+    dt,
+):
+    """The contact law of one overlapping pair (``d2 < rs**2``), shared by every kernel.
+
+    Linear normal spring ``kn * overlap`` (plus optional viscous damping, fraction
+    ``zeta`` of critical, never attractive), Cundall-Strack tangential spring
+    ``kt = ktr * kn`` advanced by the relative tangential velocity over ``dt`` from
+    ``s0`` and capped at the Coulomb limit ``mu * kn * overlap``; lever arms to the
+    middle of the overlap. ``vi*``, ``vj*`` are velocities, ``wi``, ``wj`` spins and
+    ``L`` the cell velocity gradient (affine field). Returns
+    ``(nx, ny, tx, ty, ov, kt, ai, aj, fn, ft, s)``.
+    """
+    dist = math.sqrt(d2)
+    nx = dx / dist
+    ny = dy / dist
+    tx = -ny
+    ty = nx
+    ov = rs - dist
+    kt = ktr * kn
+    ai = ri - 0.5 * ov
+    aj = rj - 0.5 * ov
+    dvx = vjx - vix + L00 * dx + L01 * dy
+    dvy = vjy - viy + L11 * dy
+    vn = dvx * nx + dvy * ny
+    vt = dvx * tx + dvy * ty - wi * ai - wj * aj
+    s = s0 + vt * dt
+    fel = kn * ov
+    ft = -kt * s
+    fmax = mu * fel
+    if ft > fmax:
+        ft = fmax
+        s = -ft / kt
+    elif ft < -fmax:
+        ft = -fmax
+        s = -ft / kt
+    fn = fel
+    if zeta > 0.0:
+        fn = fel - 2.0 * zeta * math.sqrt(kn * meff) * vn
+        if fn < 0.0:
+            fn = 0.0
+    return nx, ny, tx, ty, ov, kt, ai, aj, fn, ft, s
+
+
 @njit(cache=True, parallel=True)
 def pair_forces(
     pos,
@@ -263,35 +329,31 @@ def pair_forces(
                 ti_out[p] = 0.0
                 tj_out[p] = 0.0
                 continue
-            dist = math.sqrt(d2)
-            nx = dx / dist
-            ny = dy / dist
-            tx = -ny
-            ty = nx
-            ov = rs - dist
             kn = E * 2.0 * ri * rj / rs
-            kt = ktr * kn
-            ai = ri - 0.5 * ov
-            aj = rj - 0.5 * ov
-            dvx = vel[j, 0] - vel[i, 0] + L00 * dx + L01 * dy
-            dvy = vel[j, 1] - vel[i, 1] + L11 * dy
-            vn = dvx * nx + dvy * ny
-            vt = dvx * tx + dvy * ty - omega[i] * ai - omega[j] * aj
-            s = spring_in[p] + vt * dt
-            fel = kn * ov
-            ft = -kt * s
-            fmax = mu * fel
-            if ft > fmax:
-                ft = fmax
-                s = -ft / kt
-            elif ft < -fmax:
-                ft = -fmax
-                s = -ft / kt
-            fn = fel
-            if zeta > 0.0:
-                fn = fel - 2.0 * zeta * math.sqrt(kn * meff_pair[p]) * vn
-                if fn < 0.0:
-                    fn = 0.0
+            nx, ny, tx, ty, ov, kt, ai, aj, fn, ft, s = _contact_law(
+                dx,
+                dy,
+                d2,
+                rs,
+                ri,
+                rj,
+                kn,
+                ktr,
+                mu,
+                zeta,
+                meff_pair[p],
+                vel[i, 0],
+                vel[i, 1],
+                vel[j, 0],
+                vel[j, 1],
+                omega[i],
+                omega[j],
+                L00,
+                L01,
+                L11,
+                spring_in[p],
+                dt,
+            )
             spring_out[p] = s
             fx = fn * nx + ft * tx
             fy = fn * ny + ft * ty
@@ -359,7 +421,7 @@ def build_pair_tables(n, pi, pj, img, radii, E, ptr, inc):
 
 @njit(cache=True, inline="always")
 def _pair_step_chunk(c, pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring, dt, prm, cb, part):
-    # Same arithmetic, in the same order, as ``pair_forces`` (bitwise identical
+    # The contact law is ``_contact_law``, as in ``pair_forces`` (bitwise identical
     # results); the force on i and on j go straight to their incidence rows ``cb``.
     ktr, mu, zeta = prm[P_KTR], prm[P_MU], prm[P_ZETA]
     h00, h01, h11 = h[0, 0], h[0, 1], h[1, 1]
@@ -401,35 +463,31 @@ def _pair_step_chunk(c, pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring,
             continue
         if pk[p, 6] == 1:
             pk[p, 6] = 0
-        dist = math.sqrt(d2)
-        nx = dx / dist
-        ny = dy / dist
-        tx = -ny
-        ty = nx
-        ov = rs - dist
         kn = pf[p]
-        kt = ktr * kn
-        ai = ri - 0.5 * ov
-        aj = rj - 0.5 * ov
-        dvx = vel[j, 0] - vel[i, 0] + L00 * dx + L01 * dy
-        dvy = vel[j, 1] - vel[i, 1] + L11 * dy
-        vn = dvx * nx + dvy * ny
-        vt = dvx * tx + dvy * ty - omega[i] * ai - omega[j] * aj
-        s = spring[p] + vt * dt
-        fel = kn * ov
-        ft = -kt * s
-        fmax = mu * fel
-        if ft > fmax:
-            ft = fmax
-            s = -ft / kt
-        elif ft < -fmax:
-            ft = -fmax
-            s = -ft / kt
-        fn = fel
-        if zeta > 0.0:
-            fn = fel - 2.0 * zeta * math.sqrt(kn * meff_pair[p]) * vn
-            if fn < 0.0:
-                fn = 0.0
+        nx, ny, tx, ty, ov, kt, ai, aj, fn, ft, s = _contact_law(
+            dx,
+            dy,
+            d2,
+            rs,
+            ri,
+            rj,
+            kn,
+            ktr,
+            mu,
+            zeta,
+            meff_pair[p],
+            vel[i, 0],
+            vel[i, 1],
+            vel[j, 0],
+            vel[j, 1],
+            omega[i],
+            omega[j],
+            L00,
+            L01,
+            L11,
+            spring[p],
+            dt,
+        )
         spring[p] = s
         fx = fn * nx + ft * tx
         fy = fn * ny + ft * ty
