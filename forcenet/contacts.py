@@ -16,7 +16,7 @@ import numpy as np
 from forcenet import _validate
 from forcenet.errors import InputError, ShapeError
 
-__all__ = ["ContactSet"]
+__all__ = ["ContactSet", "prune_rattlers"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -197,3 +197,43 @@ class ContactSet:
         np.add.at(out, self.j, f)
         np.add.at(out, self.i, -f)
         return out
+
+
+def prune_rattlers(i, j, n_particles: int, min_contacts: int, keep=None):
+    """Remove particles with fewer than ``min_contacts`` contacts, iteratively.
+
+    Removing a rattler removes its contacts, which may turn a neighbour into one, so
+    the test repeats until nothing changes.
+
+    Parameters
+    ----------
+    i, j : (M,) ndarray of int
+        Particle ids of each contact.
+    n_particles : int
+    min_contacts : int
+    keep : (M,) ndarray of bool, optional
+        Contacts to count at all (e.g. ``fn > 0``); default every contact.
+
+    Returns
+    -------
+    rattler : (N,) ndarray of bool
+    kept : (M,) ndarray of bool
+        Contacts in ``keep`` between two non-rattlers.
+
+    Examples
+    --------
+    >>> r, k = prune_rattlers(np.array([0, 1, 0, 2]), np.array([1, 2, 2, 3]), 4, 2)
+    >>> r.tolist(), k.tolist()
+    ([False, False, False, True], [True, True, True, False])
+    """
+    keep_c = np.ones(len(i), bool) if keep is None else np.array(keep, dtype=bool)
+    keep_p = np.ones(n_particles, bool)
+    while True:
+        deg = np.bincount(i[keep_c], minlength=n_particles) + np.bincount(
+            j[keep_c], minlength=n_particles
+        )
+        new = keep_p & (deg >= min_contacts)
+        if np.array_equal(new, keep_p):
+            return ~keep_p, keep_c
+        keep_p = new
+        keep_c &= keep_p[i] & keep_p[j]

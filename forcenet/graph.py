@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from forcenet.contacts import ContactSet
+from forcenet.contacts import ContactSet, prune_rattlers
 from forcenet.errors import DegenerateDataError, InputError
 from forcenet.snapshot import Snapshot
 
@@ -720,15 +720,7 @@ def rattlers(G, *, min_contacts: int | None = None) -> np.ndarray:
     if int(min_contacts) < 1:
         raise InputError(f"min_contacts must be >= 1, got {min_contacts!r}")
     e = edge_arrays(G, None)
-    keep_p = np.ones(e.n, bool)
-    keep_c = np.ones(e.m, bool)
-    while True:
-        deg = np.bincount(e.i[keep_c], minlength=e.n) + np.bincount(e.j[keep_c], minlength=e.n)
-        new = keep_p & (deg >= min_contacts)
-        if np.array_equal(new, keep_p):
-            return ~keep_p
-        keep_p = new
-        keep_c &= keep_p[e.i] & keep_p[e.j]
+    return prune_rattlers(e.i, e.j, e.n, int(min_contacts))[0]
 
 
 def strong_weak(G, weight="total") -> tuple[np.ndarray, np.ndarray]:

@@ -18,7 +18,7 @@ import numpy as np
 
 from forcenet import _validate
 from forcenet.box import Box
-from forcenet.contacts import ContactSet
+from forcenet.contacts import ContactSet, prune_rattlers
 from forcenet.errors import InputError, ShapeError
 
 __all__ = ["Snapshot", "love_weber_stress", "porosity", "coordination_number"]
@@ -69,17 +69,8 @@ def coordination_number(
         raise InputError(f"n_particles must be > 0, got {n_particles}")
     if not exclude_rattlers:
         return 2.0 * len(contacts) / n_particles
-    keep_p = np.ones(n_particles, bool)
-    keep_c = np.ones(len(contacts), bool)
-    while True:
-        deg = np.bincount(contacts.i[keep_c], minlength=n_particles) + np.bincount(
-            contacts.j[keep_c], minlength=n_particles
-        )
-        new = keep_p & (deg >= min_contacts)
-        if np.array_equal(new, keep_p):
-            break
-        keep_p = new
-        keep_c &= keep_p[contacts.i] & keep_p[contacts.j]
+    rattler, keep_c = prune_rattlers(contacts.i, contacts.j, n_particles, min_contacts)
+    keep_p = ~rattler
     n = int(keep_p.sum())
     return 2.0 * int(keep_c.sum()) / n if n else 0.0
 

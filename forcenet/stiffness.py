@@ -60,7 +60,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from forcenet.box import Box
-from forcenet.contacts import ContactSet
+from forcenet.contacts import ContactSet, prune_rattlers
 from forcenet.errors import DegenerateDataError, InputError
 from forcenet.snapshot import Snapshot, love_weber_stress
 
@@ -187,18 +187,7 @@ def find_rattlers(contacts: ContactSet, n_particles: int, min_contacts: int = 2)
     active_contact : (M,) ndarray of bool
         Contacts with ``fn > 0`` between two non-rattlers.
     """
-    keep_c = contacts.fn > 0
-    keep_p = np.ones(n_particles, bool)
-    while True:
-        deg = np.bincount(contacts.i[keep_c], minlength=n_particles) + np.bincount(
-            contacts.j[keep_c], minlength=n_particles
-        )
-        new = keep_p & (deg >= min_contacts)
-        if np.array_equal(new, keep_p):
-            break
-        keep_p = new
-        keep_c &= keep_p[contacts.i] & keep_p[contacts.j]
-    return ~keep_p, keep_c
+    return prune_rattlers(contacts.i, contacts.j, n_particles, min_contacts, keep=contacts.fn > 0)
 
 
 # ---------------------------------------------------------------------------------
