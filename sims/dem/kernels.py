@@ -197,6 +197,14 @@ def build_incidence(n, pi, pj):
 
 
 @njit(cache=True, inline="always")
+def _sign(x):
+    """sign(x) in {-1.0, 0.0, 1.0} (0.0 for NaN), without a branch: the signs of the
+    damping terms are random from particle to particle, and mispredicted branches
+    cost more than the rest of the integration."""
+    return np.float64(x > 0.0) - np.float64(x < 0.0)
+
+
+@njit(cache=True, inline="always")
 def _contact_law(
     dx,
     dy,
@@ -659,9 +667,9 @@ def _step_integrate_chunk(
             vx = vel[k, 0] + 0.5 * dt * fx * im
             vy = vel[k, 1] + 0.5 * dt * fy * im
             wz = omega[k] + 0.5 * dt * tq * inv_i[k]
-            fx *= 1.0 - alpha * (1.0 if fx * vx > 0.0 else (-1.0 if fx * vx < 0.0 else 0.0))
-            fy *= 1.0 - alpha * (1.0 if fy * vy > 0.0 else (-1.0 if fy * vy < 0.0 else 0.0))
-            tq *= 1.0 - alpha * (1.0 if tq * wz > 0.0 else (-1.0 if tq * wz < 0.0 else 0.0))
+            fx *= 1.0 - alpha * _sign(fx * vx)
+            fy *= 1.0 - alpha * _sign(fy * vy)
+            tq *= 1.0 - alpha * _sign(tq * wz)
         vx = vel[k, 0] + dt * fx * im
         vy = vel[k, 1] + dt * fy * im
         wz = omega[k] + dt * tq * inv_i[k]
