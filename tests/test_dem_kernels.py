@@ -147,20 +147,30 @@ def test_kernel_matches_numpy_reference(packing, damping):
     for i, j, s in zip(eng.pi, eng.pj, eng.spring):
         if s != 0.0:
             ref.spring[(int(i), int(j))] = float(s)
+    # the reference numbers particles as the engine did at the start; the engine
+    # may renumber them internally at a pair-list build: compare in the caller's order
+    ref_label = eng.label.copy()
     nsteps = 300
     eng.run(nsteps)
     for _ in range(nsteps):
         ref.step()
     box = eng.box
-    dx = box.min_image(eng.pos - ref.x)
+
+    def caller(a):
+        out = np.empty_like(a)
+        out[ref_label] = a
+        return out
+
+    dx = box.min_image(eng._to_caller(eng.pos) - caller(ref.x))
     scale = eng.radii.min()
     assert np.abs(dx).max() / scale < 1e-9
     assert_allclose(eng.h, ref.h, rtol=1e-9, atol=0)
     # Cundall damping switches on sign(F v): a rounding-level difference in a force
     # near v = 0 flips a sign, so velocities agree less tightly with damping on
     vtol = 1e-9 if damping == 0 else 1e-5
-    assert_allclose(eng.vel, ref.v, rtol=0, atol=vtol * np.abs(ref.v).max())
-    assert_allclose(eng.omega, ref.w, rtol=0, atol=vtol * np.abs(ref.w).max())
+    v, w = eng._to_caller(eng.vel), eng._to_caller(eng.omega)
+    assert_allclose(v, caller(ref.v), rtol=0, atol=vtol * np.abs(ref.v).max())
+    assert_allclose(w, caller(ref.w), rtol=0, atol=vtol * np.abs(ref.w).max())
     # the step was large enough to matter
     assert np.abs(ref.v).max() > 0
 
@@ -170,6 +180,7 @@ def test_newton_third_law_and_coulomb(packing):
     s = eng.snapshot()
     c = s.contacts
     _, force, _ = eng._evaluate()
+    force = eng._to_caller(force)  # the engine's internal particle order -> the caller's
     assert_allclose(c.net_force(s.n_particles), force, rtol=0, atol=1e-12 * np.abs(c.fn).max())
     assert_allclose(force.sum(axis=0), 0.0, rtol=0, atol=1e-12 * c.fn.sum())
     assert np.all(np.abs(c.ft) <= eng.params.mu * c.fn * (1 + 1e-12) + 1e-300)
@@ -187,7 +198,9 @@ def test_translation_invariance_under_periodic_shift(packing):
     for e in (a, b):
         e.set_target(StressTarget(600.0, 400.0, 0.0))
         e.run(300)
-    d = a.box.min_image(b.pos - a.pos - shift)
+    # compare in the caller's particle order (each engine sorts its particles by
+    # position internally, so the two runs number them differently)
+    d = a.box.min_image(b._to_caller(b.pos) - a._to_caller(a.pos) - shift)
     # the affine field of the deforming cell carries the shift along (x -> (I + L dt) x):
     # the two runs may differ by a uniform translation only
     d -= d.mean(axis=0)

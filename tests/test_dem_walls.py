@@ -35,8 +35,9 @@ def test_wall_pressure_equals_target(frictional):
     # the two y-walls each carry sigma_yy * Lx (static equilibrium of the sample)
     assert_allclose(wfn[:, 2].sum() / s.box.Lx, 400.0, rtol=3e-4, atol=0)
     assert_allclose(wfn[:, 3].sum() / s.box.Lx, 400.0, rtol=3e-4, atol=0)
-    # Love-Weber including the wall contacts equals the targets
-    assert_allclose([s.stress[0, 0], s.stress[1, 1]], [500.0, 400.0], rtol=1e-4, atol=0)
+    # Love-Weber including the wall contacts equals the targets within the equilibrium
+    # criterion's tolerance (1e-4 of the mean controlled normal target, 450 N/m)
+    assert_allclose([s.stress[0, 0], s.stress[1, 1]], [500.0, 400.0], rtol=0, atol=1e-4 * 450.0)
     assert s.diagnostics["unbalanced_ratio"] <= 1e-5
     assert s.diagnostics["wall_contacts"] > 0
     # no disc crosses a wall by more than a small overlap

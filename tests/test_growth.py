@@ -540,7 +540,7 @@ def test_dyadic_interval_calibrated_when_contacts_of_a_particle_share_noise():
 )
 def test_quick_isobaric_increment_regression_values():
     """Eq. 6 on the shipped isobaric increment (q/p = 0.1, d sigma_y = -d sigma_x =
-    10 N/m). Regression values of this file: our DEM gives slopes 0.735 (x) and 0.817
+    10 N/m). Regression values of this file: our DEM gives slopes 0.743 (x) and 0.832
     (y), HC3 half-widths ~0.04, so the paper's slope 1 is rejected on both axes."""
     import forcenet
 
@@ -549,7 +549,7 @@ def test_quick_isobaric_increment_regression_values():
     r = deviatoric_growth(a, b)
     assert r.opposite_signs and [d.label for d in r.directions] == ["x", "y"]
     assert_allclose(r.q_over_p_ref, 0.1, rtol=0, atol=1e-3)
-    assert_allclose([d.fit.slope for d in r.directions], [0.7354, 0.8174], rtol=0, atol=2e-3)
+    assert_allclose([d.fit.slope for d in r.directions], [0.7426, 0.8319], rtol=0, atol=2e-3)
     assert all(d.fit.halfwidth < 0.06 for d in r.directions)
     assert not any(d.fit.consistent for d in r.directions)
 

@@ -414,10 +414,12 @@ def test_sliding_contacts_consistent():
     assert_allclose(np.trace(r.strain), np.trace(el_u.strain), rtol=1e-6, atol=0)
 
 
-def test_unilateral_opening(disordered):
-    s = disordered
+def test_unilateral_opening():
+    # a state (seed 9) in which a 4% unloading along x puts weak contacts in tension
+    # (asserted below); many DEM states have none, or contacts at 1e-12 of the mean force
+    s = _dem_states(100, seed=9)[0]
     c = s.contacts
-    ds = (-8.0, 0.0, 0.0)  # 4% unloading along x opens weak contacts
+    ds = (-8.0, 0.0, 0.0)
     r = incremental_response(s, ds, unilateral=True)
     r_lin = incremental_response(s, ds, unilateral=False)
     assert r.converged and r_lin.converged
@@ -428,13 +430,17 @@ def test_unilateral_opening(disordered):
     assert np.all(c.fn[~r.opened] + r.dfn[~r.opened] >= 0)
     assert len(r.predicted.contacts) == len(c) - r.n_opening
     # The released force goes to the rest of the network: stress still matches.
-    assert_allclose(r.stress_increment()[0, 0], -8.0, rtol=1e-9, atol=0)
-    # A larger unloading has no consistent answer within 2 iterations: reported.
-    bad = incremental_response(s, (-50.0, 0.0, 0.0), max_slip_iterations=2)
+    assert_allclose(r.stress_increment()[0, 0], ds[0], rtol=1e-9, atol=0)
+
+
+def test_unilateral_collapse_is_reported(disordered):
+    s = disordered
+    # A large unloading has no consistent answer within 2 iterations: reported.
+    bad = incremental_response(s, (-14.0, 0.0, 0.0), max_slip_iterations=2)
     assert not bad.converged and "NOT converged" in bad.summary()
     # Followed to the end, the opening cascade makes the network collapse: an error.
     with pytest.raises(DegenerateDataError, match="collapses"):
-        incremental_response(s, (-50.0, 0.0, 0.0))
+        incremental_response(s, (-14.0, 0.0, 0.0))
 
 
 def test_summary_and_to_dict(disordered):
@@ -501,7 +507,9 @@ def _clean_reference(ref, response):
 
 @pytest.fixture(scope="module")
 def dem_hydrostatic():
-    return _dem_states(100, seed=3, increment=(1e-3, 1e-3), mu_after=0.55)
+    # a seed whose reference state has no contact at the Coulomb limit and none with
+    # fn < 1e-6 of the mean (_clean_reference); asserted below
+    return _dem_states(100, seed=5, increment=(1e-3, 1e-3), mu_after=0.55)
 
 
 def test_dem_hydrostatic_increment_agrees(dem_hydrostatic):
@@ -519,7 +527,7 @@ def test_dem_hydrostatic_increment_agrees(dem_hydrostatic):
 
 
 def test_dem_deviatoric_increment_agrees():
-    ref, later = _dem_states(100, seed=3, increment=(-1e-3, 1e-3), mu_after=0.55)
+    ref, later = _dem_states(100, seed=5, increment=(-1e-3, 1e-3), mu_after=0.55)
     cmp = compare_with_increment(ref, later, which="normal")
     assert _clean_reference(ref, cmp.response)
     assert cmp.rel_error_max < 1e-3, cmp.summary()

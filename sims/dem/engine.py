@@ -313,7 +313,13 @@ class DEMEngine(Engine):
         self.last_diagnostics: dict = {}
         self.pi = np.zeros(0, np.int64)
         self.pj = np.zeros(0, np.int64)
+        self.img = np.zeros((0, 2), np.int64)
         self.spring = np.zeros(0)
+        self.sw = np.zeros((n, 4))
+        # internal particle k is the caller's particle ``label[k]``: the engine keeps
+        # its particles sorted by position (see ``_rebuild``); everything it returns
+        # (snapshots, frames) is in the caller's order
+        self.label = np.arange(n, dtype=np.int64)
         self._reset_fire()
         self._rebuild()
 
@@ -360,8 +366,8 @@ class DEMEngine(Engine):
         self.params = self.params.replace(**kw)
         self._init_mass()
         self._reset_fire()
-        if hasattr(self, "_pk"):  # kn of every pair depends on E
-            self._pair_tables()
+        if hasattr(self, "iptr"):  # masses changed: the diagnostic kernel's meff too
+            self._after_pairs_masses()
 
     def _reset_fire(self):
         k = _kernels()
@@ -381,6 +387,7 @@ class DEMEngine(Engine):
         k = _kernels()
         k.wrap_positions(self.pos, self.h, self.per)
         skin = self.prm[k.P_SKIN]
+        self._sort_particles(k.spatial_order(self.pos, self.radii, self.h, skin))
         cap = max(64, int(1.5 * max(self.pi.shape[0], 4 * self.n)))
         while True:
             oi = np.empty(cap, np.int64)
@@ -397,15 +404,44 @@ class DEMEngine(Engine):
         self.pi, self.pj, self.img, self.spring = ni, nj, np.ascontiguousarray(oimg[:m]), ns
         self._after_pairs()
 
+    def _sort_particles(self, order):
+        """Renumber the particles internally in ``order`` (new k = old ``order[k]``).
+
+        Done at every pair-list build with the cell-list order, so that neighbours in
+        space are neighbours in memory (cache locality: the throughput at N = 100 000
+        then stays close to N = 1000). The existing pairs are renamed (i < j kept by
+        swapping ends, which flips the image and leaves the tangential spring as it
+        is: the spring is measured along t = perp(n), and both change sign) so that
+        the springs carry over to the new pair list.
+        """
+        if np.array_equal(order, np.arange(self.n)):
+            return
+        for name in ("pos", "vel", "omega", "radii", "mass", "inv_m", "inv_i", "sw", "label"):
+            setattr(self, name, np.ascontiguousarray(getattr(self, name)[order]))
+        new = np.empty(self.n, np.int64)
+        new[order] = np.arange(self.n)
+        a, b = new[self.pi], new[self.pj]
+        swap = a > b
+        i, j = np.where(swap, b, a), np.where(swap, a, b)
+        img = np.where(swap[:, None], -self.img, self.img)
+        o = np.lexsort((j, i))
+        self.pi, self.pj = i[o], j[o]
+        self.img, self.spring = np.ascontiguousarray(img[o]), self.spring[o]
+
+    def _to_caller(self, a):
+        """Per-particle array ``a`` (internal order) in the caller's particle order."""
+        out = np.empty_like(a)
+        out[self.label] = a
+        return out
+
     def _after_pairs(self):
         k = _kernels()
         m = self.pi.shape[0]
-        self.ptr, self.inc = k.build_incidence(self.n, self.pi, self.pj)
+        self.iptr, self.jptr, self.jpair = k.build_incidence(self.n, self.pi, self.pj)
         self._pair_tables()
-        self._cb = np.zeros((2 * m, 3))
-        mi = self.mass[self.pi]
-        mj = self.mass[self.pj]
-        self.meff = mi * mj / (mi + mj)
+        self._cbi = np.zeros((m, 3))
+        self._cbj = np.zeros((m, 3))
+        self._after_pairs_masses()
         self.pos0 = self.pos.copy()
         h = self.h
         self.h0inv = np.array(
@@ -418,18 +454,26 @@ class DEMEngine(Engine):
         self.wft = np.zeros((self.n, 4))
         self.wf = np.zeros((self.n, 3))
         self._partw = np.zeros((k.NCHUNK, 4))
-        if not hasattr(self, "sw") or self.sw.shape != (self.n, 4):
-            self.sw = np.zeros((self.n, 4))
         self._part8 = np.zeros((k.NCHUNK, 8))
         self._part5 = np.zeros((k.NCHUNK, 5))
         self._part2 = np.zeros((k.NCHUNK, 2))
 
+    def _after_pairs_masses(self):
+        mi = self.mass[self.pi]
+        mj = self.mass[self.pj]
+        self.meff = mi * mj / (mi + mj)  # the diagnostic kernel's (the step computes it)
+
     def _pair_tables(self):
-        """Per-pair tables of the time-step kernels (pair ends, incidence rows, image, kn)."""
+        """Per-pair tables of the time-step kernel (pair ends, row of j, image)."""
         k = _kernels()
-        self._pk, self._pf = k.build_pair_tables(
-            self.n, self.pi, self.pj, self.img, self.radii, self.prm[k.P_E], self.ptr, self.inc
+        self._pk, self._pb, ok = k.build_pair_tables(
+            self.pi, self.pj, self.img, self.jptr, self.jpair
         )
+        if not ok:
+            raise SimulationError(
+                f"periodic image beyond +-127 cells (max |image| {np.abs(self.img).max()}): "
+                "the cell is far too small or too sheared for its particles"
+            )
 
     # -- Engine interface ------------------------------------------------------------------
     @property
@@ -486,13 +530,15 @@ class DEMEngine(Engine):
                 self.radii,
                 self.inv_m,
                 self.inv_i,
-                self.meff,
+                self.mass,
                 self.h,
                 self.L,
-                self.ptr,
+                self.iptr,
+                self.jptr,
                 self._pk,
-                self._pf,
-                self._cb,
+                self._pb,
+                self._cbi,
+                self._cbj,
                 self.spring,
                 self.pos0,
                 self.h0inv,
@@ -588,7 +634,7 @@ class DEMEngine(Engine):
             self._wall_ovmax = float(self._partw[:, 3].max())
         else:
             self.wf[:] = 0.0
-        k.gather(self.ptr, self.inc, self.pi, s[2], s[3], s[4], s[5], self.wf, force, torque)
+        k.gather(self.iptr, self.jptr, self.jpair, s[2], s[3], s[4], s[5], self.wf, force, torque)
         return spring_tmp, force, torque
 
     @property
@@ -697,22 +743,31 @@ class DEMEngine(Engine):
         box = self.box
         h = self.h
         mask = self._in_contact()
-        pi, pj = self.pi[mask], self.pj[mask]
-        img = self.img[mask]
+        # the caller's particle labels, i < j: swapping the ends flips the image and
+        # leaves fn, ft and the spring unchanged (n and t both change sign)
+        li, lj = self.label[self.pi[mask]], self.label[self.pj[mask]]
+        swap = li > lj
+        pi, pj = np.where(swap, lj, li), np.where(swap, li, lj)
+        img = np.where(swap[:, None], -self.img[mask], self.img[mask])
+        order = np.lexsort((pj, pi))
+        pi, pj, img = pi[order], pj[order], img[order]
+        fn, ft = s[0][mask][order], s[1][mask][order]
+        spring = self.spring[mask][order]
+        upos = self._to_caller(self.pos)
+        radii = self._to_caller(self.radii)
         d = (
-            self.pos[pj]
-            - self.pos[pi]
+            upos[pj]
+            - upos[pi]
             + np.stack([h[0, 0] * img[:, 0] + h[0, 1] * img[:, 1], h[1, 1] * img[:, 1]], axis=1)
         )
         dist = np.linalg.norm(d, axis=1)
         normal = d / dist[:, None] if len(dist) else np.zeros((0, 2))
-        ri, rj = self.radii[pi], self.radii[pj]
+        ri, rj = radii[pi], radii[pj]
         overlap = ri + rj - dist
-        fn, ft = s[0][mask].copy(), s[1][mask].copy()
-        point = self.pos[pi] + normal * (ri - 0.5 * overlap)[:, None]
+        point = upos[pi] + normal * (ri - 0.5 * overlap)[:, None]
         # positions wrapped into the primary cell; images follow (branch unchanged)
-        wrap_n = box.image_of(self.pos)
-        pos = self.pos - box.shift(wrap_n)
+        wrap_n = box.image_of(upos)
+        pos = upos - box.shift(wrap_n)
         img_w = img + wrap_n[pj] - wrap_n[pi]
         point = point - box.shift(wrap_n[pi])
         kn = self.params.E * 2.0 * ri * rj / (ri + rj)
@@ -729,7 +784,7 @@ class DEMEngine(Engine):
             point=point,
             overlap=overlap,
             sliding=sliding,
-            spring=self.spring[mask],
+            spring=spring,
         )
         target = self._target.matrix() if self._target is not None else None
         extra = {}
@@ -737,9 +792,9 @@ class DEMEngine(Engine):
         if self.has_walls:
             # wall contacts: columns (x-low, x-high, y-low, y-high)
             extra = {
-                "wall_fn": self.wfn.copy(),
-                "wall_ft": self.wft.copy(),
-                "wall_spring": self.sw.copy(),
+                "wall_fn": self._to_caller(self.wfn),
+                "wall_ft": self._to_caller(self.wft),
+                "wall_spring": self._to_caller(self.sw),
             }
             f = np.stack([fn, fn], 1) * normal + np.stack([ft, ft], 1) * contacts.tangent
             stress = (
@@ -763,12 +818,12 @@ class DEMEngine(Engine):
         return Snapshot(
             box=box,
             positions=pos,
-            radii=self.radii,
+            radii=radii,
             contacts=contacts,
             step=self.step,
             time=self.time,
-            velocities=self.vel,
-            omega=self.omega,
+            velocities=self._to_caller(self.vel),
+            omega=self._to_caller(self.omega),
             target_stress=target,
             diagnostics=diag,
             metadata=meta,
@@ -797,6 +852,7 @@ class DEMEngine(Engine):
         "radii",
         "per",
         "sw",
+        "label",
     )
 
     def state_dict(self) -> dict:
@@ -819,7 +875,10 @@ class DEMEngine(Engine):
         self.radii = rad
         self._init_mass()
         for k in self._ARRAYS:
-            a = np.array(state[k], copy=True)
+            if k == "label" and k not in state:  # a checkpoint of an unsorting engine
+                a = np.arange(self.n, dtype=np.int64)
+            else:
+                a = np.array(state[k], copy=True)
             setattr(self, k, np.ascontiguousarray(a))
         self.metadata = json.loads(str(state["meta_json"]))
         self.last_diagnostics = json.loads(str(state["diag_json"]))

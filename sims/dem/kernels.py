@@ -178,22 +178,68 @@ def transfer_springs(old_i, old_j, old_s, new_i, new_j, new_s):
 
 
 @njit(cache=True)
-def build_incidence(n, pi, pj):
-    """CSR list of the pairs touching each particle, in increasing pair order."""
-    cnt = np.zeros(n + 1, np.int64)
-    for p in range(pi.shape[0]):
-        cnt[pi[p] + 1] += 1
-        cnt[pj[p] + 1] += 1
+def spatial_order(pos, radii, h, skin):
+    """Permutation that sorts particles by their cell-list bin (row-major).
+
+    ``pos`` must be wrapped. Particles that are close in space become close in
+    memory, so the pair and integration kernels read their neighbours from cache
+    (at N = 100 000 the arrays do not fit in it). Stable (ties keep their order),
+    hence deterministic. Identity when the cell holds fewer than 3 bins per axis.
+    """
+    n = pos.shape[0]
+    rmax = 0.0
     for k in range(n):
-        cnt[k + 1] += cnt[k]
-    fill = cnt[:-1].copy()
-    inc = np.empty(2 * pi.shape[0], np.int64)
-    for p in range(pi.shape[0]):
-        inc[fill[pi[p]]] = p
-        fill[pi[p]] += 1
-        inc[fill[pj[p]]] = p
+        if radii[k] > rmax:
+            rmax = radii[k]
+    cut = 2.0 * rmax + skin
+    h00, h01, h11 = h[0, 0], h[0, 1], h[1, 1]
+    tilt = h01 / h11
+    nbx = int(h00 / math.sqrt(1.0 + tilt * tilt) / cut)
+    nby = int(h11 / cut)
+    order = np.arange(n)
+    if nbx < 3 or nby < 3:
+        return order
+    key = np.empty(n, np.int64)
+    cnt = np.zeros(nbx * nby + 1, np.int64)
+    for k in range(n):
+        sy = pos[k, 1] / h11
+        sx = (pos[k, 0] - h01 * sy) / h00
+        bx = min(max(int(math.floor((sx + 0.5) * nbx)), 0), nbx - 1)
+        by = min(max(int(math.floor((sy + 0.5) * nby)), 0), nby - 1)
+        key[k] = by * nbx + bx
+        cnt[key[k] + 1] += 1
+    for b in range(nbx * nby):
+        cnt[b + 1] += cnt[b]
+    for k in range(n):
+        order[cnt[key[k]]] = k
+        cnt[key[k]] += 1
+    return order
+
+
+@njit(cache=True)
+def build_incidence(n, pi, pj):
+    """Pair tables by particle: ``iptr``, ``jptr``, ``jpair``.
+
+    Pairs are sorted by ``i``, so the pairs whose ``i`` is particle k are
+    ``iptr[k]:iptr[k+1]``; the pairs whose ``j`` is k are ``jpair[jptr[k]:jptr[k+1]]``
+    (increasing pair order). The net force on k is summed in exactly this order:
+    first its i-side pairs, then its j-side pairs.
+    """
+    m = pi.shape[0]
+    iptr = np.zeros(n + 1, np.int64)
+    jptr = np.zeros(n + 1, np.int64)
+    for p in range(m):
+        iptr[pi[p] + 1] += 1
+        jptr[pj[p] + 1] += 1
+    for k in range(n):
+        iptr[k + 1] += iptr[k]
+        jptr[k + 1] += jptr[k]
+    fill = jptr[:-1].copy()
+    jpair = np.empty(m, np.int64)
+    for p in range(m):
+        jpair[fill[pj[p]]] = p
         fill[pj[p]] += 1
-    return cnt, inc
+    return iptr, jptr, jpair
 
 
 @njit(cache=True, inline="always")
@@ -392,46 +438,41 @@ def pair_forces(
 
 
 @njit(cache=True)
-def build_pair_tables(n, pi, pj, img, radii, E, ptr, inc):
-    """Per-pair tables of the time-step kernels (rebuilt with the pair list).
+def build_pair_tables(pi, pj, img, jptr, jpair):
+    """Compact per-pair tables of the time-step kernel (rebuilt with the pair list).
 
-    Returns ``pk`` (M, 8) int32: i, j, the rows ``si``/``sj`` of the pair's
-    contributions to i and to j in the incidence (CSR) order of
-    :func:`build_incidence`, the integer image (2 columns), a flag set by the
-    time step while the pair is apart and its rows and spring already hold the
-    apart values (0 here: not yet written), and padding; and ``pf`` (M,) float64:
-    ``kn = E 2 ri rj / (ri + rj)`` (the expression of :func:`pair_forces`, so the
-    value is bitwise the same).
+    ``pk`` (M, 3) int32: i, j and the row ``qj`` of ``cbj`` that receives the
+    pair's force and torque on j (its force on i goes to row ``p`` of ``cbi``);
+    ``pb`` (M, 4) int8: the integer image (2 columns), a flag set by the time step
+    while the pair is apart and its rows and spring already hold the apart values
+    (0 here: not yet written), and padding. 20 bytes per pair: the tables stream
+    through the cache at every step. Returns ``(pk, pb, ok)``; ``ok`` is False if an
+    image does not fit in int8 (the caller then keeps to very small cells' images).
     """
     m = pi.shape[0]
-    pk = np.zeros((m, 8), np.int32)
-    pf = np.empty(m)
+    pk = np.empty((m, 3), np.int32)
+    pb = np.zeros((m, 4), np.int8)
+    ok = True
     for p in range(m):
-        i = pi[p]
-        j = pj[p]
-        pk[p, 0] = i
-        pk[p, 1] = j
-        pk[p, 4] = img[p, 0]
-        pk[p, 5] = img[p, 1]
-        ri = radii[i]
-        rj = radii[j]
-        rs = ri + rj
-        pf[p] = E * 2.0 * ri * rj / rs
-    for k in range(n):
-        for q in range(ptr[k], ptr[k + 1]):
-            p = inc[q]
-            if pi[p] == k:
-                pk[p, 2] = q
-            else:
-                pk[p, 3] = q
-    return pk, pf
+        pk[p, 0] = pi[p]
+        pk[p, 1] = pj[p]
+        if abs(img[p, 0]) > 127 or abs(img[p, 1]) > 127:
+            ok = False
+        pb[p, 0] = img[p, 0]
+        pb[p, 1] = img[p, 1]
+    for k in range(jptr.shape[0] - 1):
+        for q in range(jptr[k], jptr[k + 1]):
+            pk[jpair[q], 2] = q
+    return pk, pb, ok
 
 
 @njit(cache=True, inline="always")
-def _pair_step_chunk(c, pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring, dt, prm, cb, part):
+def _pair_step_chunk(
+    c, pos, vel, omega, radii, mass, h, L, pk, pb, spring, dt, prm, cbi, cbj, part
+):
     # The contact law is ``_contact_law``, as in ``pair_forces`` (bitwise identical
-    # results); the force on i and on j go straight to their incidence rows ``cb``.
-    ktr, mu, zeta = prm[P_KTR], prm[P_MU], prm[P_ZETA]
+    # results); the force on i goes to row p of ``cbi``, the force on j to row qj of ``cbj``.
+    E, ktr, mu, zeta = prm[P_E], prm[P_KTR], prm[P_MU], prm[P_ZETA]
     h00, h01, h11 = h[0, 0], h[0, 1], h[1, 1]
     L00, L01, L11 = L[0, 0], L[0, 1], L[1, 1]
     lo, hi = _chunk(pk.shape[0], c)
@@ -446,32 +487,33 @@ def _pair_step_chunk(c, pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring,
     for p in range(lo, hi):
         i = pk[p, 0]
         j = pk[p, 1]
-        imx = float(pk[p, 4])
-        imy = float(pk[p, 5])
+        imx = float(pb[p, 0])
+        imy = float(pb[p, 1])
         dx = pos[j, 0] + h00 * imx + h01 * imy - pos[i, 0]
         dy = pos[j, 1] + h11 * imy - pos[i, 1]
         ri = radii[i]
         rj = radii[j]
         rs = ri + rj
         d2 = dx * dx + dy * dy
-        qi = pk[p, 2]
-        qj = pk[p, 3]
+        qj = pk[p, 2]
         if d2 >= rs * rs:
-            if pk[p, 6] == 1:  # apart at the previous step too: nothing changes
+            if pb[p, 2] == 1:  # apart at the previous step too: nothing changes
                 continue
-            pk[p, 6] = 1
+            pb[p, 2] = 1
             spring[p] = 0.0
-            # i receives -f: x - 0.0 == x + (-0.0) bitwise
-            cb[qi, 0] = -0.0
-            cb[qi, 1] = -0.0
-            cb[qi, 2] = 0.0
-            cb[qj, 0] = 0.0
-            cb[qj, 1] = 0.0
-            cb[qj, 2] = 0.0
+            cbi[p, 0] = 0.0
+            cbi[p, 1] = 0.0
+            cbi[p, 2] = 0.0
+            cbj[qj, 0] = 0.0
+            cbj[qj, 1] = 0.0
+            cbj[qj, 2] = 0.0
             continue
-        if pk[p, 6] == 1:
-            pk[p, 6] = 0
-        kn = pf[p]
+        if pb[p, 2] == 1:
+            pb[p, 2] = 0
+        kn = E * 2.0 * ri * rj / rs
+        meff = 0.0
+        if zeta > 0.0:
+            meff = mass[i] * mass[j] / (mass[i] + mass[j])
         nx, ny, tx, ty, ov, kt, ai, aj, fn, ft, s = _contact_law(
             dx,
             dy,
@@ -483,7 +525,7 @@ def _pair_step_chunk(c, pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring,
             ktr,
             mu,
             zeta,
-            meff_pair[p],
+            meff,
             vel[i, 0],
             vel[i, 1],
             vel[j, 0],
@@ -499,12 +541,12 @@ def _pair_step_chunk(c, pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring,
         spring[p] = s
         fx = fn * nx + ft * tx
         fy = fn * ny + ft * ty
-        cb[qi, 0] = -fx
-        cb[qi, 1] = -fy
-        cb[qi, 2] = -ai * ft
-        cb[qj, 0] = fx
-        cb[qj, 1] = fy
-        cb[qj, 2] = -aj * ft
+        cbi[p, 0] = -fx
+        cbi[p, 1] = -fy
+        cbi[p, 2] = -ai * ft
+        cbj[qj, 0] = fx
+        cbj[qj, 1] = fy
+        cbj[qj, 2] = -aj * ft
         sxx += fx * dx
         syy += fy * dy
         sxy += 0.5 * (fx * dy + fy * dx)
@@ -529,42 +571,51 @@ def _pair_step_chunk(c, pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring,
 
 
 @njit(cache=True, parallel=True)
-def pair_step(pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring, dt, prm, cb, part):
+def pair_step(pos, vel, omega, radii, mass, h, L, pk, pb, spring, dt, prm, cbi, cbj, part):
     """Time-step form of :func:`pair_forces` (threaded): updates ``spring`` in place and
-    writes each pair's force and torque on i and on j to rows ``pk[p, 2]`` and
-    ``pk[p, 3]`` of ``cb`` (2M, 3); ``part`` as in :func:`pair_forces`."""
+    writes each pair's force and torque on i to row ``p`` of ``cbi`` (M, 3) and on j
+    to row ``pk[p, 2]`` of ``cbj`` (M, 3); ``part`` as in :func:`pair_forces`."""
     for c in prange(NCHUNK):
         _pair_step_chunk(
-            c, pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring, dt, prm, cb, part
+            c, pos, vel, omega, radii, mass, h, L, pk, pb, spring, dt, prm, cbi, cbj, part
         )
 
 
+@njit(cache=True, inline="always")
+def _net_rows(k, iptr, jptr, cbi, cbj, fx, fy, tq):
+    # the net force on k: its i-side rows, then its j-side rows (one fixed order)
+    for p in range(iptr[k], iptr[k + 1]):
+        fx += cbi[p, 0]
+        fy += cbi[p, 1]
+        tq += cbi[p, 2]
+    for q in range(jptr[k], jptr[k + 1]):
+        fx += cbj[q, 0]
+        fy += cbj[q, 1]
+        tq += cbj[q, 2]
+    return fx, fy, tq
+
+
 @njit(cache=True, parallel=True)
-def gather_rows(ptr, cb, wf, force, torque):
-    """Net force and torque per particle from the incidence rows ``cb`` (same sums,
-    in the same order, as :func:`gather`)."""
+def gather_rows(iptr, jptr, cbi, cbj, wf, force, torque):
+    """Net force and torque per particle from the rows written by :func:`pair_step`
+    (same sums, in the same order, as :func:`gather` and the integration)."""
     n = force.shape[0]
     for c in prange(NCHUNK):
         lo, hi = _chunk(n, c)
         for k in range(lo, hi):
-            fx = wf[k, 0]
-            fy = wf[k, 1]
-            tq = wf[k, 2]
-            for q in range(ptr[k], ptr[k + 1]):
-                fx += cb[q, 0]
-                fy += cb[q, 1]
-                tq += cb[q, 2]
+            fx, fy, tq = _net_rows(k, iptr, jptr, cbi, cbj, wf[k, 0], wf[k, 1], wf[k, 2])
             force[k, 0] = fx
             force[k, 1] = fy
             torque[k] = tq
 
 
 @njit(cache=True, parallel=True)
-def gather(ptr, inc, pi, fx_p, fy_p, ti_p, tj_p, wf, force, torque):
-    """Net contact force and torque on every particle (fixed summation order).
+def gather(iptr, jptr, jpair, fx_p, fy_p, ti_p, tj_p, wf, force, torque):
+    """Net contact force and torque on every particle from per-pair forces.
 
     ``wf`` (N, 3) holds the wall force (x, y) and torque of each particle (zeros
-    without walls); it is added first.
+    without walls); it is added first, then the i-side and the j-side pairs in the
+    order of :func:`build_incidence` (the time step's order: bitwise the same sums).
     """
     n = force.shape[0]
     for c in prange(NCHUNK):
@@ -573,16 +624,15 @@ def gather(ptr, inc, pi, fx_p, fy_p, ti_p, tj_p, wf, force, torque):
             fx = wf[k, 0]
             fy = wf[k, 1]
             tq = wf[k, 2]
-            for q in range(ptr[k], ptr[k + 1]):
-                p = inc[q]
-                if pi[p] == k:
-                    fx -= fx_p[p]
-                    fy -= fy_p[p]
-                    tq += ti_p[p]
-                else:
-                    fx += fx_p[p]
-                    fy += fy_p[p]
-                    tq += tj_p[p]
+            for p in range(iptr[k], iptr[k + 1]):
+                fx -= fx_p[p]
+                fy -= fy_p[p]
+                tq += ti_p[p]
+            for q in range(jptr[k], jptr[k + 1]):
+                p = jpair[q]
+                fx += fx_p[p]
+                fy += fy_p[p]
+                tq += tj_p[p]
             force[k, 0] = fx
             force[k, 1] = fy
             torque[k] = tq
@@ -632,8 +682,10 @@ def _step_integrate_chunk(
     part,
     do_gather,
     walls,
-    ptr,
-    cb,
+    iptr,
+    jptr,
+    cbi,
+    cbj,
     wf,
 ):
     n = pos.shape[0]
@@ -653,10 +705,7 @@ def _step_integrate_chunk(
                 fx = 0.0
                 fy = 0.0
                 tq = 0.0
-            for q in range(ptr[k], ptr[k + 1]):
-                fx += cb[q, 0]
-                fy += cb[q, 1]
-                tq += cb[q, 2]
+            fx, fy, tq = _net_rows(k, iptr, jptr, cbi, cbj, fx, fy, tq)
             # ``force``/``torque`` are not written here: only FIRE (gather_rows) reads them
         else:
             fx = force[k, 0]
@@ -720,14 +769,16 @@ def step_integrate(
     part,
     do_gather,
     walls,
-    ptr,
-    cb,
+    iptr,
+    jptr,
+    cbi,
+    cbj,
     wf,
 ):
     """Leapfrog update of velocities (local damping or FIRE mixing) and positions.
 
     With ``do_gather`` the net force and torque of each particle are first summed
-    from its rows ``ptr[k]:ptr[k+1]`` of ``cb`` (written by :func:`pair_step`),
+    from its rows of ``cbi`` and ``cbj`` (written by :func:`pair_step`),
     starting from the wall force ``wf`` when ``walls``; otherwise they are read
     from ``force``/``torque`` (FIRE, after :func:`gather_rows`).
 
@@ -755,8 +806,10 @@ def step_integrate(
             part,
             do_gather,
             walls,
-            ptr,
-            cb,
+            iptr,
+            jptr,
+            cbi,
+            cbj,
             wf,
         )
 
@@ -884,13 +937,15 @@ def run_steps(
     radii,
     inv_m,
     inv_i,
-    meff_pair,
+    mass,
     h,
     L,
-    ptr,
+    iptr,
+    jptr,
     pk,
-    pf,
-    cb,
+    pb,
+    cbi,
+    cbj,
     spring,
     pos0,
     h0inv,
@@ -934,7 +989,7 @@ def run_steps(
     while done < nsteps:
         dt = fire[F_DT]
         area = h[0, 0] * h[1, 1]
-        pair_step(pos, vel, omega, radii, meff_pair, h, L, pk, pf, spring, dt, prm, cb, part8)
+        pair_step(pos, vel, omega, radii, mass, h, L, pk, pb, spring, dt, prm, cbi, cbj, part8)
         for a in range(3):
             sig[a] = 0.0
             kaff[a] = 0.0
@@ -975,7 +1030,7 @@ def run_steps(
         cw = 0.0
         fire_on = fire[F_ON] > 0.0
         if fire_on:
-            gather_rows(ptr, cb, wf, force, torque)
+            gather_rows(iptr, jptr, cbi, cbj, wf, force, torque)
             _power(vel, omega, force, torque, part5)
             pw = 0.0
             v2 = 0.0
@@ -1037,8 +1092,10 @@ def run_steps(
             part2,
             not fire_on,
             walls,
-            ptr,
-            cb,
+            iptr,
+            jptr,
+            cbi,
+            cbj,
             wf,
         )
         dmax = 0.0
