@@ -260,6 +260,21 @@ def _local_blocks(snapshot, law, active, slide, sign, geometric, rs, L):
     return K, i, j
 
 
+def _scatter_blocks(Kl, ci, cj, nd):
+    """Sum per-contact 9x9 blocks into (kpp sparse, kpc (nd, 3), kcp (3, nd), kcc (3, 3))."""
+    gd = np.stack([3 * ci, 3 * ci + 1, 3 * ci + 2, 3 * cj, 3 * cj + 1, 3 * cj + 2], axis=1)
+    rows = np.broadcast_to(gd[:, :, None], (gd.shape[0], 6, 6)).ravel()
+    cols = np.broadcast_to(gd[:, None, :], (gd.shape[0], 6, 6)).ravel()
+    kpp = sp.coo_matrix((Kl[:, :6, :6].ravel(), (rows, cols)), shape=(nd, nd)).tocsr()
+    kpc = np.stack(
+        [np.bincount(gd.ravel(), Kl[:, :6, 6 + k].ravel(), nd) for k in range(3)], axis=1
+    )
+    kcp = np.stack(
+        [np.bincount(gd.ravel(), Kl[:, 6 + k, :6].ravel(), nd) for k in range(3)], axis=0
+    )
+    return kpp, kpc, kcp, Kl[:, 6:, 6:].sum(axis=0)
+
+
 @dataclass(frozen=True, eq=False)
 class StiffnessMatrix:
     """The assembled tangent stiffness of a packing (all discs, all cell strains).
@@ -332,10 +347,11 @@ class StiffnessMatrix:
         big = abs(self.K).max()
         return bool(d.max() <= rtol * big) if d.nnz else True
 
-    def solve(self, dsigma, *, method: str = "lu", cg_rtol: float = 1e-12):
+    def solve(self, dsigma, *, method: str = "lu", cg_rtol: float = 1e-12, ordering: str = "auto"):
         """Raw scaled solution ``(q, dsigma, seconds, residual, n_floppy)`` for the
         current sliding set; :func:`incremental_response` is the user-facing solver."""
-        return _solve(self, dsigma, method=method, cg_rtol=cg_rtol)
+        order = particle_order(self, ordering) if method == "lu" else None
+        return _solve(self, dsigma, method=method, cg_rtol=cg_rtol, order=order)
 
 
 def assemble_stiffness(
@@ -353,6 +369,7 @@ def assemble_stiffness(
     open_contacts=None,
     min_contacts: int | None = None,
     slide_tol: float = 1e-6,
+    _base: StiffnessMatrix | None = None,
 ) -> StiffnessMatrix:
     """Assemble the tangent stiffness matrix of a periodic packing.
 
@@ -443,7 +460,6 @@ def assemble_stiffness(
     sig0 = love_weber_stress(box, c)
 
     a = np.flatnonzero(active)
-    Kl, ci, cj = _local_blocks(snapshot, law, a, slide[a], sign_all[a], geometric, rs, L)
     # Rotations with no tangential spring at all are not unknowns.
     stick = a[~slide[a]] if law.kt_ratio > 0 else a[:0]
     has_spring = np.zeros(n, bool)
@@ -451,23 +467,38 @@ def assemble_stiffness(
     has_spring[c.j[stick]] = True
     spin_free = ~rattler & ~has_spring
 
-    gd = np.stack([3 * ci, 3 * ci + 1, 3 * ci + 2, 3 * cj, 3 * cj + 1, 3 * cj + 2], axis=1)
-    nd = 3 * n
-    rows = np.broadcast_to(gd[:, :, None], (gd.shape[0], 6, 6)).ravel()
-    cols = np.broadcast_to(gd[:, None, :], (gd.shape[0], 6, 6)).ravel()
-    kpp = sp.coo_matrix((Kl[:, :6, :6].ravel(), (rows, cols)), shape=(nd, nd)).tocsr()
-    kpc = np.stack(
-        [np.bincount(gd.ravel(), Kl[:, :6, 6 + k].ravel(), nd) for k in range(3)], axis=1
-    )
-    kcp = np.stack(
-        [np.bincount(gd.ravel(), Kl[:, 6 + k, :6].ravel(), nd) for k in range(3)], axis=0
-    )
-    kcc = Kl[:, 6:, 6:].sum(axis=0)
-    if geometric:
-        # Cauchy stress control: d(A sigma0) = A sigma0 (E_xx + E_yy); scaled by 1/A.
-        s0 = np.array([sig0[0, 0], sig0[1, 1], sig0[0, 1]])
-        kcc[:, 0] += s0
-        kcc[:, 1] += s0
+    base = _base
+    if base is not None and not (
+        base.snapshot is snapshot
+        and base.law == law
+        and base.geometric == bool(geometric)
+        and np.array_equal(base.active_contact, active)
+        and np.array_equal(base.released, released)
+    ):
+        base = None
+    if base is None:
+        Kl, ci, cj = _local_blocks(snapshot, law, a, slide[a], sign_all[a], geometric, rs, L)
+        kpp, kpc, kcp, kcc = _scatter_blocks(Kl, ci, cj, 3 * n)
+        if geometric:
+            # Cauchy stress control: d(A sigma0) = A sigma0 (E_xx + E_yy); scaled by 1/A.
+            s0 = np.array([sig0[0, 0], sig0[1, 1], sig0[0, 1]])
+            kcc[:, 0] += s0
+            kcc[:, 1] += s0
+    else:
+        # Same contacts as ``base``, other sliding states: add the change of the
+        # blocks of the contacts whose state changed (a few percent of them).
+        bb = base._blocks
+        old_slide, old_sign = base.sliding, bb["sign"]
+        new_slide = slide & active
+        k = np.flatnonzero(
+            active & ((new_slide != old_slide) | (new_slide & (sign_all != old_sign)))
+        )
+        kpp, kpc, kcp, kcc = bb["kpp"], bb["kpc"], bb["kcp"], bb["kcc"]
+        if k.size:
+            Kn, ci, cj = _local_blocks(snapshot, law, k, slide[k], sign_all[k], geometric, rs, L)
+            Ko, _, _ = _local_blocks(snapshot, law, k, old_slide[k], old_sign[k], geometric, rs, L)
+            dpp, dpc, dcp, dcc = _scatter_blocks(Kn - Ko, ci, cj, 3 * n)
+            kpp, kpc, kcp, kcc = kpp + dpp, kpc + dpc, kcp + dcp, kcc + dcc
     K = sp.bmat([[kpp, sp.csr_matrix(kpc)], [sp.csr_matrix(kcp), sp.csr_matrix(kcc)]], format="csr")
     return StiffnessMatrix(
         K=K,
@@ -535,40 +566,187 @@ def _parse_dsigma(dsigma):
 
 
 _PIVOT_TOL = 1e-11
+_ORDERINGS = ("auto", "metis", "geometric", "mmd")
 
 
-def _factorize(kpp):
+def _geometric_dissection(x, i, j, leaf: int = 16) -> np.ndarray:
+    """Nested-dissection order of points ``x`` (N, 2) joined by edges ``(i, j)``.
+
+    Every piece (an axis-aligned rectangle of the wrapped cell, the whole torus at
+    first) is halved at the median of its longer side; the separator is the smaller of
+    the two sets of endpoints of the edges cut between the halves, wrap edges
+    included, so the periodic cell needs no special case. Pieces of at most ``leaf``
+    points are not split. Returns the post order (halves before their separator).
+    """
+    n = x.shape[0]
+    part = np.zeros(n, np.int64)
+    alive = np.ones(n, bool)
+    path = np.zeros(n, np.int64)  # base-3 digits: 0/1 half, 2 separator
+    plen = np.zeros(n, np.int64)
+    is_sep = np.zeros(n, bool)
+    level = 0
+    while alive.any() and level < 38:  # 3**39 < 2**63
+        idx = np.flatnonzero(alive)
+        _, inv, cnt = np.unique(part[idx], return_inverse=True, return_counts=True)
+        k = cnt.size
+        small = cnt[inv] <= leaf
+        lo = np.full((k, 2), np.inf)
+        hi = np.full((k, 2), -np.inf)
+        np.minimum.at(lo, inv, x[idx])
+        np.maximum.at(hi, inv, x[idx])
+        axis = (hi[:, 1] - lo[:, 1] > hi[:, 0] - lo[:, 0]).astype(np.int64)
+        coord = x[idx, axis[inv]]
+        order = np.lexsort((coord, inv))
+        start = np.concatenate([[0], np.cumsum(cnt)[:-1]])
+        rank = np.empty(idx.size, np.int64)
+        rank[order] = np.arange(idx.size) - start[inv[order]]
+        side = np.full(n, -1, np.int64)
+        side[idx] = rank >= cnt[inv] // 2
+        grp = np.full(n, -1, np.int64)
+        grp[idx] = inv
+        big = np.zeros(n, bool)
+        big[idx[~small]] = True
+        cut = big[i] & big[j] & (part[i] == part[j]) & (side[i] != side[j])
+        ci, cj = i[cut], j[cut]
+        on0 = side[ci] == 0
+        m0 = np.zeros(n, bool)
+        m1 = np.zeros(n, bool)
+        m0[np.where(on0, ci, cj)] = True
+        m1[np.where(on0, cj, ci)] = True
+        n0 = np.bincount(grp[m0], minlength=k)
+        n1 = np.bincount(grp[m1], minlength=k)
+        sep = np.where((n1 < n0)[np.maximum(grp, 0)], m1, m0) & (grp >= 0)
+        alive[idx[small]] = False
+        is_sep[sep] = True
+        alive[sep] = False
+        go = idx[~small & ~sep[idx]]
+        path[go] = path[go] * 3 + side[go]
+        plen[go] += 1
+        part[go] = part[go] * 2 + side[go]
+        level += 1
+    scale = 3 ** (int(plen.max()) + 1 - plen)
+    key = path * scale + np.where(is_sep, scale - 1, 0)
+    return np.lexsort((x[:, 1], x[:, 0], key))
+
+
+def _metis_dissection(n, i, j):
+    """METIS nested-dissection order of the graph, or None without pymetis."""
     try:
-        return spla.splu(
-            kpp.tocsc(),
-            permc_spec="MMD_AT_PLUS_A",
-            options={"SymmetricMode": True},
-            diag_pivot_thresh=0.1,
-        )
+        import pymetis
+    except ImportError:
+        return None
+    g = sp.coo_matrix((np.ones(i.size), (i, j)), shape=(n, n))
+    g = (g + g.T).tocsr()
+    g.setdiag(0)
+    g.eliminate_zeros()
+    g.sort_indices()
+    adj = pymetis.CSRAdjacency(g.indptr.astype(np.int32), g.indices.astype(np.int32))
+    perm, _ = pymetis.nested_dissection(adj)
+    return np.asarray(perm, dtype=np.int64)
+
+
+def particle_order(sm: StiffnessMatrix, ordering: str = "auto") -> np.ndarray | None:
+    """Fill-reducing elimination order of the discs of ``sm``, a permutation of 0..N-1.
+
+    Nested dissection of the graph of load-bearing contacts: by METIS (``"metis"``,
+    needs the ``pymetis`` package) or geometrically on the disc positions
+    (``"geometric"``, separators of O(sqrt N) discs in a 2D packing); ``"auto"``
+    takes METIS when it is installed. The three unknowns of a disc stay together and
+    the cell strains are eliminated last (Schur complement). ``"mmd"`` returns None:
+    SuperLU's own minimum-degree ordering, computed anew for every factorisation.
+    """
+    if ordering not in _ORDERINGS:
+        raise InputError(f"ordering must be one of {', '.join(_ORDERINGS)}; got {ordering!r}")
+    if ordering == "mmd":
+        return None
+    s = sm.snapshot
+    c = s.contacts
+    act = sm.active_contact
+    i, j = c.i[act], c.j[act]
+    if ordering in ("auto", "metis"):
+        perm = _metis_dissection(s.n_particles, i, j)
+        if perm is not None:
+            return perm
+        if ordering == "metis":
+            raise InputError("ordering='metis' needs the pymetis package (pip install pymetis)")
+    x = s.box.fractional(s.positions) * np.array([s.box.Lx, s.box.Ly])
+    return _geometric_dissection(x, i, j)
+
+
+class _Factor:
+    """Sparse LU of a (permuted) matrix; ``solve`` works in the original numbering."""
+
+    def __init__(self, a, perm):
+        self.perm = perm
+        if perm is None:
+            self.lu = spla.splu(
+                a.tocsc(),
+                permc_spec="MMD_AT_PLUS_A",
+                options={"SymmetricMode": True},
+                diag_pivot_thresh=0.1,
+            )
+        else:
+            self.lu = spla.splu(
+                a[perm][:, perm].tocsc(),
+                permc_spec="NATURAL",
+                options={"SymmetricMode": True},
+                diag_pivot_thresh=0.1,
+            )
+
+    def solve(self, b):
+        if self.perm is None:
+            return self.lu.solve(b)
+        x = np.empty_like(b)
+        x[self.perm] = self.lu.solve(np.ascontiguousarray(b[self.perm]))
+        return x
+
+    def pivots(self) -> np.ndarray:
+        """Absolute pivots (the diagonal of U; costs a copy of the factor)."""
+        return np.abs(self.lu.U.diagonal())
+
+
+def _factorize(kpp, perm=None):
+    try:
+        return _Factor(kpp, perm)
     except RuntimeError:  # exactly singular
         return None
 
 
-def _solve_linear(kpp, rhs, method, cg_rtol, info=None):
+def _dof_perm(pd, order):
+    """Permutation of the free unknowns ``pd`` that follows the disc order."""
+    if order is None:
+        return None
+    rank = np.empty(order.size, np.int64)
+    rank[order] = np.arange(order.size)
+    return np.lexsort((pd % 3, rank[pd // 3]))
+
+
+def _solve_linear(kpp, rhs, method, cg_rtol, info=None, perm=None):
     if method == "lu":
         # A vanishing diagonal regularisation fixes the amplitude of zero-energy
         # mechanisms (chains of two-contact discs, gear-like counter-rotations), which
         # carry no force; iterative refinement against the exact matrix removes it from
         # every other direction.
         eps = _PIVOT_TOL * 0.1 * float(np.abs(kpp.diagonal()).max())
-        lu = _factorize(kpp + eps * sp.identity(kpp.shape[0], format="csr"))
+        lu = _factorize(kpp + eps * sp.identity(kpp.shape[0], format="csr"), perm)
         if lu is None:
             raise DegenerateDataError(
                 "the stiffness matrix is singular: the packing is not a rigid network "
                 "(unjammed cluster, or discs held only by sliding contacts)"
             )
-        piv = np.abs(lu.U.diagonal())
-        n_floppy = int(np.sum(piv < 1e3 * eps))
+        t = time.perf_counter()
         x = lu.solve(rhs)
         for _ in range(3):
-            x = x + lu.solve(rhs - kpp @ x)
+            dx = lu.solve(rhs - kpp @ x)
+            x = x + dx
+            # At round-off (the first step removes the regularisation, ~1e-8 of x; the
+            # next ones change x by ~1e-14): further steps would only add noise.
+            if np.all(np.abs(dx).max(axis=0) <= 1e-13 * np.abs(x).max(axis=0)):
+                break
         if info is not None:
-            info["n_floppy"] = n_floppy
+            info["factor"] = lu
+            info["eps"] = eps
+            info["solve_seconds"] = time.perf_counter() - t
         return x
     if method == "cg":
         d = kpp.diagonal()
@@ -635,8 +813,23 @@ def _released_load(sm: StiffnessMatrix) -> np.ndarray:
     return out
 
 
-def _solve(sm: StiffnessMatrix, dsigma, method="lu", cg_rtol=1e-12):
-    """One linear solve with the sliding set of ``sm``; returns raw unknowns."""
+def _solve(
+    sm: StiffnessMatrix,
+    dsigma,
+    method="lu",
+    cg_rtol=1e-12,
+    *,
+    order=None,
+    floppy: bool = True,
+    timings: dict | None = None,
+):
+    """One linear solve with the sliding set of ``sm``; returns raw unknowns.
+
+    ``order`` is a disc elimination order (:func:`particle_order`; None: SuperLU's
+    minimum degree). With ``floppy=False`` the count of floppy modes is not taken
+    from the factor (it costs a copy of U) and is returned as None, with the factor
+    in ``timings["factor"]``. ``timings`` (a dict) receives the seconds of the steps.
+    """
     ds = _parse_dsigma(dsigma)
     ctrl = np.array([v is not None for v in ds])
     if method == "cg" and not sm.is_symmetric():
@@ -644,6 +837,7 @@ def _solve(sm: StiffnessMatrix, dsigma, method="lu", cg_rtol=1e-12):
             "method='cg' needs a symmetric matrix (geometric=False and no sliding contacts); "
             "use method='lu'"
         )
+    t0 = time.perf_counter()
     b = sm._blocks
     pd = sm.particle_dofs()
     kpp = b["kpp"][pd][:, pd]
@@ -657,9 +851,13 @@ def _solve(sm: StiffnessMatrix, dsigma, method="lu", cg_rtol=1e-12):
     load = _released_load(sm)
     rhs_c = rhs_c - load[3 * sm.n_particles + cidx]
     rhs_p = -load[pd]
-    t0 = time.perf_counter()
-    info = {"n_floppy": 0}
-    X = _solve_linear(kpp, np.concatenate([kpc, rhs_p[:, None]], axis=1), method, cg_rtol, info)
+    t1 = time.perf_counter()
+    info = {}
+    perm = _dof_perm(pd, order) if method == "lu" else None
+    X = _solve_linear(
+        kpp, np.concatenate([kpc, rhs_p[:, None]], axis=1), method, cg_rtol, info, perm
+    )
+    t2 = time.perf_counter()
     X, x0 = X[:, :-1], X[:, -1]
     S = kcc - kcp @ X
     try:
@@ -667,18 +865,34 @@ def _solve(sm: StiffnessMatrix, dsigma, method="lu", cg_rtol=1e-12):
     except np.linalg.LinAlgError:
         raise DegenerateDataError("the cell stiffness (Schur complement) is singular") from None
     qp = x0 - X @ e
-    solve_s = time.perf_counter() - t0
+    solve_s = time.perf_counter() - t1
     q = np.zeros(3 * sm.n_particles + 3)
     q[pd] = qp
     q[3 * sm.n_particles + cidx] = e
-    # Residual of the whole reduced system.
-    full = np.concatenate([pd, 3 * sm.n_particles + cidx])
-    rhs = np.zeros(full.size)
-    rhs[: pd.size] = rhs_p
-    rhs[pd.size :] = rhs_c
-    res = sm.K[full][:, full] @ q[full] - rhs
-    rel = float(np.linalg.norm(res) / max(np.linalg.norm(rhs), 1e-300))
-    return q, ds, solve_s, rel, info["n_floppy"]
+    # Residual of the whole reduced system [[kpp, kpc], [kcp, kcc]] (the rows and
+    # columns ``pd`` and the controlled cell strains of K).
+    res = np.concatenate([kpp @ qp + kpc @ e - rhs_p, kcp @ qp + kcc @ e - rhs_c])
+    rhs_norm = math.hypot(np.linalg.norm(rhs_p), np.linalg.norm(rhs_c))
+    rel = float(np.linalg.norm(res) / max(rhs_norm, 1e-300))
+    n_floppy = 0
+    if "factor" in info:
+        n_floppy = _count_floppy(info) if floppy else None
+    if timings is not None:
+        tri = info.get("solve_seconds", t2 - t1)
+        timings["setup"] = timings.get("setup", 0.0) + (t1 - t0)
+        timings["factorisation"] = timings.get("factorisation", 0.0) + (t2 - t1 - tri)
+        timings["triangular_solves"] = timings.get("triangular_solves", 0.0) + tri
+        timings["schur_and_residual"] = timings.get("schur_and_residual", 0.0) + (
+            time.perf_counter() - t2
+        )
+        timings["factor"] = info.get("factor")
+        timings["eps"] = info.get("eps")
+    return q, ds, solve_s, rel, n_floppy
+
+
+def _count_floppy(info) -> int:
+    """Pivots at the level of the regularisation: the zero-energy mechanisms."""
+    return int(np.sum(info["factor"].pivots() < 1e3 * info["eps"]))
 
 
 def _contact_increments(sm: StiffnessMatrix, q):
@@ -981,6 +1195,8 @@ def incremental_response(
     unilateral: bool = True,
     method: str = "lu",
     max_slip_iterations: int = 20,
+    ordering: str = "auto",
+    timings: dict | None = None,
 ) -> IncrementalResponse:
     """Exact linear response of a static packing to a stress increment.
 
@@ -1012,6 +1228,15 @@ def incremental_response(
         (symmetric matrices only: ``geometric=False`` and no sliding).
     max_slip_iterations : int
         Cap on the sliding/opening consistency iterations.
+    ordering : {"auto", "metis", "geometric", "mmd"}
+        Fill-reducing order of the sparse LU (see :func:`particle_order`), computed
+        once and kept for every sliding/opening iteration. ``"mmd"``: SuperLU's
+        minimum degree, recomputed for every factorisation (the slower original path).
+    timings : dict, optional
+        Filled with the seconds spent in each step (``assembly``, ``ordering``,
+        ``setup``, ``factorisation``, ``triangular_solves``, ``schur_and_residual``,
+        ``increments``, ``floppy_count``, ``predicted``, ``total``) and the number of
+        factorisations.
 
     Returns
     -------
@@ -1061,10 +1286,21 @@ def incremental_response(
     it = 0
     converged = True
     n_inconsistent = 0
+    tm = {} if timings is None else timings
+    tm.clear()
+    tm["assembly"] = sm.assembly_seconds
+    t1 = time.perf_counter()
+    order = particle_order(sm, ordering) if method == "lu" else None
+    tm["ordering"] = time.perf_counter() - t1
+    tm["factorisations"] = 0
     while True:
         it += 1
-        q, ds, dt, rel, n_floppy = _solve(sm, ds, method=method)
+        q, ds, dt, rel, n_floppy = _solve(
+            sm, ds, method=method, order=order, floppy=False, timings=tm
+        )
+        tm["factorisations"] += method == "lu"
         solve_s += dt
+        t1 = time.perf_counter()
         inc = _contact_increments(sm, q)
         kt = inc["kt"]
         scale = max(float(np.max(np.abs(inc["slip"]))), 1e-300) * 1e-9
@@ -1095,6 +1331,7 @@ def incremental_response(
             new_open &= ~(opened & (c.overlap - inc["gn"] > 0))
             new_open &= bearing0
         want = unload | load | (new_open != opened)
+        tm["increments"] = tm.get("increments", 0.0) + time.perf_counter() - t1
         if not want.any():
             break
         # Anti-cycling: a contact that has already changed state twice keeps its state.
@@ -1121,8 +1358,17 @@ def incremental_response(
             slide_offset=offset,
             open_contacts=opened if opened.any() else None,
             min_contacts=min_contacts,
+            _base=sm,
         )
         assembly += time.perf_counter() - t1
+    tm["assembly"] = assembly
+    factor = tm.pop("factor", None)
+    eps = tm.pop("eps", None)
+    t1 = time.perf_counter()
+    if n_floppy is None:
+        n_floppy = _count_floppy({"factor": factor, "eps": eps})
+    tm["floppy_count"] = time.perf_counter() - t1
+    t1 = time.perf_counter()
     if not np.all(np.isfinite(inc["E"])) or np.abs(inc["E"]).max() > 0.1:
         raise DegenerateDataError(
             f"the increment collapses the packing: linearised cell strain "
@@ -1171,7 +1417,8 @@ def incremental_response(
     )
     dsig_lw = partial.stress_increment()
     pred, n_open = _predicted_snapshot(snapshot, sm, inc, dsig_lw, sm.sliding, ctrl, ds)
-    del t0
+    tm["predicted"] = time.perf_counter() - t1
+    tm["total"] = time.perf_counter() - t0
     return _replace(partial, predicted=pred, n_opening=max(n_open, partial.n_opening))
 
 
