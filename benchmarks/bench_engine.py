@@ -127,7 +127,13 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--prepare-n", type=int, default=5000)
+    ap.add_argument("--skip-throughput", action="store_true")
     ap.add_argument("--skip-prepare", action="store_true")
+    ap.add_argument(
+        "--update",
+        action="store_true",
+        help="keep the sections of an existing --json file that this run skips",
+    )
     ap.add_argument(
         "--skip-baseline",
         action="store_true",
@@ -143,12 +149,16 @@ def main(argv=None):
     args = ap.parse_args(argv)
     import os
 
+    from sims.dem.engine import _kernels
+
+    _kernels()  # decides the OpenMP wait policy from the load (see sims.dem.engine)
     out = {
         "throughput": {},
         "throughput_per_cpu_second": {},
         "prepare_N5000": {},
         "presets": {},
         "load_average": os.getloadavg()[0],
+        "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY", "GNU default (short spin)"),
         "units": {
             "throughput": "particle-steps per wall-clock second (median)",
             "throughput_per_cpu_second": "particle-steps per process CPU second (all threads)",
@@ -162,7 +172,7 @@ def main(argv=None):
         ("N20000_t1", 5, 4, 1),
         ("N100000_t1", 10, 10, 1),
     ]
-    for key, nx, ny, th in cases:
+    for key, nx, ny, th in [] if args.skip_throughput else cases:
         steps = max(100, args.steps * 5000 // (1000 * nx * ny))
         rate, cpu, n = throughput(nx, ny, th, steps, args.repeat)
         out["throughput"][key] = rate
@@ -191,8 +201,19 @@ def main(argv=None):
         for name in args.presets:
             out["presets"][name] = preset_seconds(name, args.threads)
             print(f"{name}: {out['presets'][name]:.1f} s", flush=True)
-    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.json).write_text(json.dumps(out, indent=2))
+    out["load_average_end"] = os.getloadavg()[0]
+    path = Path(args.json)
+    if args.update and path.exists():
+        old = json.loads(path.read_text())
+        for key in ("throughput", "throughput_per_cpu_second", "prepare_N5000", "presets"):
+            if not out[key]:
+                out[key] = old.get(key, {})
+                if f"{key}_load_average" in old:
+                    out[f"{key}_load_average"] = old[f"{key}_load_average"]
+            else:
+                out[f"{key}_load_average"] = [out["load_average"], out["load_average_end"]]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(out, indent=2))
 
 
 if __name__ == "__main__":
