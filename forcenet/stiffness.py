@@ -721,14 +721,18 @@ def _dof_perm(pd, order):
     return np.lexsort((pd % 3, rank[pd // 3]))
 
 
-def _solve_linear(kpp, rhs, method, cg_rtol, info=None, perm=None):
+def _solve_linear(kpp, rhs, method, cg_rtol, info=None, perm=None, n_border=0):
     if method == "lu":
         # A vanishing diagonal regularisation fixes the amplitude of zero-energy
         # mechanisms (chains of two-contact discs, gear-like counter-rotations), which
         # carry no force; iterative refinement against the exact matrix removes it from
-        # every other direction.
-        eps = _PIVOT_TOL * 0.1 * float(np.abs(kpp.diagonal()).max())
-        lu = _factorize(kpp + eps * sp.identity(kpp.shape[0], format="csr"), perm)
+        # every other direction. The last ``n_border`` unknowns (cell strains) are not
+        # regularised.
+        nn = kpp.shape[0] - n_border
+        eps = _PIVOT_TOL * 0.1 * float(np.abs(kpp.diagonal()[:nn]).max())
+        reg = np.zeros(kpp.shape[0])
+        reg[:nn] = eps
+        lu = _factorize(kpp + sp.diags(reg, format="csr"), perm)
         if lu is None:
             raise DegenerateDataError(
                 "the stiffness matrix is singular: the packing is not a rigid network "
@@ -854,17 +858,37 @@ def _solve(
     t1 = time.perf_counter()
     info = {}
     perm = _dof_perm(pd, order) if method == "lu" else None
-    X = _solve_linear(
-        kpp, np.concatenate([kpc, rhs_p[:, None]], axis=1), method, cg_rtol, info, perm
-    )
-    t2 = time.perf_counter()
-    X, x0 = X[:, :-1], X[:, -1]
-    S = kcc - kcp @ X
-    try:
-        e = np.linalg.solve(S, rhs_c - kcp @ x0)
-    except np.linalg.LinAlgError:
-        raise DegenerateDataError("the cell stiffness (Schur complement) is singular") from None
-    qp = x0 - X @ e
+    if perm is not None:
+        # The cell strains as the last unknowns of the same sparse LU (their dense rows
+        # and columns add ~5% fill): one right-hand side per triangular solve instead
+        # of the four of the Schur complement below.
+        nc = cidx.size
+        kfull = sp.bmat(
+            [[kpp, sp.csr_matrix(kpc)], [sp.csr_matrix(kcp), sp.csr_matrix(kcc)]], format="csr"
+        )
+        x = _solve_linear(
+            kfull,
+            np.concatenate([rhs_p, rhs_c]),
+            method,
+            cg_rtol,
+            info,
+            np.concatenate([perm, pd.size + np.arange(nc)]),
+            n_border=nc,
+        )
+        t2 = time.perf_counter()
+        qp, e = x[: pd.size], x[pd.size :]
+    else:
+        X = _solve_linear(
+            kpp, np.concatenate([kpc, rhs_p[:, None]], axis=1), method, cg_rtol, info, perm
+        )
+        t2 = time.perf_counter()
+        X, x0 = X[:, :-1], X[:, -1]
+        S = kcc - kcp @ X
+        try:
+            e = np.linalg.solve(S, rhs_c - kcp @ x0)
+        except np.linalg.LinAlgError:
+            raise DegenerateDataError("the cell stiffness (Schur complement) is singular") from None
+        qp = x0 - X @ e
     solve_s = time.perf_counter() - t1
     q = np.zeros(3 * sm.n_particles + 3)
     q[pd] = qp
