@@ -686,11 +686,15 @@ class _Factor:
                 diag_pivot_thresh=0.1,
             )
         else:
+            # A small threshold keeps the diagonal pivots of the nested-dissection order
+            # (at 0.1 unbalanced packings take row interchanges that ruin its fill:
+            # 10x the factorisation time at N = 1e5); refinement against the exact
+            # matrix keeps the residual at round-off.
             self.lu = spla.splu(
                 a[perm][:, perm].tocsc(),
                 permc_spec="NATURAL",
                 options={"SymmetricMode": True},
-                diag_pivot_thresh=0.1,
+                diag_pivot_thresh=1e-3,
             )
 
     def solve(self, b):
