@@ -1,0 +1,415 @@
+"""Sparse solution: fill-reducing orderings, LU with refinement, load vectors."""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import TYPE_CHECKING
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from forcenet.errors import DegenerateDataError, InputError
+from forcenet.stiffness.law import _CELL
+
+if TYPE_CHECKING:
+    from forcenet.stiffness.assemble import StiffnessMatrix
+
+
+# ---------------------------------------------------------------------------------
+# solution
+# ---------------------------------------------------------------------------------
+def _parse_dsigma(dsigma):
+    """(dxx, dyy, dxy) with None for strain-controlled components."""
+    if isinstance(dsigma, np.ndarray) and dsigma.shape == (2, 2):
+        d = dsigma
+        if not np.isclose(d[0, 1], d[1, 0], rtol=1e-12, atol=1e-300) and not (
+            np.isnan(d[0, 1]) and np.isnan(d[1, 0])
+        ):
+            raise InputError(f"dsigma must be symmetric, got xy={d[0, 1]!r}, yx={d[1, 0]!r}")
+        vals = [d[0, 0], d[1, 1], d[0, 1]]
+    else:
+        try:
+            vals = list(dsigma)
+        except TypeError:
+            raise InputError(
+                f"dsigma must be (dsxx, dsyy[, dsxy]) or a (2, 2) array in N/m, got {dsigma!r}"
+            ) from None
+        if len(vals) == 2:
+            vals.append(0.0)
+        if len(vals) != 3:
+            raise InputError(f"dsigma needs 2 or 3 components (N/m), got {len(vals)}")
+    out = []
+    for name, v in zip(_CELL, vals):
+        if v is None or (isinstance(v, float) and math.isnan(v)):
+            out.append(None)
+            continue
+        try:
+            fv = float(v)
+        except (TypeError, ValueError):
+            raise InputError(f"dsigma_{name} must be a number in N/m or None, got {v!r}") from None
+        if not math.isfinite(fv):
+            raise InputError(f"dsigma_{name} must be finite, got {v!r}")
+        out.append(fv)
+    if all(v is None for v in out):
+        raise InputError("dsigma has no stress-controlled component; nothing drives the cell")
+    return out
+
+
+_PIVOT_TOL = 1e-11
+_ORDERINGS = ("auto", "metis", "geometric", "mmd")
+
+
+def _geometric_dissection(x, i, j, leaf: int = 16) -> np.ndarray:
+    """Nested-dissection order of points ``x`` (N, 2) joined by edges ``(i, j)``.
+
+    Every piece (an axis-aligned rectangle of the wrapped cell, the whole torus at
+    first) is halved at the median of its longer side; the separator is the smaller of
+    the two sets of endpoints of the edges cut between the halves, wrap edges
+    included, so the periodic cell needs no special case. Pieces of at most ``leaf``
+    points are not split. Returns the post order (halves before their separator).
+    """
+    n = x.shape[0]
+    part = np.zeros(n, np.int64)
+    alive = np.ones(n, bool)
+    path = np.zeros(n, np.int64)  # base-3 digits: 0/1 half, 2 separator
+    plen = np.zeros(n, np.int64)
+    is_sep = np.zeros(n, bool)
+    level = 0
+    while alive.any() and level < 38:  # 3**39 < 2**63
+        idx = np.flatnonzero(alive)
+        _, inv, cnt = np.unique(part[idx], return_inverse=True, return_counts=True)
+        k = cnt.size
+        small = cnt[inv] <= leaf
+        lo = np.full((k, 2), np.inf)
+        hi = np.full((k, 2), -np.inf)
+        np.minimum.at(lo, inv, x[idx])
+        np.maximum.at(hi, inv, x[idx])
+        axis = (hi[:, 1] - lo[:, 1] > hi[:, 0] - lo[:, 0]).astype(np.int64)
+        coord = x[idx, axis[inv]]
+        order = np.lexsort((coord, inv))
+        start = np.concatenate([[0], np.cumsum(cnt)[:-1]])
+        rank = np.empty(idx.size, np.int64)
+        rank[order] = np.arange(idx.size) - start[inv[order]]
+        side = np.full(n, -1, np.int64)
+        side[idx] = rank >= cnt[inv] // 2
+        grp = np.full(n, -1, np.int64)
+        grp[idx] = inv
+        big = np.zeros(n, bool)
+        big[idx[~small]] = True
+        cut = big[i] & big[j] & (part[i] == part[j]) & (side[i] != side[j])
+        ci, cj = i[cut], j[cut]
+        on0 = side[ci] == 0
+        m0 = np.zeros(n, bool)
+        m1 = np.zeros(n, bool)
+        m0[np.where(on0, ci, cj)] = True
+        m1[np.where(on0, cj, ci)] = True
+        n0 = np.bincount(grp[m0], minlength=k)
+        n1 = np.bincount(grp[m1], minlength=k)
+        sep = np.where((n1 < n0)[np.maximum(grp, 0)], m1, m0) & (grp >= 0)
+        alive[idx[small]] = False
+        is_sep[sep] = True
+        alive[sep] = False
+        go = idx[~small & ~sep[idx]]
+        path[go] = path[go] * 3 + side[go]
+        plen[go] += 1
+        part[go] = part[go] * 2 + side[go]
+        level += 1
+    scale = 3 ** (int(plen.max()) + 1 - plen)
+    key = path * scale + np.where(is_sep, scale - 1, 0)
+    return np.lexsort((x[:, 1], x[:, 0], key))
+
+
+def _metis_dissection(n, i, j):
+    """METIS nested-dissection order of the graph, or None without pymetis."""
+    try:
+        import pymetis
+    except ImportError:
+        return None
+    g = sp.coo_matrix((np.ones(i.size), (i, j)), shape=(n, n))
+    g = (g + g.T).tocsr()
+    g.setdiag(0)
+    g.eliminate_zeros()
+    g.sort_indices()
+    adj = pymetis.CSRAdjacency(g.indptr.astype(np.int32), g.indices.astype(np.int32))
+    perm, _ = pymetis.nested_dissection(adj)
+    return np.asarray(perm, dtype=np.int64)
+
+
+def particle_order(sm: StiffnessMatrix, ordering: str = "auto") -> np.ndarray | None:
+    """Fill-reducing elimination order of the discs of ``sm``, a permutation of 0..N-1.
+
+    Nested dissection of the graph of load-bearing contacts: by METIS (``"metis"``,
+    needs the ``pymetis`` package) or geometrically on the disc positions
+    (``"geometric"``, separators of O(sqrt N) discs in a 2D packing); ``"auto"``
+    takes METIS when it is installed. The three unknowns of a disc stay together and
+    the cell strains are eliminated last (Schur complement). ``"mmd"`` returns None:
+    SuperLU's own minimum-degree ordering, computed anew for every factorisation.
+    """
+    if ordering not in _ORDERINGS:
+        raise InputError(f"ordering must be one of {', '.join(_ORDERINGS)}; got {ordering!r}")
+    if ordering == "mmd":
+        return None
+    s = sm.snapshot
+    c = s.contacts
+    act = sm.active_contact
+    i, j = c.i[act], c.j[act]
+    if ordering in ("auto", "metis"):
+        perm = _metis_dissection(s.n_particles, i, j)
+        if perm is not None:
+            return perm
+        if ordering == "metis":
+            raise InputError("ordering='metis' needs the pymetis package (pip install pymetis)")
+    x = s.box.fractional(s.positions) * np.array([s.box.Lx, s.box.Ly])
+    return _geometric_dissection(x, i, j)
+
+
+class _Factor:
+    """Sparse LU of a (permuted) matrix; ``solve`` works in the original numbering."""
+
+    def __init__(self, a, perm):
+        self.perm = perm
+        if perm is None:
+            self.lu = spla.splu(
+                a.tocsc(),
+                permc_spec="MMD_AT_PLUS_A",
+                options={"SymmetricMode": True},
+                diag_pivot_thresh=0.1,
+            )
+        else:
+            # A small threshold keeps the diagonal pivots of the nested-dissection order
+            # (at 0.1 unbalanced packings take row interchanges that ruin its fill:
+            # 10x the factorisation time at N = 1e5); refinement against the exact
+            # matrix keeps the residual at round-off.
+            self.lu = spla.splu(
+                a[perm][:, perm].tocsc(),
+                permc_spec="NATURAL",
+                options={"SymmetricMode": True},
+                diag_pivot_thresh=1e-3,
+            )
+
+    def solve(self, b):
+        if self.perm is None:
+            return self.lu.solve(b)
+        x = np.empty_like(b)
+        x[self.perm] = self.lu.solve(np.ascontiguousarray(b[self.perm]))
+        return x
+
+    def pivots(self) -> np.ndarray:
+        """Absolute pivots (the diagonal of U; costs a copy of the factor)."""
+        return np.abs(self.lu.U.diagonal())
+
+
+def _factorize(kpp, perm=None):
+    try:
+        return _Factor(kpp, perm)
+    except RuntimeError:  # exactly singular
+        return None
+
+
+def _dof_perm(pd, order):
+    """Permutation of the free unknowns ``pd`` that follows the disc order."""
+    if order is None:
+        return None
+    rank = np.empty(order.size, np.int64)
+    rank[order] = np.arange(order.size)
+    return np.lexsort((pd % 3, rank[pd // 3]))
+
+
+def _solve_linear(kpp, rhs, method, cg_rtol, info=None, perm=None, n_border=0):
+    if method == "lu":
+        # A vanishing diagonal regularisation fixes the amplitude of zero-energy
+        # mechanisms (chains of two-contact discs, gear-like counter-rotations), which
+        # carry no force; iterative refinement against the exact matrix removes it from
+        # every other direction. The last ``n_border`` unknowns (cell strains) are not
+        # regularised.
+        nn = kpp.shape[0] - n_border
+        eps = _PIVOT_TOL * 0.1 * float(np.abs(kpp.diagonal()[:nn]).max())
+        reg = np.zeros(kpp.shape[0])
+        reg[:nn] = eps
+        lu = _factorize(kpp + sp.diags(reg, format="csr"), perm)
+        if lu is None:
+            raise DegenerateDataError(
+                "the stiffness matrix is singular: the packing is not a rigid network "
+                "(unjammed cluster, or discs held only by sliding contacts)"
+            )
+        t = time.perf_counter()
+        x = lu.solve(rhs)
+        for _ in range(3):
+            dx = lu.solve(rhs - kpp @ x)
+            x = x + dx
+            # At round-off (the first step removes the regularisation, ~1e-8 of x; the
+            # next ones change x by ~1e-14): further steps would only add noise.
+            if np.all(np.abs(dx).max(axis=0) <= 1e-13 * np.abs(x).max(axis=0)):
+                break
+        if info is not None:
+            info["factor"] = lu
+            info["eps"] = eps
+            info["solve_seconds"] = time.perf_counter() - t
+        return x
+    if method == "cg":
+        d = kpp.diagonal()
+        if np.any(d <= 0):
+            raise DegenerateDataError("cg needs a positive diagonal; use method='lu'")
+        prec = spla.LinearOperator(kpp.shape, matvec=lambda x: x / d, dtype=float)
+        out = np.empty_like(rhs)
+        for k in range(rhs.shape[1]):
+            x, info = spla.cg(
+                kpp, rhs[:, k], rtol=cg_rtol, atol=0.0, M=prec, maxiter=20 * kpp.shape[0]
+            )
+            if info != 0:
+                raise DegenerateDataError(f"cg did not converge (info={info}); use method='lu'")
+            out[:, k] = x
+        return out
+    raise InputError(f"method must be 'lu' or 'cg', got {method!r}")
+
+
+def _generalised_force(sm: StiffnessMatrix, idx, f, ft) -> np.ndarray:
+    """Scaled generalised force (discs, cell) of forces ``f`` by i on j at contacts idx.
+
+    ``ft`` is the tangential component (its torque about both centres).
+    """
+    s = sm.snapshot
+    n = s.n_particles
+    out = np.zeros(3 * n + 3)
+    if idx.size == 0:
+        return out
+    c = s.contacts
+    i, j = c.i[idx], c.j[idx]
+    br = c.branch[idx]
+    ri, rj = s.radii[i], s.radii[j]
+    ov = c.overlap[idx]
+    if sm.law.lever == "contact":
+        ai, aj = ri - 0.5 * ov, rj - 0.5 * ov
+    else:
+        ai, aj = ri, rj
+    for a in range(2):
+        np.add.at(out, 3 * j + a, f[:, a])
+        np.add.at(out, 3 * i + a, -f[:, a])
+    np.add.at(out, 3 * i + 2, -ai * ft / sm.rot_scale)
+    np.add.at(out, 3 * j + 2, -aj * ft / sm.rot_scale)
+    L = sm.cell_scale
+    out[3 * n] = np.sum(f[:, 0] * br[:, 0]) / L
+    out[3 * n + 1] = np.sum(f[:, 1] * br[:, 1]) / L
+    out[3 * n + 2] = np.sum(f[:, 0] * br[:, 1]) / L
+    return out
+
+
+def _released_load(sm: StiffnessMatrix) -> np.ndarray:
+    """Constant part of the force change, as a scaled generalised force.
+
+    Released (opening) contacts lose their reference force; contacts that reach the
+    cone within the increment jump by ``offset * t`` onto it. ``K q = -(0, A dsigma)
+    - load``.
+    """
+    c = sm.snapshot.contacts
+    rel = np.flatnonzero(sm.released)
+    out = _generalised_force(sm, rel, c.forces()[rel], c.ft[rel])
+    off = sm._blocks["offset"]
+    k = np.flatnonzero(off != 0)
+    if k.size:
+        out -= _generalised_force(sm, k, off[k, None] * c.tangent[k], off[k])
+    return out
+
+
+def _solve(
+    sm: StiffnessMatrix,
+    dsigma,
+    method="lu",
+    cg_rtol=1e-12,
+    *,
+    order=None,
+    floppy: bool = True,
+    timings: dict | None = None,
+):
+    """One linear solve with the sliding set of ``sm``; returns raw unknowns.
+
+    ``order`` is a disc elimination order (:func:`particle_order`; None: SuperLU's
+    minimum degree). With ``floppy=False`` the count of floppy modes is not taken
+    from the factor (it costs a copy of U) and is returned as None, with the factor
+    in ``timings["factor"]``. ``timings`` (a dict) receives the seconds of the steps.
+    """
+    ds = _parse_dsigma(dsigma)
+    ctrl = np.array([v is not None for v in ds])
+    if method == "cg" and not sm.is_symmetric():
+        raise InputError(
+            "method='cg' needs a symmetric matrix (geometric=False and no sliding contacts); "
+            "use method='lu'"
+        )
+    t0 = time.perf_counter()
+    b = sm._blocks
+    pd = sm.particle_dofs()
+    kpp = b["kpp"][pd][:, pd]
+    cidx = np.flatnonzero(ctrl)
+    kpc = b["kpc"][pd][:, cidx]
+    kcp = b["kcp"][cidx][:, pd]
+    kcc = b["kcc"][np.ix_(cidx, cidx)]
+    L = sm.cell_scale
+    # K q = -(0, A dsigma) in scaled units: cell equations are divided by L = sqrt(A).
+    rhs_c = -np.array([ds[k] for k in cidx]) * sm.snapshot.box.area / L
+    load = _released_load(sm)
+    rhs_c = rhs_c - load[3 * sm.n_particles + cidx]
+    rhs_p = -load[pd]
+    t1 = time.perf_counter()
+    info = {}
+    perm = _dof_perm(pd, order) if method == "lu" else None
+    if perm is not None:
+        # The cell strains as the last unknowns of the same sparse LU (their dense rows
+        # and columns add ~5% fill): one right-hand side per triangular solve instead
+        # of the four of the Schur complement below.
+        nc = cidx.size
+        kfull = sp.bmat(
+            [[kpp, sp.csr_matrix(kpc)], [sp.csr_matrix(kcp), sp.csr_matrix(kcc)]], format="csr"
+        )
+        x = _solve_linear(
+            kfull,
+            np.concatenate([rhs_p, rhs_c]),
+            method,
+            cg_rtol,
+            info,
+            np.concatenate([perm, pd.size + np.arange(nc)]),
+            n_border=nc,
+        )
+        t2 = time.perf_counter()
+        qp, e = x[: pd.size], x[pd.size :]
+    else:
+        X = _solve_linear(
+            kpp, np.concatenate([kpc, rhs_p[:, None]], axis=1), method, cg_rtol, info, perm
+        )
+        t2 = time.perf_counter()
+        X, x0 = X[:, :-1], X[:, -1]
+        S = kcc - kcp @ X
+        try:
+            e = np.linalg.solve(S, rhs_c - kcp @ x0)
+        except np.linalg.LinAlgError:
+            raise DegenerateDataError("the cell stiffness (Schur complement) is singular") from None
+        qp = x0 - X @ e
+    solve_s = time.perf_counter() - t1
+    q = np.zeros(3 * sm.n_particles + 3)
+    q[pd] = qp
+    q[3 * sm.n_particles + cidx] = e
+    # Residual of the whole reduced system [[kpp, kpc], [kcp, kcc]] (the rows and
+    # columns ``pd`` and the controlled cell strains of K).
+    res = np.concatenate([kpp @ qp + kpc @ e - rhs_p, kcp @ qp + kcc @ e - rhs_c])
+    rhs_norm = math.hypot(np.linalg.norm(rhs_p), np.linalg.norm(rhs_c))
+    rel = float(np.linalg.norm(res) / max(rhs_norm, 1e-300))
+    n_floppy = 0
+    if "factor" in info:
+        n_floppy = _count_floppy(info) if floppy else None
+    if timings is not None:
+        tri = info.get("solve_seconds", t2 - t1)
+        timings["setup"] = timings.get("setup", 0.0) + (t1 - t0)
+        timings["factorisation"] = timings.get("factorisation", 0.0) + (t2 - t1 - tri)
+        timings["triangular_solves"] = timings.get("triangular_solves", 0.0) + tri
+        timings["schur_and_residual"] = timings.get("schur_and_residual", 0.0) + (
+            time.perf_counter() - t2
+        )
+        timings["factor"] = info.get("factor")
+        timings["eps"] = info.get("eps")
+    return q, ds, solve_s, rel, n_floppy
+
+
+def _count_floppy(info) -> int:
+    """Pivots at the level of the regularisation: the zero-energy mechanisms."""
+    return int(np.sum(info["factor"].pivots() < 1e3 * info["eps"]))
