@@ -149,3 +149,13 @@ def test_slip_iterations_reproduce_the_original_path():
     assert all(tm[k] >= 0 for k in steps)
     assert tm["total"] >= tm["factorisation"] + tm["triangular_solves"]
     assert_allclose(r.stress_increment()[0, 0], 1.0, rtol=1e-9, atol=0)
+
+
+def test_without_pymetis_auto_falls_back_to_geometric(random_packing, monkeypatch):
+    import sys
+
+    sm = assemble_stiffness(random_packing)
+    monkeypatch.setitem(sys.modules, "pymetis", None)  # import pymetis -> ImportError
+    assert np.array_equal(particle_order(sm, "auto"), particle_order(sm, "geometric"))
+    with pytest.raises(InputError, match="needs the pymetis package"):
+        particle_order(sm, "metis")
