@@ -80,6 +80,30 @@ def _try_pair(i, j, pos, radii, h, per, skin, out_i, out_j, out_img, m):
     return m
 
 
+@njit(cache=True, inline="always")
+def _bin_grid(radii, h, skin):
+    """Bins per axis of the cell list: bins at least ``2 rmax + skin`` wide (tilted
+    cells: measured across the tilted cell's width)."""
+    rmax = 0.0
+    for k in range(radii.shape[0]):
+        if radii[k] > rmax:
+            rmax = radii[k]
+    cut = 2.0 * rmax + skin
+    tilt = h[0, 1] / h[1, 1]
+    width_x = h[0, 0] / math.sqrt(1.0 + tilt * tilt)
+    return int(width_x / cut), int(h[1, 1] / cut)
+
+
+@njit(cache=True, inline="always")
+def _bin_of(x, y, h, nbx, nby):
+    """Cell-list bin (bx, by) of a wrapped position, from its fractional coordinates."""
+    sy = y / h[1, 1]
+    sx = (x - h[0, 1] * sy) / h[0, 0]
+    bx = min(max(int(math.floor((sx + 0.5) * nbx)), 0), nbx - 1)
+    by = min(max(int(math.floor((sy + 0.5) * nby)), 0), nby - 1)
+    return bx, by
+
+
 @njit(cache=True)
 def build_pairs(pos, radii, h, per, skin, out_i, out_j, out_img):
     """Verlet pair list (i < j, sorted by (i, j)) of pairs closer than ri+rj+skin.
@@ -90,16 +114,7 @@ def build_pairs(pos, radii, h, per, skin, out_i, out_j, out_img):
     output arrays, nothing beyond the capacity is written and the caller retries.
     """
     n = pos.shape[0]
-    rmax = 0.0
-    for k in range(n):
-        if radii[k] > rmax:
-            rmax = radii[k]
-    cut = 2.0 * rmax + skin
-    h00, h01, h11 = h[0, 0], h[0, 1], h[1, 1]
-    tilt = h01 / h11
-    width_x = h00 / math.sqrt(1.0 + tilt * tilt)
-    nbx = int(width_x / cut)
-    nby = int(h11 / cut)
+    nbx, nby = _bin_grid(radii, h, skin)
     m = 0
     if nbx < 3 or nby < 3:
         for i in range(n):
@@ -113,12 +128,7 @@ def build_pairs(pos, radii, h, per, skin, out_i, out_j, out_img):
     biny = np.empty(n, np.int64)
     # insert in reverse so that each bin's linked list runs in increasing id order
     for k in range(n - 1, -1, -1):
-        sy = pos[k, 1] / h11
-        sx = (pos[k, 0] - h01 * sy) / h00
-        bx = int(math.floor((sx + 0.5) * nbx))
-        by = int(math.floor((sy + 0.5) * nby))
-        bx = min(max(bx, 0), nbx - 1)
-        by = min(max(by, 0), nby - 1)
+        bx, by = _bin_of(pos[k, 0], pos[k, 1], h, nbx, nby)
         binx[k] = bx
         biny[k] = by
         b = by * nbx + bx
@@ -187,25 +197,14 @@ def spatial_order(pos, radii, h, skin):
     hence deterministic. Identity when the cell holds fewer than 3 bins per axis.
     """
     n = pos.shape[0]
-    rmax = 0.0
-    for k in range(n):
-        if radii[k] > rmax:
-            rmax = radii[k]
-    cut = 2.0 * rmax + skin
-    h00, h01, h11 = h[0, 0], h[0, 1], h[1, 1]
-    tilt = h01 / h11
-    nbx = int(h00 / math.sqrt(1.0 + tilt * tilt) / cut)
-    nby = int(h11 / cut)
+    nbx, nby = _bin_grid(radii, h, skin)
     order = np.arange(n)
     if nbx < 3 or nby < 3:
         return order
     key = np.empty(n, np.int64)
     cnt = np.zeros(nbx * nby + 1, np.int64)
     for k in range(n):
-        sy = pos[k, 1] / h11
-        sx = (pos[k, 0] - h01 * sy) / h00
-        bx = min(max(int(math.floor((sx + 0.5) * nbx)), 0), nbx - 1)
-        by = min(max(int(math.floor((sy + 0.5) * nby)), 0), nby - 1)
+        bx, by = _bin_of(pos[k, 0], pos[k, 1], h, nbx, nby)
         key[k] = by * nbx + bx
         cnt[key[k] + 1] += 1
     for b in range(nbx * nby):
