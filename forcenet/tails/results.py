@@ -1,0 +1,398 @@
+"""Frozen result objects of :mod:`forcenet.tails`: fits, the xmin scan, likelihood
+ratios, goodness of fit, the weak-force exponent and the whole analysis."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from forcenet.errors import InputError
+from forcenet.tails._families import _FAM
+
+
+def _ro(a) -> np.ndarray:
+    a = np.array(a, dtype=np.float64, copy=True)
+    a.setflags(write=False)
+    return a
+
+
+def _f(v):
+    v = float(v)
+    return v if math.isfinite(v) else (None if math.isnan(v) else ("inf" if v > 0 else "-inf"))
+
+
+@dataclass(frozen=True)
+class TailFit:
+    """Maximum-likelihood fit of one family to the data above ``xmin``.
+
+    Attributes
+    ----------
+    family : str
+    params : mapping str -> float
+        Fitted parameters, in the units of the data (``lam`` in 1/[x], ``mu``,
+        ``sigma``, ``scale`` in [x]; lognormal ``mu``, ``sigma`` of ``log x``).
+    ci : mapping str -> (float, float)
+        ``level`` confidence interval of each parameter.
+    ci_method : str
+    level : float
+    xmin : float, same unit as the data
+    n_tail : int
+    loglik : float
+        Log-likelihood of the tail data (density in 1/[x]).
+    ks : float
+        Kolmogorov-Smirnov distance between the tail data and the fit.
+    """
+
+    family: str
+    params: Mapping[str, float]
+    ci: Mapping[str, tuple[float, float]]
+    ci_method: str
+    level: float
+    xmin: float
+    n_tail: int
+    loglik: float
+    ks: float
+
+    @property
+    def _values(self) -> tuple[float, ...]:
+        return tuple(self.params[k] for k in _FAM[self.family].params)
+
+    def logpdf(self, x) -> np.ndarray:
+        """Log density (1/[x]) of the fit at ``x >= xmin``."""
+        return np.asarray(_FAM[self.family].logpdf(np.asarray(x, float), self._values, self.xmin))
+
+    def pdf(self, x) -> np.ndarray:
+        """Density (1/[x]) of the fit, normalised on ``[xmin, inf)``."""
+        return np.exp(self.logpdf(x))
+
+    def sf(self, x) -> np.ndarray:
+        """Survival function ``P(X > x | X >= xmin)``."""
+        return np.exp(_FAM[self.family].logsf(np.asarray(x, float), self._values, self.xmin))
+
+    def summary(self) -> str:
+        ps = ", ".join(
+            f"{k} = {v:.5g} [{self.ci[k][0]:.4g}, {self.ci[k][1]:.4g}]"
+            for k, v in self.params.items()
+        )
+        return (
+            f"{self.family:<22s} {ps}; logL = {self.loglik:.2f}, KS D = {self.ks:.4f} "
+            f"(n_tail = {self.n_tail}, xmin = {self.xmin:.4g}, {int(self.level * 100)}% "
+            f"CI: {self.ci_method})"
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "family": self.family,
+            "params": {k: _f(v) for k, v in self.params.items()},
+            "ci": {k: [_f(a), _f(b)] for k, (a, b) in self.ci.items()},
+            "ci_method": self.ci_method,
+            "level": _f(self.level),
+            "xmin": self.xmin,
+            "n_tail": self.n_tail,
+            "loglik": self.loglik,
+            "ks": self.ks,
+        }
+
+
+@dataclass(frozen=True)
+class XminScan:
+    """Result of the minimum-KS threshold scan.
+
+    Attributes
+    ----------
+    xmin : float, unit of the data
+    ks : float
+        KS distance of the scan family at ``xmin`` (the minimum over candidates).
+    family : str
+        Family whose closed-form MLE is fitted at every candidate.
+    n_tail : int
+    n_candidates : int
+        Distinct data values tried as xmin.
+    n_exact : int
+        Candidates whose KS distance had to be computed exactly (the rest were ruled
+        out by a lower bound).
+    param : float
+        Scan-family parameter at ``xmin`` (alpha or lam).
+    """
+
+    xmin: float
+    ks: float
+    family: str
+    n_tail: int
+    n_candidates: int
+    n_exact: int
+    param: float
+
+    def summary(self) -> str:
+        return (
+            f"xmin = {self.xmin:.5g} by minimum KS distance of the {self.family} fit "
+            f"(D = {self.ks:.4f}, n_tail = {self.n_tail}, {self.n_candidates} candidates, "
+            f"{self.n_exact} evaluated exactly)"
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True)
+class LikelihoodRatio:
+    """Likelihood-ratio comparison of two fits on the same tail data.
+
+    Attributes
+    ----------
+    first, second : str
+        Families compared; ``R > 0`` favours ``first``.
+    R : float
+        Log-likelihood ratio ``sum(log p1 - log p2)``.
+    statistic : float
+        Vuong's normalised ``R / (sqrt(n) s)`` (non-nested) or Wilks' ``2 |R|``
+        (nested, oriented larger minus smaller model).
+    p : float
+        Non-nested: two-sided ``2 Phi(-|z|)``, small p means the sign of R is
+        significant. Nested: p of the smaller model against the larger one
+        (chi2(1), or the chi-bar-square 50:50 mixture when on the boundary).
+    method : str
+        ``"vuong"``, ``"wilks"`` or ``"wilks-boundary"``.
+    nested : str or None
+        Name of the smaller (nested) family, or None.
+    n : int
+    """
+
+    first: str
+    second: str
+    R: float
+    statistic: float
+    p: float
+    method: str
+    nested: str | None
+    n: int
+
+    def preferred(self, level: float = 0.05) -> str | None:
+        """Family favoured at significance ``level``, or None if undecided.
+
+        Nested: the larger family if the smaller one is rejected, else the smaller
+        (parsimony). Non-nested: the family with higher likelihood if p < level.
+        """
+        if self.nested is not None:
+            larger = self.second if self.nested == self.first else self.first
+            return larger if self.p < level else self.nested
+        if self.p < level:
+            return self.first if self.R > 0 else self.second
+        return None
+
+    def summary(self) -> str:
+        stat = "z" if self.method == "vuong" else "2 dlogL"
+        pref = self.preferred()
+        return (
+            f"{self.first} vs {self.second}: R = {self.R:+.3f}, {stat} = "
+            f"{self.statistic:.3f}, p = {self.p:.3g} ({self.method}) -> "
+            f"{pref if pref else 'undecided'}"
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dict(self.__dict__)
+        d["preferred"] = self.preferred()
+        return d
+
+
+@dataclass(frozen=True)
+class GoodnessOfFit:
+    """CSN semi-parametric bootstrap goodness-of-fit test.
+
+    Attributes
+    ----------
+    family : str
+    ks : float
+        Observed KS distance.
+    p : float
+        Fraction of synthetic data sets whose KS distance is >= the observed one.
+    n_boot : int
+    xmin_scanned : bool
+        Whether each synthetic set re-ran the xmin scan (CSN) or used a fixed xmin.
+    seed_entropy : int or None
+        Entropy of the generator used, for reproducibility.
+    ks_boot : ndarray of float64
+    """
+
+    family: str
+    ks: float
+    p: float
+    n_boot: int
+    xmin_scanned: bool
+    seed_entropy: int | None
+    ks_boot: np.ndarray = field(repr=False)
+
+    def summary(self) -> str:
+        how = "xmin re-scanned" if self.xmin_scanned else "xmin fixed"
+        return (
+            f"goodness of fit ({self.family}): KS D = {self.ks:.4f}, bootstrap p = "
+            f"{self.p:.3f} ({self.n_boot} resamples, {how}); p < 0.1 rules the family out"
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        d = {k: v for k, v in self.__dict__.items() if k != "ks_boot"}
+        d["ks_boot_quantiles"] = [_f(q) for q in np.quantile(self.ks_boot, [0.5, 0.9, 0.99])]
+        return d
+
+
+@dataclass(frozen=True)
+class WeakForceExponent:
+    """Exponent ``theta`` of ``P(f) ~ f**theta`` for ``lower <= f < upper``.
+
+    Attributes
+    ----------
+    theta : float
+    ci : (float, float)
+    level : float
+    lower, upper : float
+        Fitted range, unit of the data.
+    n : int
+        Points in the range.
+    method : str
+    """
+
+    theta: float
+    ci: tuple[float, float]
+    level: float
+    lower: float
+    upper: float
+    n: int
+    method: str
+
+    def summary(self) -> str:
+        return (
+            f"weak forces: P(f) ~ f^theta with theta = {self.theta:.3f} "
+            f"[{self.ci[0]:.3f}, {self.ci[1]:.3f}] ({int(self.level * 100)}% CI, "
+            f"{self.method}) on [{self.lower:.3g}, {self.upper:.3g}), n = {self.n}"
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dict(self.__dict__)
+        d["ci"] = list(self.ci)
+        return d
+
+
+@dataclass(frozen=True)
+class TailAnalysis:
+    """Every fit and comparison of one force sample.
+
+    Attributes
+    ----------
+    data : (n,) ndarray of float64
+        Sorted, possibly normalised, data (read-only copy).
+    mean_force : float
+        ``<f>`` of the raw data, N (or the unit of the input).
+    normalised : bool
+        Whether ``data`` is ``f/<f>`` (then xmin and the parameters are in units of
+        ``<f>``).
+    xmin : float
+    scan : XminScan or None
+    fits : mapping family -> TailFit
+    comparisons : tuple of LikelihoodRatio
+    gof : GoodnessOfFit or None
+    weak : WeakForceExponent or None
+    skipped : mapping family -> str
+        Families left out and why (a Gaussian or lognormal fit that went to its
+        exponential or power-law limit is represented by that nested family).
+    """
+
+    data: np.ndarray = field(repr=False)
+    mean_force: float
+    normalised: bool
+    xmin: float
+    scan: XminScan | None
+    fits: Mapping[str, TailFit]
+    comparisons: tuple[LikelihoodRatio, ...]
+    gof: GoodnessOfFit | None
+    weak: WeakForceExponent | None
+    skipped: Mapping[str, str] = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        return int(self.data.size)
+
+    @property
+    def n_tail(self) -> int:
+        return int(np.count_nonzero(self.data >= self.xmin))
+
+    def comparison(self, a: str, b: str) -> LikelihoodRatio:
+        """The comparison of families ``a`` and ``b`` (oriented ``a`` vs ``b``)."""
+        for c in self.comparisons:
+            if (c.first, c.second) == (a, b):
+                return c
+            if (c.first, c.second) == (b, a):
+                return LikelihoodRatio(
+                    a,
+                    b,
+                    -c.R,
+                    c.statistic if c.nested else -c.statistic,
+                    c.p,
+                    c.method,
+                    c.nested,
+                    c.n,
+                )
+        raise InputError(f"no comparison of {a!r} with {b!r} in this analysis")
+
+    def best(self, level: float = 0.05) -> str:
+        """The preferred family at significance ``level``.
+
+        Among the families no other family beats significantly (non-nested pairs by
+        Vuong's test; nested pairs by the nested test, which keeps the smaller family
+        unless it is rejected), those with the fewest parameters, and of these the
+        one with the highest log-likelihood. If every family is beaten (cyclic
+        preferences), the highest log-likelihood overall.
+        """
+        names = list(self.fits)
+        unbeaten = []
+        for a in names:
+            beaten = False
+            for b in names:
+                if a != b and self.comparison(a, b).preferred(level) == b:
+                    beaten = True
+            if not beaten:
+                unbeaten.append(a)
+        pool = unbeaten or names
+        k = min(len(_FAM[a].params) for a in pool)
+        pool_k = [a for a in pool if len(_FAM[a].params) == k] if unbeaten else pool
+        return max(pool_k, key=lambda a: self.fits[a].loglik)
+
+    def summary(self) -> str:
+        unit = "<f>" if self.normalised else "data units"
+        lines = [
+            f"Force-distribution tail: n = {self.n}, <f> = {self.mean_force:.5g}, "
+            f"xmin = {self.xmin:.5g} ({unit}), n_tail = {self.n_tail}",
+        ]
+        if self.scan is not None:
+            lines.append("  " + self.scan.summary())
+        lines.append("fits:")
+        lines += ["  " + f.summary() for f in self.fits.values()]
+        lines.append("likelihood ratios (R > 0 favours the first):")
+        lines += ["  " + c.summary() for c in self.comparisons]
+        if self.gof is not None:
+            lines.append(self.gof.summary())
+        if self.weak is not None:
+            lines.append(self.weak.summary())
+        for k, why in self.skipped.items():
+            lines.append(f"skipped {k}: {why}")
+        lines.append(f"best family: {self.best()}")
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "n": self.n,
+            "mean_force": self.mean_force,
+            "normalised": self.normalised,
+            "xmin": self.xmin,
+            "n_tail": self.n_tail,
+            "scan": None if self.scan is None else self.scan.to_dict(),
+            "fits": {k: v.to_dict() for k, v in self.fits.items()},
+            "comparisons": [c.to_dict() for c in self.comparisons],
+            "gof": None if self.gof is None else self.gof.to_dict(),
+            "weak": None if self.weak is None else self.weak.to_dict(),
+            "skipped": dict(self.skipped),
+            "best": self.best(),
+        }
