@@ -1,0 +1,129 @@
+"""The whole tail analysis of one force sample: xmin, every fit, every pairwise
+likelihood ratio, optional bootstrap goodness of fit and the weak-force exponent."""
+
+from __future__ import annotations
+
+from types import MappingProxyType
+
+import numpy as np
+
+from forcenet.errors import DegenerateDataError, InputError
+from forcenet.tails._validate import FAMILIES, MIN_TAIL, _as_positive, _check_family, _tail_of
+from forcenet.tails.comparison import _lr
+from forcenet.tails.fit import _fit_sorted_tail, find_xmin
+from forcenet.tails.gof import goodness_of_fit
+from forcenet.tails.results import TailAnalysis, TailFit, _ro
+from forcenet.tails.weak import weak_force_exponent
+
+
+def analyze_tails(
+    forces,
+    *,
+    xmin: float | str = "ks",
+    normalise: bool = True,
+    families=FAMILIES,
+    scan_family: str = "power_law",
+    min_tail: int = 50,
+    level: float = 0.95,
+    n_boot: int = 0,
+    gof_family: str | None = None,
+    weak: bool = True,
+    rng=None,
+) -> TailAnalysis:
+    """Fit, compare and test every tail family on one force sample.
+
+    Parameters
+    ----------
+    forces : (n,) array_like of float64, N
+        Contact-force magnitudes; zeros are dropped (they carry no tail information
+        and break the log-likelihoods). Not modified.
+    xmin : float or "ks"
+        Threshold in the units of the analysed data (``<f>`` if ``normalise``), or
+        "ks" for the minimum-KS scan with ``scan_family``.
+    normalise : bool
+        Analyse ``f/<f>`` (the granular convention) instead of raw f.
+    families : sequence of str
+    level : float
+        Confidence level of the parameter CIs.
+    n_boot : int
+        Resamples of the bootstrap goodness-of-fit test of ``gof_family`` (default
+        the best family); 0 skips it.
+    weak : bool
+        Also fit the weak-force exponent on ``f < <f>``.
+    rng : int, Generator or None
+
+    Returns
+    -------
+    TailAnalysis
+    """
+    rng = np.random.default_rng(rng)
+    f = np.array(forces, dtype=np.float64, copy=True).ravel()
+    if f.size and np.all(np.isfinite(f)):
+        f = f[f != 0]
+    xs = _as_positive(f, "forces")
+    mean = float(np.mean(xs))
+    if normalise:
+        xs = _ro(xs / mean)
+    scan = None
+    if isinstance(xmin, str):
+        if xmin != "ks":
+            raise InputError(f"xmin must be a number or 'ks', got {xmin!r}")
+        scan = find_xmin(xs, scan_family, min_tail=min_tail)
+        xm = scan.xmin
+    else:
+        xm = float(xmin)
+    tail = _tail_of(xs, xm, MIN_TAIL)
+    fits: dict[str, TailFit] = {}
+    skipped: dict[str, str] = {}
+    for fam in families:
+        try:
+            fits[_check_family(fam)] = _fit_sorted_tail(tail, fam, xm, level)
+        except DegenerateDataError as exc:  # at its limit: the nested family represents it
+            skipped[fam] = str(exc)
+    names = list(fits)
+    comps = []
+    lp = {k: v.logpdf(tail) for k, v in fits.items()}
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            comps.append(_lr(a, b, lp[a], lp[b]))
+    res = TailAnalysis(
+        data=_ro(xs),
+        mean_force=mean,
+        normalised=bool(normalise),
+        xmin=xm,
+        scan=scan,
+        fits=MappingProxyType(fits),
+        comparisons=tuple(comps),
+        gof=None,
+        weak=None,
+    )
+    gof = None
+    if n_boot:
+        gfam = gof_family or res.best()
+        gof = goodness_of_fit(
+            xs,
+            gfam,
+            "ks" if scan is not None else xm,
+            n_boot=n_boot,
+            scan_family=scan_family,
+            min_tail=min_tail,
+            rng=rng,
+        )
+    wk = None
+    if weak:
+        try:
+            wk = weak_force_exponent(xs, upper=float(np.mean(xs)))
+        except DegenerateDataError:
+            wk = None
+    return TailAnalysis(
+        data=res.data,
+        mean_force=mean,
+        normalised=bool(normalise),
+        xmin=xm,
+        scan=scan,
+        fits=res.fits,
+        comparisons=res.comparisons,
+        gof=gof,
+        weak=wk,
+        skipped=MappingProxyType(skipped),
+    )
