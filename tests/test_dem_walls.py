@@ -24,7 +24,9 @@ def _walled(wall_mu, n=150, seed=4):
 def frictional():
     eng = _walled(0.3)
     eng.set_target(StressTarget(500.0, 400.0, None))
-    eng.relax(Equilibrium())
+    # stress within 5e-5 of the mean target (450 N/m), so that each component is
+    # within 1e-4 of its own target (the default 1e-4 of the mean allows 1.1e-4 on 400)
+    eng.relax(Equilibrium(stress_tolerance=5e-5))
     return eng, eng.snapshot()
 
 
@@ -35,9 +37,8 @@ def test_wall_pressure_equals_target(frictional):
     # the two y-walls each carry sigma_yy * Lx (static equilibrium of the sample)
     assert_allclose(wfn[:, 2].sum() / s.box.Lx, 400.0, rtol=3e-4, atol=0)
     assert_allclose(wfn[:, 3].sum() / s.box.Lx, 400.0, rtol=3e-4, atol=0)
-    # Love-Weber including the wall contacts equals the targets within the equilibrium
-    # criterion's tolerance (1e-4 of the mean controlled normal target, 450 N/m)
-    assert_allclose([s.stress[0, 0], s.stress[1, 1]], [500.0, 400.0], rtol=0, atol=1e-4 * 450.0)
+    # Love-Weber including the wall contacts equals the targets
+    assert_allclose([s.stress[0, 0], s.stress[1, 1]], [500.0, 400.0], rtol=1e-4, atol=0)
     assert s.diagnostics["unbalanced_ratio"] <= 1e-5
     assert s.diagnostics["wall_contacts"] > 0
     # no disc crosses a wall by more than a small overlap
