@@ -577,6 +577,17 @@ def expected_frames(cfg: dict) -> int:
     return 1 + sum(1 for st in build_path(cfg) if st.write)
 
 
+def _frame_count(out: Path) -> int | None:
+    """Frames in the GSD file ``out``, or None when it cannot be read as one."""
+    import gsd.hoomd
+
+    try:
+        with gsd.hoomd.open(str(out), "r") as t:
+            return len(t)
+    except Exception:  # noqa: BLE001 - any unreadable file counts as "not empty"
+        return None
+
+
 def _complete(out: Path, cfg: dict, seed: int) -> int | None:
     """Frames of ``out`` if it is a complete run of ``cfg`` with ``seed``, else None."""
     import forcenet
@@ -639,6 +650,8 @@ def run_preset(name: str, *, seed: int, out, resume: bool = False, force: bool =
             target = staged
         elif resume and checkpoint_path(out).exists():
             target = out
+        elif resume and out.exists() and _frame_count(out) == 0:
+            target = out  # killed before its first frame and checkpoint: nothing to lose
         elif resume and out.exists():
             frames = _complete(out, cfg, seed)
             if frames is None:

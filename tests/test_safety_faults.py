@@ -164,6 +164,20 @@ def test_item19_resume_of_another_runs_file_is_refused(reference, capsys):
     assert rc == 2 and "not a complete run of quick-hydrostatic with seed 2" in err
 
 
+def test_item19_resume_of_a_file_killed_before_its_first_frame_starts_over(tmp_path, reference):
+    """A kill after the file was opened but before any frame and checkpoint (seen in a
+    study member): the empty file holds nothing to lose, so ``--resume`` runs afresh."""
+    import gsd.hoomd
+
+    out = tmp_path / "empty.gsd"
+    gsd.hoomd.open(str(out), "w").close()
+    with gsd.hoomd.open(str(out), "r") as t:
+        assert len(t) == 0
+    r = simulate(out, "--resume")
+    assert r.returncode == 0, r.stderr
+    assert digest(out) == reference[1]
+
+
 def test_item07_failed_checkpoint_write_leaves_no_temporary(tmp_path):
     """ulimit -f below the checkpoint's size (real subprocess): one line naming the
     checkpoint, no ``*.ckpt.npz.tmp`` left, an earlier checkpoint kept intact."""
