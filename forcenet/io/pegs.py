@@ -169,6 +169,55 @@ def read_pegs(
     n = pres.size
     if n == 0:
         raise InputError(f"{path}: '{name}' holds no discs")
+    x, y, r, s = _disc_geometry(path, pres, length_scale)
+    rows_a, imbalance = _contact_rows(path, pres)
+
+    cx = 0.5 * ((x - r).min() + (x + r).max())
+    cy = 0.5 * ((y - r).min() + (y + r).max())
+    lx = float(np.ptp(np.r_[x - r, x + r]) * s)
+    ly = float(np.ptp(np.r_[y - r, y + r]) * s)
+    box = Box(lx, ly, 0.0, (False, False))
+    pos = np.stack([(x - cx) * s, -(y - cy) * s], axis=1)
+    radii = r * s
+
+    wall = rows_a[:, 1] < 0
+    wall_fn, wall_ft = _wall_forces(rows_a[wall], n, min_force)
+    pi_, pj_, fn, ft, nrm, f_i, f_j = _disc_contacts(path, rows_a[~wall], n, pos, min_force)
+    sig = _love_weber_stress(pos, radii, pi_, pj_, fn, ft, nrm, wall_fn, wall_ft)
+    meta = {"engine": "pegs", "source": {"file": path, "struct": name}, "length_scale_m_per_px": s}
+    if params:
+        meta["params"] = dict(params)
+    fit = (
+        np.array([_vec(p, "fitError")[0] if _vec(p, "fitError").size else np.nan for p in pres])
+        if "fitError" in pres.dtype.names
+        else np.full(n, np.nan)
+    )
+    return Snapshot.from_arrays(
+        box=box,
+        positions=pos,
+        radii=radii,
+        pairs=np.stack([pi_, pj_], axis=1),
+        fn=fn,
+        ft=ft,
+        normal=nrm,
+        image=np.zeros((pi_.size, 2), np.int64),
+        stress=sig / box.area,
+        step=int(step),
+        time=float(time),
+        metadata=meta,
+        extra={
+            "wall_fn": wall_fn,
+            "wall_ft": wall_ft,
+            "pegs_f_i": f_i,
+            "pegs_f_j": f_j,
+            "fit_error": fit,
+            "pegs_imbalance": imbalance,
+        },
+    )
+
+
+def _disc_geometry(path: str, pres, length_scale: float | None):
+    """Disc centres and radii in pixels, and the length scale in m per pixel."""
     x = np.array([_scalar(p, "x", path, k) for k, p in enumerate(pres)])
     y = np.array([_scalar(p, "y", path, k) for k, p in enumerate(pres)])
     r = np.array([_scalar(p, "r", path, k) for k, p in enumerate(pres)])
@@ -188,10 +237,13 @@ def read_pegs(
         length_scale = float(ratio.mean())
     elif not (np.isfinite(length_scale) and length_scale > 0):
         raise InputError(f"length_scale must be > 0 m per pixel, got {length_scale!r}")
-    s = float(length_scale)
+    return x, y, r, float(length_scale)
 
-    # per-disc contact lists: force on the disc in physical coordinates (y up)
-    rows = []  # (disc, other, Fx, Fy, nx, ny, f)
+
+def _contact_rows(path: str, pres):
+    """Per-disc contact rows (disc, other, Fx, Fy, nx, ny, f) and each disc's imbalance."""
+    n = pres.size
+    rows = []  # (disc, other, Fx, Fy, nx, ny, f): force on the disc in physical coordinates
     imbalance = np.full(n, np.nan)
     for k, p in enumerate(pres):
         nb, be, fo, al = (_vec(p, f) for f in ("neighbours", "betas", "forces", "alphas"))
@@ -222,29 +274,25 @@ def read_pegs(
         if fo.size:
             last = np.array(rows[-fo.size :])
             imbalance[k] = np.hypot(last[:, 2].sum(), last[:, 3].sum()) / max(fo.sum(), 1e-300)
-    rows_a = np.array(rows, dtype=np.float64).reshape(-1, 7)
+    return np.array(rows, dtype=np.float64).reshape(-1, 7), imbalance
 
-    cx = 0.5 * ((x - r).min() + (x + r).max())
-    cy = 0.5 * ((y - r).min() + (y + r).max())
-    lx = float(np.ptp(np.r_[x - r, x + r]) * s)
-    ly = float(np.ptp(np.r_[y - r, y + r]) * s)
-    box = Box(lx, ly, 0.0, (False, False))
-    pos = np.stack([(x - cx) * s, -(y - cy) * s], axis=1)
-    radii = r * s
 
+def _wall_forces(rows: np.ndarray, n: int, min_force: float):
+    """Normal and tangential forces (N, 4) by every disc on the four walls."""
     wall_fn = np.zeros((n, 4))
     wall_ft = np.zeros((n, 4))
-    wall = rows_a[:, 1] < 0
-    for k, m, fx, fy, nx, ny, f in rows_a[wall]:
+    for k, m, fx, fy, nx, ny, f in rows:
         if f <= min_force:
             continue
         col = _WALL_COLUMN[int(m)]
         # force by the disc on the wall = minus the force on the disc
         wall_fn[int(k), col] = -(fx * nx + fy * ny)
         wall_ft[int(k), col] = -(fx * -ny + fy * nx)
+    return wall_fn, wall_ft
 
-    # disc-disc: one row per side; pair them up
-    dd = rows_a[~wall]
+
+def _disc_contacts(path: str, dd: np.ndarray, n: int, pos: np.ndarray, min_force: float):
+    """Disc-disc contacts (pairs, mean fn, ft, normal, both sides' f) above ``min_force``."""
     i0, j0 = dd[:, 0].astype(np.int64), dd[:, 1].astype(np.int64) - 1
     key = np.minimum(i0, j0) * (n + 1) + np.maximum(i0, j0)
     order = np.lexsort((i0 > j0, key))
@@ -274,8 +322,11 @@ def read_pegs(
             f"{path}: contact {pi_[k] + 1}-{pj_[k] + 1} has an attractive mean normal force "
             f"{fn[k]:.4g} N (|alpha| > 90 deg?); raise min_force to drop it"
         )
-    pi_, pj_, fn, ft, nrm = pi_[keep], pj_[keep], fn[keep], ft[keep], nrm[keep]
-    # Love-Weber stress with the walls (lever: centre to contact point), compression > 0
+    return pi_[keep], pj_[keep], fn[keep], ft[keep], nrm[keep], f_i[keep], f_j[keep]
+
+
+def _love_weber_stress(pos, radii, pi_, pj_, fn, ft, nrm, wall_fn, wall_ft) -> np.ndarray:
+    """Love-Weber sum (2, 2), N m, of disc-disc and wall contacts, compression > 0."""
     f_vec = fn[:, None] * nrm + ft[:, None] * np.stack([-nrm[:, 1], nrm[:, 0]], axis=1)
     sig = np.einsum("ca,cb->ab", f_vec, pos[pj_] - pos[pi_])
     wn = np.array([[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]])
@@ -284,33 +335,4 @@ def read_pegs(
         tw = np.array([-nw[1], nw[0]])
         fw = wall_fn[:, col, None] * nw + wall_ft[:, col, None] * tw
         sig += np.einsum("ca,cb->ab", fw, radii[:, None] * nw)
-    meta = {"engine": "pegs", "source": {"file": path, "struct": name}, "length_scale_m_per_px": s}
-    if params:
-        meta["params"] = dict(params)
-    fit = (
-        np.array([_vec(p, "fitError")[0] if _vec(p, "fitError").size else np.nan for p in pres])
-        if "fitError" in pres.dtype.names
-        else np.full(n, np.nan)
-    )
-    return Snapshot.from_arrays(
-        box=box,
-        positions=pos,
-        radii=radii,
-        pairs=np.stack([pi_, pj_], axis=1),
-        fn=fn,
-        ft=ft,
-        normal=nrm,
-        image=np.zeros((pi_.size, 2), np.int64),
-        stress=sig / box.area,
-        step=int(step),
-        time=float(time),
-        metadata=meta,
-        extra={
-            "wall_fn": wall_fn,
-            "wall_ft": wall_ft,
-            "pegs_f_i": f_i[keep],
-            "pegs_f_j": f_j[keep],
-            "fit_error": fit,
-            "pegs_imbalance": imbalance,
-        },
-    )
+    return sig
