@@ -493,81 +493,16 @@ def read_yade(
     ...     print(300, True)
     300 True
     """
-    for name, v in (
-        ("length_scale", length_scale),
-        ("force_scale", force_scale),
-        ("time_scale", time_scale),
-    ):
-        if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
-            raise InputError(f"{name} must be a number > 0, got {v!r}")
-    if friction is not None and not (np.isfinite(friction) and friction >= 0):
-        raise InputError(f"friction must be >= 0, got {friction!r}")
-    cols = dict(YADE_COLUMNS)
-    if columns:
-        unknown = set(columns) - set(YADE_COLUMNS)
-        if unknown:
-            raise InputError(
-                f"unknown column role(s) {sorted(unknown)}; roles are {sorted(YADE_COLUMNS)}"
-            )
-        cols.update(columns)
+    cols = _check_options(length_scale, force_scale, time_scale, friction, columns)
     sph = read_legacy_vtk(spheres)
     itr = read_legacy_vtk(interactions)
-    if cell is not None:
-        bx, centre = _cell_box(read_legacy_vtk(cell), length_scale)
-    elif box is not None:
-        bx = box if isinstance(box, Box) else Box(*tuple(np.asarray(box, float).ravel()))
-        if not all(bx.periodic):
-            raise InputError("box must be periodic on both axes (YADE periodic cell)")
-        centre = 0.5 * (bx.matrix[:, 0] + bx.matrix[:, 1])
-    else:
-        raise InputError(
-            "read_yade needs the periodic cell: pass cell= (VTKExporter.exportPeriodicCell "
-            "file) or box=(Lx, Ly)"
-        )
-    ids, pos, radii, vel, omega = _spheres(sph, cols, length_scale, time_scale)
-    order = np.argsort(ids, kind="stable")
-    ids, pos, radii = ids[order], pos[order], radii[order]
-    vel = None if vel is None else vel[order]
-    omega = None if omega is None else omega[order]
-    # YADE wraps centres into [0, 1) of the cell; outside means other units or cell.
-    frac = np.linalg.solve(
-        bx.matrix, (pos - centre + 0.5 * (bx.matrix[:, 0] + bx.matrix[:, 1])).T
-    ).T
-    bad = np.any((frac < -_INSIDE_TOL) | (frac > 1 + _INSIDE_TOL), axis=1)
-    if np.any(bad):
-        k = int(np.flatnonzero(bad)[0])
-        raise InputError(
-            f"{sph.path}: sphere (body {ids[k]}) at {pos[k].tolist()} m lies outside the "
-            f"periodic cell {bx.Lx:g} x {bx.Ly:g} m; are the spheres and the cell in the "
-            "same units (length_scale) and from the same state?"
-        )
-    pos = bx.wrap(pos - centre)
+    bx, centre = _periodic_cell(cell, box, length_scale)
+    ids, pos, radii, vel, omega = _spheres_in_cell(sph, cols, length_scale, time_scale, bx, centre)
     id1, id2, branch, fnv, fsv = _interactions(itr, cols, length_scale, force_scale)
     a = _index_of(ids, id1, cols["id1"], itr.path)
     b = _index_of(ids, id2, cols["id2"], itr.path)
     m = a.size
-    dist = np.linalg.norm(branch, axis=1)
-    rsum = radii[a] + radii[b]
-    if m and np.any(dist > rsum * (1 + _GAP_TOL)):
-        k = int(np.argmax(dist / rsum))
-        raise InputError(
-            f"{itr.path}: interaction {ids[a[k]]}-{ids[b[k]]} has centres {dist[k]:.6g} m "
-            f"apart but radii summing to {rsum[k]:.6g} m; are spheres and interactions in "
-            "the same units and from the same state?"
-        )
-    if m and np.any(dist == 0):
-        raise InputError(f"{itr.path}: an interaction joins two coincident centres")
-    raw = pos[b] - pos[a]
-    image = np.round(np.linalg.solve(bx.matrix, (branch - raw).T).T).astype(np.int64)
-    resid = np.linalg.norm(raw + bx.shift(image) - branch, axis=1)
-    if m and np.any(resid > _BRANCH_TOL * rsum):
-        k = int(np.argmax(resid / rsum))
-        raise InputError(
-            f"{itr.path}: interaction {ids[a[k]]}-{ids[b[k]]}: its points are "
-            f"{resid[k]:.3g} m off the sphere centres of {sph.path}; the files are not "
-            "from the same state"
-        )
-    n12 = branch / dist[:, None] if m else np.zeros((0, 2))
+    image, n12 = _contact_geometry(itr.path, sph.path, ids, pos, radii, bx, a, b, branch)
     t12 = np.stack([-n12[:, 1], n12[:, 0]], axis=1)
     # FrictPhys: normalForce and shearForce act on body 2 (body 1 gets minus them), which
     # is forcenet's force by i on j with i = body 1.
@@ -611,3 +546,90 @@ def read_yade(
         sliding = (np.abs(c.ft) >= friction * c.fn * (1.0 - 1e-5)) & (c.fn > 0)
         snap = snap.with_(contacts=ContactSet(**{**c.arrays(), "sliding": sliding}))
     return snap
+
+
+def _check_options(length_scale, force_scale, time_scale, friction, columns) -> dict:
+    """Validate read_yade's unit factors and friction; the VTK array name of every role."""
+    for name, v in (
+        ("length_scale", length_scale),
+        ("force_scale", force_scale),
+        ("time_scale", time_scale),
+    ):
+        if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+            raise InputError(f"{name} must be a number > 0, got {v!r}")
+    if friction is not None and not (np.isfinite(friction) and friction >= 0):
+        raise InputError(f"friction must be >= 0, got {friction!r}")
+    cols = dict(YADE_COLUMNS)
+    if columns:
+        unknown = set(columns) - set(YADE_COLUMNS)
+        if unknown:
+            raise InputError(
+                f"unknown column role(s) {sorted(unknown)}; roles are {sorted(YADE_COLUMNS)}"
+            )
+        cols.update(columns)
+    return cols
+
+
+def _periodic_cell(cell, box, length_scale):
+    """The periodic Box, m, from the cell file or ``box``, and YADE's cell centre in it."""
+    if cell is not None:
+        return _cell_box(read_legacy_vtk(cell), length_scale)
+    if box is not None:
+        bx = box if isinstance(box, Box) else Box(*tuple(np.asarray(box, float).ravel()))
+        if not all(bx.periodic):
+            raise InputError("box must be periodic on both axes (YADE periodic cell)")
+        return bx, 0.5 * (bx.matrix[:, 0] + bx.matrix[:, 1])
+    raise InputError(
+        "read_yade needs the periodic cell: pass cell= (VTKExporter.exportPeriodicCell "
+        "file) or box=(Lx, Ly)"
+    )
+
+
+def _spheres_in_cell(sph: VTKData, cols, length_scale, time_scale, bx: Box, centre):
+    """Spheres sorted by body id, centres checked inside the cell and wrapped about 0."""
+    ids, pos, radii, vel, omega = _spheres(sph, cols, length_scale, time_scale)
+    order = np.argsort(ids, kind="stable")
+    ids, pos, radii = ids[order], pos[order], radii[order]
+    vel = None if vel is None else vel[order]
+    omega = None if omega is None else omega[order]
+    # YADE wraps centres into [0, 1) of the cell; outside means other units or cell.
+    frac = np.linalg.solve(
+        bx.matrix, (pos - centre + 0.5 * (bx.matrix[:, 0] + bx.matrix[:, 1])).T
+    ).T
+    bad = np.any((frac < -_INSIDE_TOL) | (frac > 1 + _INSIDE_TOL), axis=1)
+    if np.any(bad):
+        k = int(np.flatnonzero(bad)[0])
+        raise InputError(
+            f"{sph.path}: sphere (body {ids[k]}) at {pos[k].tolist()} m lies outside the "
+            f"periodic cell {bx.Lx:g} x {bx.Ly:g} m; are the spheres and the cell in the "
+            "same units (length_scale) and from the same state?"
+        )
+    return ids, bx.wrap(pos - centre), radii, vel, omega
+
+
+def _contact_geometry(itr_path, sph_path, ids, pos, radii, bx: Box, a, b, branch):
+    """Image shifts and unit normals of the contacts, checked against the sphere centres."""
+    m = a.size
+    dist = np.linalg.norm(branch, axis=1)
+    rsum = radii[a] + radii[b]
+    if m and np.any(dist > rsum * (1 + _GAP_TOL)):
+        k = int(np.argmax(dist / rsum))
+        raise InputError(
+            f"{itr_path}: interaction {ids[a[k]]}-{ids[b[k]]} has centres {dist[k]:.6g} m "
+            f"apart but radii summing to {rsum[k]:.6g} m; are spheres and interactions in "
+            "the same units and from the same state?"
+        )
+    if m and np.any(dist == 0):
+        raise InputError(f"{itr_path}: an interaction joins two coincident centres")
+    raw = pos[b] - pos[a]
+    image = np.round(np.linalg.solve(bx.matrix, (branch - raw).T).T).astype(np.int64)
+    resid = np.linalg.norm(raw + bx.shift(image) - branch, axis=1)
+    if m and np.any(resid > _BRANCH_TOL * rsum):
+        k = int(np.argmax(resid / rsum))
+        raise InputError(
+            f"{itr_path}: interaction {ids[a[k]]}-{ids[b[k]]}: its points are "
+            f"{resid[k]:.3g} m off the sphere centres of {sph_path}; the files are not "
+            "from the same state"
+        )
+    n12 = branch / dist[:, None] if m else np.zeros((0, 2))
+    return image, n12
