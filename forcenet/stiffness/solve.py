@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import time
+from typing import Any, NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
@@ -250,51 +251,60 @@ def _dof_perm(pd, order):
     return np.lexsort((pd % 3, rank[pd // 3]))
 
 
+def _solve_lu(kpp, rhs, info=None, perm=None, n_border=0):
+    """Regularised sparse LU of ``kpp`` with iterative refinement against the exact matrix."""
+    # A vanishing diagonal regularisation fixes the amplitude of zero-energy
+    # mechanisms (chains of two-contact discs, gear-like counter-rotations), which
+    # carry no force; iterative refinement against the exact matrix removes it from
+    # every other direction. The last ``n_border`` unknowns (cell strains) are not
+    # regularised.
+    nn = kpp.shape[0] - n_border
+    eps = _PIVOT_TOL * 0.1 * float(np.abs(kpp.diagonal()[:nn]).max())
+    reg = np.zeros(kpp.shape[0])
+    reg[:nn] = eps
+    lu = _factorize(kpp + sp.diags(reg, format="csr"), perm)
+    if lu is None:
+        raise DegenerateDataError(
+            "the stiffness matrix is singular: the packing is not a rigid network "
+            "(unjammed cluster, or discs held only by sliding contacts)"
+        )
+    t = time.perf_counter()
+    x = lu.solve(rhs)
+    for _ in range(3):
+        dx = lu.solve(rhs - kpp @ x)
+        x = x + dx
+        # At round-off (the first step removes the regularisation, ~1e-8 of x; the
+        # next ones change x by ~1e-14): further steps would only add noise.
+        if np.all(np.abs(dx).max(axis=0) <= 1e-13 * np.abs(x).max(axis=0)):
+            break
+    if info is not None:
+        info["factor"] = lu
+        info["eps"] = eps
+        info["solve_seconds"] = time.perf_counter() - t
+    return x
+
+
+def _solve_cg(kpp, rhs, cg_rtol):
+    """Jacobi-preconditioned conjugate gradients, one right-hand side (column) at a time."""
+    d = kpp.diagonal()
+    if np.any(d <= 0):
+        raise DegenerateDataError("cg needs a positive diagonal; use method='lu'")
+    prec = spla.LinearOperator(kpp.shape, matvec=lambda x: x / d, dtype=float)
+    out = np.empty_like(rhs)
+    for k in range(rhs.shape[1]):
+        x, info = spla.cg(kpp, rhs[:, k], rtol=cg_rtol, atol=0.0, M=prec, maxiter=20 * kpp.shape[0])
+        if info != 0:
+            raise DegenerateDataError(f"cg did not converge (info={info}); use method='lu'")
+        out[:, k] = x
+    return out
+
+
 def _solve_linear(kpp, rhs, method, cg_rtol, info=None, perm=None, n_border=0):
+    """Solve ``kpp x = rhs`` with the chosen method (``"lu"`` or ``"cg"``)."""
     if method == "lu":
-        # A vanishing diagonal regularisation fixes the amplitude of zero-energy
-        # mechanisms (chains of two-contact discs, gear-like counter-rotations), which
-        # carry no force; iterative refinement against the exact matrix removes it from
-        # every other direction. The last ``n_border`` unknowns (cell strains) are not
-        # regularised.
-        nn = kpp.shape[0] - n_border
-        eps = _PIVOT_TOL * 0.1 * float(np.abs(kpp.diagonal()[:nn]).max())
-        reg = np.zeros(kpp.shape[0])
-        reg[:nn] = eps
-        lu = _factorize(kpp + sp.diags(reg, format="csr"), perm)
-        if lu is None:
-            raise DegenerateDataError(
-                "the stiffness matrix is singular: the packing is not a rigid network "
-                "(unjammed cluster, or discs held only by sliding contacts)"
-            )
-        t = time.perf_counter()
-        x = lu.solve(rhs)
-        for _ in range(3):
-            dx = lu.solve(rhs - kpp @ x)
-            x = x + dx
-            # At round-off (the first step removes the regularisation, ~1e-8 of x; the
-            # next ones change x by ~1e-14): further steps would only add noise.
-            if np.all(np.abs(dx).max(axis=0) <= 1e-13 * np.abs(x).max(axis=0)):
-                break
-        if info is not None:
-            info["factor"] = lu
-            info["eps"] = eps
-            info["solve_seconds"] = time.perf_counter() - t
-        return x
+        return _solve_lu(kpp, rhs, info, perm, n_border)
     if method == "cg":
-        d = kpp.diagonal()
-        if np.any(d <= 0):
-            raise DegenerateDataError("cg needs a positive diagonal; use method='lu'")
-        prec = spla.LinearOperator(kpp.shape, matvec=lambda x: x / d, dtype=float)
-        out = np.empty_like(rhs)
-        for k in range(rhs.shape[1]):
-            x, info = spla.cg(
-                kpp, rhs[:, k], rtol=cg_rtol, atol=0.0, M=prec, maxiter=20 * kpp.shape[0]
-            )
-            if info != 0:
-                raise DegenerateDataError(f"cg did not converge (info={info}); use method='lu'")
-            out[:, k] = x
-        return out
+        return _solve_cg(kpp, rhs, cg_rtol)
     raise InputError(f"method must be 'lu' or 'cg', got {method!r}")
 
 
@@ -344,6 +354,96 @@ def _released_load(sm) -> np.ndarray:
     if k.size:
         out -= _generalised_force(sm, k, off[k, None] * c.tangent[k], off[k])
     return out
+
+
+class _ReducedSystem(NamedTuple):
+    """The linear system restricted to the free particle unknowns and controlled strains."""
+
+    pd: np.ndarray  # free particle unknowns (indices into the 3N of K)
+    cidx: np.ndarray  # controlled cell components (0 xx, 1 yy, 2 xy)
+    kpp: Any
+    kpc: np.ndarray
+    kcp: np.ndarray
+    kcc: np.ndarray
+    rhs_p: np.ndarray
+    rhs_c: np.ndarray
+
+
+def _reduced_system(sm, ds, ctrl) -> _ReducedSystem:
+    """The blocks of ``K`` and the load vector for the free unknowns of ``sm``."""
+    b = sm._blocks
+    pd = sm.particle_dofs()
+    kpp = b["kpp"][pd][:, pd]
+    cidx = np.flatnonzero(ctrl)
+    kpc = b["kpc"][pd][:, cidx]
+    kcp = b["kcp"][cidx][:, pd]
+    kcc = b["kcc"][np.ix_(cidx, cidx)]
+    L = sm.cell_scale
+    # K q = -(0, A dsigma) in scaled units: cell equations are divided by L = sqrt(A).
+    rhs_c = -np.array([ds[k] for k in cidx]) * sm.snapshot.box.area / L
+    load = _released_load(sm)
+    rhs_c = rhs_c - load[3 * sm.n_particles + cidx]
+    rhs_p = -load[pd]
+    return _ReducedSystem(pd, cidx, kpp, kpc, kcp, kcc, rhs_p, rhs_c)
+
+
+def _solve_bordered(r: _ReducedSystem, method, cg_rtol, info, perm):
+    """One sparse LU of the whole system, cell strains last; ``(qp, e, t_factored)``."""
+    # The cell strains as the last unknowns of the same sparse LU (their dense rows
+    # and columns add ~5% fill): one right-hand side per triangular solve instead
+    # of the four of the Schur complement below.
+    nc = r.cidx.size
+    kfull = sp.bmat(
+        [[r.kpp, sp.csr_matrix(r.kpc)], [sp.csr_matrix(r.kcp), sp.csr_matrix(r.kcc)]],
+        format="csr",
+    )
+    x = _solve_linear(
+        kfull,
+        np.concatenate([r.rhs_p, r.rhs_c]),
+        method,
+        cg_rtol,
+        info,
+        np.concatenate([perm, r.pd.size + np.arange(nc)]),
+        n_border=nc,
+    )
+    t2 = time.perf_counter()
+    return x[: r.pd.size], x[r.pd.size :], t2
+
+
+def _solve_schur(r: _ReducedSystem, method, cg_rtol, info):
+    """Particle block solved first, cell strains from the Schur complement; ``(qp, e, t)``."""
+    X = _solve_linear(
+        r.kpp, np.concatenate([r.kpc, r.rhs_p[:, None]], axis=1), method, cg_rtol, info, None
+    )
+    t2 = time.perf_counter()
+    X, x0 = X[:, :-1], X[:, -1]
+    S = r.kcc - r.kcp @ X
+    try:
+        e = np.linalg.solve(S, r.rhs_c - r.kcp @ x0)
+    except np.linalg.LinAlgError:
+        raise DegenerateDataError("the cell stiffness (Schur complement) is singular") from None
+    qp = x0 - X @ e
+    return qp, e, t2
+
+
+def _relative_residual(r: _ReducedSystem, qp, e) -> float:
+    """Relative residual of the reduced system ``[[kpp, kpc], [kcp, kcc]]`` at ``(qp, e)``."""
+    res = np.concatenate([r.kpp @ qp + r.kpc @ e - r.rhs_p, r.kcp @ qp + r.kcc @ e - r.rhs_c])
+    rhs_norm = math.hypot(np.linalg.norm(r.rhs_p), np.linalg.norm(r.rhs_c))
+    return float(np.linalg.norm(res) / max(rhs_norm, 1e-300))
+
+
+def _add_timings(timings, info, t0, t1, t2):
+    """Add the seconds of the steps of one solve to ``timings`` (and its factor, eps)."""
+    tri = info.get("solve_seconds", t2 - t1)
+    timings["setup"] = timings.get("setup", 0.0) + (t1 - t0)
+    timings["factorisation"] = timings.get("factorisation", 0.0) + (t2 - t1 - tri)
+    timings["triangular_solves"] = timings.get("triangular_solves", 0.0) + tri
+    timings["schur_and_residual"] = timings.get("schur_and_residual", 0.0) + (
+        time.perf_counter() - t2
+    )
+    timings["factor"] = info.get("factor")
+    timings["eps"] = info.get("eps")
 
 
 def solve_sliding(
@@ -415,75 +515,24 @@ def solve_sliding(
             "use method='lu'"
         )
     t0 = time.perf_counter()
-    b = sm._blocks
-    pd = sm.particle_dofs()
-    kpp = b["kpp"][pd][:, pd]
-    cidx = np.flatnonzero(ctrl)
-    kpc = b["kpc"][pd][:, cidx]
-    kcp = b["kcp"][cidx][:, pd]
-    kcc = b["kcc"][np.ix_(cidx, cidx)]
-    L = sm.cell_scale
-    # K q = -(0, A dsigma) in scaled units: cell equations are divided by L = sqrt(A).
-    rhs_c = -np.array([ds[k] for k in cidx]) * sm.snapshot.box.area / L
-    load = _released_load(sm)
-    rhs_c = rhs_c - load[3 * sm.n_particles + cidx]
-    rhs_p = -load[pd]
+    r = _reduced_system(sm, ds, ctrl)
     t1 = time.perf_counter()
     info = {}
-    perm = _dof_perm(pd, order) if method == "lu" else None
+    perm = _dof_perm(r.pd, order) if method == "lu" else None
     if perm is not None:
-        # The cell strains as the last unknowns of the same sparse LU (their dense rows
-        # and columns add ~5% fill): one right-hand side per triangular solve instead
-        # of the four of the Schur complement below.
-        nc = cidx.size
-        kfull = sp.bmat(
-            [[kpp, sp.csr_matrix(kpc)], [sp.csr_matrix(kcp), sp.csr_matrix(kcc)]], format="csr"
-        )
-        x = _solve_linear(
-            kfull,
-            np.concatenate([rhs_p, rhs_c]),
-            method,
-            cg_rtol,
-            info,
-            np.concatenate([perm, pd.size + np.arange(nc)]),
-            n_border=nc,
-        )
-        t2 = time.perf_counter()
-        qp, e = x[: pd.size], x[pd.size :]
+        qp, e, t2 = _solve_bordered(r, method, cg_rtol, info, perm)
     else:
-        X = _solve_linear(
-            kpp, np.concatenate([kpc, rhs_p[:, None]], axis=1), method, cg_rtol, info, perm
-        )
-        t2 = time.perf_counter()
-        X, x0 = X[:, :-1], X[:, -1]
-        S = kcc - kcp @ X
-        try:
-            e = np.linalg.solve(S, rhs_c - kcp @ x0)
-        except np.linalg.LinAlgError:
-            raise DegenerateDataError("the cell stiffness (Schur complement) is singular") from None
-        qp = x0 - X @ e
+        qp, e, t2 = _solve_schur(r, method, cg_rtol, info)
     solve_s = time.perf_counter() - t1
     q = np.zeros(3 * sm.n_particles + 3)
-    q[pd] = qp
-    q[3 * sm.n_particles + cidx] = e
-    # Residual of the whole reduced system [[kpp, kpc], [kcp, kcc]] (the rows and
-    # columns ``pd`` and the controlled cell strains of K).
-    res = np.concatenate([kpp @ qp + kpc @ e - rhs_p, kcp @ qp + kcc @ e - rhs_c])
-    rhs_norm = math.hypot(np.linalg.norm(rhs_p), np.linalg.norm(rhs_c))
-    rel = float(np.linalg.norm(res) / max(rhs_norm, 1e-300))
+    q[r.pd] = qp
+    q[3 * sm.n_particles + r.cidx] = e
+    rel = _relative_residual(r, qp, e)
     n_floppy = 0
     if "factor" in info:
         n_floppy = count_floppy(info) if floppy else None
     if timings is not None:
-        tri = info.get("solve_seconds", t2 - t1)
-        timings["setup"] = timings.get("setup", 0.0) + (t1 - t0)
-        timings["factorisation"] = timings.get("factorisation", 0.0) + (t2 - t1 - tri)
-        timings["triangular_solves"] = timings.get("triangular_solves", 0.0) + tri
-        timings["schur_and_residual"] = timings.get("schur_and_residual", 0.0) + (
-            time.perf_counter() - t2
-        )
-        timings["factor"] = info.get("factor")
-        timings["eps"] = info.get("eps")
+        _add_timings(timings, info, t0, t1, t2)
     return q, ds, solve_s, rel, n_floppy
 
 
