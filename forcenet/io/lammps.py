@@ -145,13 +145,7 @@ def read_lammps_dump(path) -> list[DumpFrame]:
         with the file name and line number.
     """
     path = os.fspath(path)
-    try:
-        with open(path, encoding="utf-8") as fh:
-            lines = fh.read().splitlines()
-    except FileNotFoundError:
-        raise FileFormatError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise FileFormatError(f"{path}: cannot read as text ({exc})") from None
+    lines = _read_text_lines(path)
     frames: list[DumpFrame] = []
     k, n_lines = 0, len(lines)
 
@@ -199,36 +193,7 @@ def read_lammps_dump(path) -> list[DumpFrame]:
             need(step is not None, "no ITEM: TIMESTEP before the data")
             need(count is not None, "no ITEM: NUMBER OF ATOMS/ENTRIES before the data")
             need(box is not None, "no ITEM: BOX BOUNDS before the data")
-            rows = lines[k + 1 : k + 1 + count]
-            if len(rows) < count or (rows and not rows[-1].strip()):
-                got = len([r for r in rows if r.strip()])
-                k = n_lines - 1
-                need(
-                    False,
-                    f"time step {step} announces {count} rows but the file ends "
-                    f"after {got} (truncated)",
-                )
-            data = _fast_block(rows, len(columns))
-            if data is None:  # find and report the first bad row
-                data = np.empty((count, len(columns)))
-                for r, row in enumerate(rows):
-                    words = row.split()
-                    if len(words) != len(columns):
-                        k = k + 1 + r
-                        need(
-                            False,
-                            f"row has {len(words)} values but the header lists "
-                            f"{len(columns)} columns",
-                        )
-                    try:
-                        data[r] = [float(v) for v in words]
-                    except ValueError:
-                        k = k + 1 + r
-                        need(False, f"non-numeric value in {row[:60]!r}")
-                    if not np.all(np.isfinite(data[r])):
-                        k = k + 1 + r
-                        need(False, f"non-finite value in {row[:60]!r}")
-            data = data.reshape(count, len(columns))
+            data = _data_block(path, lines, k, len(columns), step, count)
             frames.append(DumpFrame(step, time, box, centre, columns, data))
             k += 1 + count
             step = time = count = box = centre = None
@@ -241,6 +206,45 @@ def read_lammps_dump(path) -> list[DumpFrame]:
     if not frames:
         raise FileFormatError(f"{path}: empty file, expected a LAMMPS text dump")
     return frames
+
+
+def _read_text_lines(path: str) -> list[str]:
+    """The lines of a text file, or a FileFormatError if it is missing or not text."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            return fh.read().splitlines()
+    except FileNotFoundError:
+        raise FileFormatError(f"{path}: no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise FileFormatError(f"{path}: cannot read as text ({exc})") from None
+
+
+def _data_block(path: str, lines: list[str], k: int, ncols: int, step, count: int):
+    """The (count, ncols) data rows after the ATOMS/ENTRIES header on line ``k + 1``."""
+    rows = lines[k + 1 : k + 1 + count]
+    if len(rows) < count or (rows and not rows[-1].strip()):
+        got = len([r for r in rows if r.strip()])
+        raise FileFormatError(
+            f"{path}:{len(lines)}: time step {step} announces {count} rows but the file ends "
+            f"after {got} (truncated)"
+        )
+    data = _fast_block(rows, ncols)
+    if data is None:  # find and report the first bad row
+        data = np.empty((count, ncols))
+        for r, row in enumerate(rows):
+            where = f"{path}:{k + 2 + r}"
+            words = row.split()
+            if len(words) != ncols:
+                raise FileFormatError(
+                    f"{where}: row has {len(words)} values but the header lists {ncols} columns"
+                )
+            try:
+                data[r] = [float(v) for v in words]
+            except ValueError:
+                raise FileFormatError(f"{where}: non-numeric value in {row[:60]!r}") from None
+            if not np.all(np.isfinite(data[r])):
+                raise FileFormatError(f"{where}: non-finite value in {row[:60]!r}")
+    return data.reshape(count, ncols)
 
 
 def _fast_block(rows: list[str], ncols: int) -> np.ndarray | None:
@@ -338,41 +342,12 @@ def _lammps_snapshot(
     time_scale,
     timestep,
 ) -> Snapshot:
-    ac = _atom_columns(atoms, atom_path)
-    a = atoms.data
-    ids = _as_int(a[:, ac["id"]], f"{atom_path} column id")
-    order = np.argsort(ids, kind="stable")
-    ids = ids[order]
-    if np.any(np.diff(ids) == 0):
-        dup = int(ids[np.argmax(np.diff(ids) == 0)])
-        raise InputError(f"{atom_path}: atom id {dup} appears twice at step {atoms.step}")
-    a = a[order]
-    box0 = atoms.box
-    if ac["scaled"]:
-        s = np.stack([a[:, ac["x"]], a[:, ac["y"]]], axis=1) - 0.5
-        pos = box0.cartesian(s)
-    else:
-        pos = np.stack([a[:, ac["x"]], a[:, ac["y"]]], axis=1) - atoms.origin
-    radii = a[:, ac["radius"]] if "radius" in ac else 0.5 * a[:, ac["diameter"]]
-    vel = None
-    if "vx" in ac and "vy" in ac:
-        vel = np.stack([a[:, ac["vx"]], a[:, ac["vy"]]], axis=1) * (length_scale / time_scale)
-    omega = a[:, ac["omegaz"]] / time_scale if "omegaz" in ac else None
-
+    """One Snapshot from matching atom and pair dump frames (see :func:`read_lammps`)."""
+    ids, pos, radii, vel, omega = _atom_arrays(atoms, atom_path, length_scale, time_scale)
     roles = _pair_roles(pairs, pair_columns, pair_path)
     p = pairs.data
-    pid = _as_int(
-        np.stack([p[:, roles["id1"]], p[:, roles["id2"]]], axis=1), f"{pair_path} id columns"
-    )
-    where = np.searchsorted(ids, pid)
-    where = np.minimum(where, len(ids) - 1)
-    unknown = ids[where] != pid
-    if np.any(unknown):
-        bad = int(pid[unknown][0])
-        raise InputError(
-            f"{pair_path}: pair at step {pairs.step} names atom id {bad}, which "
-            f"is not in {atom_path}"
-        )
+    where = _paired_atoms(p, roles, ids, pairs.step, atom_path, pair_path)
+    box0 = atoms.box
     box = Box(box0.Lx * length_scale, box0.Ly * length_scale, box0.xy, box0.periodic)
     pos = pos * length_scale
     radii = radii * length_scale
@@ -383,27 +358,7 @@ def _lammps_snapshot(
         raise InputError(f"{pair_path}: two paired atoms share a position at step {pairs.step}")
     n12 = d / dist[:, None] if len(d) else np.zeros((0, 2))
     t12 = np.stack([-n12[:, 1], n12[:, 0]], axis=1)
-    if "force" in roles:
-        fn = p[:, roles["force"]] * force_scale
-    else:
-        # fx, fy act on atom 1 and push it away from atom 2: f_on_1 = -fn n12.
-        fn = (
-            -np.einsum("ca,ca->c", np.stack([p[:, roles["fx"]], p[:, roles["fy"]]], 1), n12)
-            * force_scale
-        )
-    keep = None
-    if len(fn) and np.any(fn < 0):
-        if attractive == "error":
-            k = int(np.argmin(fn))
-            raise InputError(
-                f"{pair_path}: step {pairs.step} row {k} has an attractive normal force "
-                f"{fn[k]:.6g} N; forcenet needs fn >= 0 (pass attractive='drop' or 'clip', "
-                "--attractive in the CLI)"
-            )
-        if attractive == "drop":
-            keep = fn >= 0
-        else:
-            fn = np.maximum(fn, 0.0)
+    fn, keep = _normal_forces(p, roles, n12, force_scale, attractive, pair_path, pairs.step)
     ft = None
     if "ftx" in roles:
         ft_on_1 = np.stack([p[:, roles["ftx"]], p[:, roles["fty"]]], axis=1) * force_scale
@@ -445,6 +400,73 @@ def _lammps_snapshot(
     if sliding is not None:
         snap = snap.with_(contacts=ContactSet(**{**snap.contacts.arrays(), "sliding": sliding}))
     return snap
+
+
+def _atom_arrays(atoms: DumpFrame, atom_path, length_scale, time_scale):
+    """Atoms sorted by id: ids, centres and radii in dump units, velocities in SI."""
+    ac = _atom_columns(atoms, atom_path)
+    a = atoms.data
+    ids = _as_int(a[:, ac["id"]], f"{atom_path} column id")
+    order = np.argsort(ids, kind="stable")
+    ids = ids[order]
+    if np.any(np.diff(ids) == 0):
+        dup = int(ids[np.argmax(np.diff(ids) == 0)])
+        raise InputError(f"{atom_path}: atom id {dup} appears twice at step {atoms.step}")
+    a = a[order]
+    box0 = atoms.box
+    if ac["scaled"]:
+        s = np.stack([a[:, ac["x"]], a[:, ac["y"]]], axis=1) - 0.5
+        pos = box0.cartesian(s)
+    else:
+        pos = np.stack([a[:, ac["x"]], a[:, ac["y"]]], axis=1) - atoms.origin
+    radii = a[:, ac["radius"]] if "radius" in ac else 0.5 * a[:, ac["diameter"]]
+    vel = None
+    if "vx" in ac and "vy" in ac:
+        vel = np.stack([a[:, ac["vx"]], a[:, ac["vy"]]], axis=1) * (length_scale / time_scale)
+    omega = a[:, ac["omegaz"]] / time_scale if "omegaz" in ac else None
+    return ids, pos, radii, vel, omega
+
+
+def _paired_atoms(p: np.ndarray, roles, ids, step, atom_path, pair_path) -> np.ndarray:
+    """(M, 2) indices into the sorted atoms of every pair's two atom ids."""
+    pid = _as_int(
+        np.stack([p[:, roles["id1"]], p[:, roles["id2"]]], axis=1), f"{pair_path} id columns"
+    )
+    where = np.searchsorted(ids, pid)
+    where = np.minimum(where, len(ids) - 1)
+    unknown = ids[where] != pid
+    if np.any(unknown):
+        bad = int(pid[unknown][0])
+        raise InputError(
+            f"{pair_path}: pair at step {step} names atom id {bad}, which is not in {atom_path}"
+        )
+    return where
+
+
+def _normal_forces(p: np.ndarray, roles, n12, force_scale, attractive, pair_path, step):
+    """Normal forces fn, N, after the ``attractive`` policy, and the rows kept (or None)."""
+    if "force" in roles:
+        fn = p[:, roles["force"]] * force_scale
+    else:
+        # fx, fy act on atom 1 and push it away from atom 2: f_on_1 = -fn n12.
+        fn = (
+            -np.einsum("ca,ca->c", np.stack([p[:, roles["fx"]], p[:, roles["fy"]]], 1), n12)
+            * force_scale
+        )
+    keep = None
+    if len(fn) and np.any(fn < 0):
+        if attractive == "error":
+            k = int(np.argmin(fn))
+            raise InputError(
+                f"{pair_path}: step {step} row {k} has an attractive normal force "
+                f"{fn[k]:.6g} N; forcenet needs fn >= 0 (pass attractive='drop' or 'clip', "
+                "--attractive in the CLI)"
+            )
+        if attractive == "drop":
+            keep = fn >= 0
+        else:
+            fn = np.maximum(fn, 0.0)
+    return fn, keep
 
 
 def _steps(steps) -> str:
