@@ -387,3 +387,30 @@ def test_shipped_engine_trajectory_full_run_section_and_elastic_share():
     el = rep.test("elastic_response")
     assert el.status == "ok", el.reason
     assert el.details["elastic_share"] > 0.9
+
+
+@pytest.mark.skipif(not (DATA / "quick-hydrostatic.gsd").exists(), reason="no shipped data")
+@pytest.mark.parametrize("n_inconsistent, status", [(3, "ok"), (900, "skipped")])
+def test_elastic_share_skipped_when_the_sliding_iteration_does_not_settle(
+    monkeypatch, n_inconsistent, status
+):
+    """A handful of contacts cycling between states (seen in settled increments) keeps the
+    test; most contacts left inconsistent (seen near the stress peak, where the 'share'
+    came out as -1666) skips it with the reason."""
+    import dataclasses
+
+    from forcenet import stiffness
+
+    real = stiffness.compare_with_increment
+
+    def unsettled(*a, **k):
+        res = real(*a, **k)
+        resp = dataclasses.replace(res.response, converged=False, n_inconsistent=n_inconsistent)
+        return dataclasses.replace(res, response=resp)
+
+    monkeypatch.setattr(stiffness, "compare_with_increment", unsettled)
+    rep = R.build_report(DATA / "quick-hydrostatic.gsd", figures=False, **FAST)
+    el = rep.test("elastic_response")
+    assert el.status == status
+    if status == "skipped":
+        assert "did not settle: 900 of " in el.reason and "no linear elastic answer" in el.reason

@@ -44,6 +44,27 @@ SPEC_ELASTIC = {
 }
 
 
+#: Largest share of the compared contacts the sliding/opening iteration may leave
+#: inconsistent for the linear answer to be reported. Measured: settled increments leave
+#: 0-6 of ~1500 contacts (<= 0.4%) cycling between states; an increment near the stress
+#: peak (q/p = 0.4) left 965 of 1475, with a prediction 40 times the simulated change.
+MAX_INCONSISTENT_SHARE = 0.05
+
+
+def _unsettled_reason(res) -> str | None:
+    """Why the linear response of ``res`` is not an answer (too many contacts left
+    inconsistent by the sliding-state iteration), or None."""
+    resp = res.response
+    if resp.converged or resp.n_inconsistent <= MAX_INCONSISTENT_SHARE * res.n:
+        return None
+    return (
+        f"the sliding-state iteration did not settle: {resp.n_inconsistent} of {res.n} "
+        f"contacts still inconsistent after {resp.slip_iterations} iterations (more than "
+        f"{MAX_INCONSISTENT_SHARE:.0%}); expected a small increment (this one has no "
+        "linear elastic answer)"
+    )
+
+
 def collect_elastic(ctx: _Context) -> None:
     """The DEM increments against the linear elastic prediction
     (:mod:`forcenet.stiffness`).
@@ -80,6 +101,10 @@ def collect_elastic(ctx: _Context) -> None:
             response[(a, b)] = res.response
         except ForcenetError as exc:
             _skip(ctx, spec, str(exc).splitlines()[0])
+            continue
+        unsettled = _unsettled_reason(res)
+        if unsettled:
+            _skip(ctx, spec, unsettled)
             continue
         verdict = (
             f"{100 * res.elastic_share:.1f}% of the scatter about the growth rule is "
