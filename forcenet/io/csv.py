@@ -248,6 +248,41 @@ def read_csv(directory, *, box=None) -> Snapshot:
         :meth:`Snapshot.from_arrays`.
     """
     directory = os.fspath(directory)
+    _check_directory(directory)
+    fpath = os.path.join(directory, "frame.json")
+    frame = _read_frame_json(fpath)
+    box = _frame_box(directory, fpath, frame, box)
+    pos, radii, vel, omega = _read_particles(os.path.join(directory, "particles.csv"))
+
+    cpath = os.path.join(directory, "contacts.csv")
+    con = _read_table(cpath, ("i", "j", "fn"))
+    i = _as_int(con["i"], f"{cpath} column i")
+    j = _as_int(con["j"], f"{cpath} column j")
+    pairs = np.stack([i, j], axis=1)
+    normal = np.stack([con["nx"], con["ny"]], 1) if {"nx", "ny"} <= set(con) else None
+    image = (
+        _as_int(np.stack([con["image_x"], con["image_y"]], 1), f"{cpath} image")
+        if {"image_x", "image_y"} <= set(con)
+        else None
+    )
+    snap = Snapshot.from_arrays(
+        box=box,
+        positions=pos,
+        radii=radii,
+        pairs=pairs,
+        fn=con["fn"],
+        ft=con.get("ft"),
+        normal=normal,
+        image=image,
+        velocities=vel,
+        omega=omega,
+        **_frame_fields(fpath, frame),
+    )
+    return _with_recorded_contact_fields(snap, con, i, j)
+
+
+def _check_directory(directory: str) -> None:
+    """Raise FileFormatError unless ``directory`` is an existing directory."""
     if os.path.isfile(directory):
         raise FileFormatError(
             f"{directory}: is a file, expected a directory holding particles.csv and "
@@ -257,8 +292,11 @@ def read_csv(directory, *, box=None) -> Snapshot:
         raise FileFormatError(
             f"{directory}: no such directory (expected particles.csv and contacts.csv inside)"
         )
+
+
+def _read_frame_json(fpath: str) -> dict:
+    """The JSON object of ``frame.json``, or {} if there is none."""
     frame = {}
-    fpath = os.path.join(directory, "frame.json")
     if os.path.exists(fpath):
         try:
             with open(fpath, encoding="utf-8") as fh:
@@ -267,6 +305,11 @@ def read_csv(directory, *, box=None) -> Snapshot:
             raise FileFormatError(f"{fpath}: not valid JSON ({exc})") from None
         if not isinstance(frame, dict):
             raise FileFormatError(f"{fpath}: expected a JSON object")
+    return frame
+
+
+def _frame_box(directory: str, fpath: str, frame: dict, box) -> Box:
+    """The given ``box`` as a Box, or else the box recorded in ``frame.json``."""
     if box is None:
         if "box" not in frame:
             raise InputError(f"{directory}: no frame.json with a box; pass box=(Lx, Ly)")
@@ -280,8 +323,11 @@ def read_csv(directory, *, box=None) -> Snapshot:
         if len(vals) not in (2, 3):
             raise InputError(f"box must be a Box, (Lx, Ly) or (Lx, Ly, xy), got {box!r}")
         box = Box(*vals)
+    return box
 
-    ppath = os.path.join(directory, "particles.csv")
+
+def _read_particles(ppath: str):
+    """Positions, radii, velocities and omega of ``particles.csv``, in id order."""
     part = _read_table(ppath, ("id", "x", "y", "radius"))
     ids = _as_int(part["id"], f"{ppath} column id")
     n = ids.size
@@ -296,19 +342,11 @@ def read_csv(directory, *, box=None) -> Snapshot:
     take = lambda name: part[name][order] if name in part else None  # noqa: E731
     pos = np.stack([take("x"), take("y")], axis=1)
     vel = np.stack([take("vx"), take("vy")], axis=1) if "vx" in part and "vy" in part else None
+    return pos, take("radius"), vel, take("omega")
 
-    cpath = os.path.join(directory, "contacts.csv")
-    con = _read_table(cpath, ("i", "j", "fn"))
-    i = _as_int(con["i"], f"{cpath} column i")
-    j = _as_int(con["j"], f"{cpath} column j")
-    m = i.size
-    pairs = np.stack([i, j], axis=1)
-    normal = np.stack([con["nx"], con["ny"]], 1) if {"nx", "ny"} <= set(con) else None
-    image = (
-        _as_int(np.stack([con["image_x"], con["image_y"]], 1), f"{cpath} image")
-        if {"image_x", "image_y"} <= set(con)
-        else None
-    )
+
+def _frame_fields(fpath: str, frame: dict) -> dict:
+    """Snapshot.from_arrays keywords (step, time, stresses, extra, ...) of ``frame.json``."""
     kwargs = {}
     for key in ("step", "time", "diagnostics", "metadata"):
         if key in frame:
@@ -329,21 +367,14 @@ def read_csv(directory, *, box=None) -> Snapshot:
             }
         except (KeyError, TypeError, ValueError) as exc:
             raise FileFormatError(f"{fpath}: bad extra entry ({exc})") from None
-    snap = Snapshot.from_arrays(
-        box=box,
-        positions=pos,
-        radii=take("radius"),
-        pairs=pairs,
-        fn=con["fn"],
-        ft=con.get("ft"),
-        normal=normal,
-        image=image,
-        velocities=vel,
-        omega=take("omega"),
-        **kwargs,
-    )
+    return kwargs
+
+
+def _with_recorded_contact_fields(snap: Snapshot, con: dict, i, j) -> Snapshot:
+    """``snap`` with the contact geometry, springs and sliding flags the file records."""
     # Geometry recorded in the file wins over the derived one (exact round trip).
     c = snap.contacts
+    m = i.size
     if m and np.all(i < j):
         fields = {}
         for name, cols in (("branch", ("branch_x", "branch_y")), ("point", ("point_x", "point_y"))):
