@@ -131,70 +131,17 @@ def make_packing(
     >>> bool(np.all(s.contacts.fn > 0)), bool(np.all(s.contacts.overlap > 0))
     (True, True)
     """
-    n = int(n)
-    if n < 2:
-        raise InputError(f"make_packing needs n >= 2 discs, got {n}")
-    for name, val, lo, hi in (
-        ("dispersity", dispersity, 0.0, 0.5),
-        ("jitter", jitter, 0.0, 0.25),
-        ("compression", compression, 1e-6, 0.5),
-    ):
-        if not (lo <= val <= hi) or (name == "dispersity" and val >= hi):
-            raise InputError(f"{name} must lie in [{lo}, {hi}], got {val!r}")
-    if not (np.isfinite(pressure) and pressure > 0):
-        raise InputError(f"pressure must be > 0 N/m, got {pressure!r}")
-    if not (np.isfinite(radius) and radius > 0):
-        raise InputError(f"radius must be > 0 m, got {radius!r}")
-    if not (friction >= 0) or not (aspect > 0):
-        raise InputError(f"need friction >= 0 and aspect > 0, got {friction!r}, {aspect!r}")
+    n = _check_packing_args(n, pressure, radius, dispersity, jitter, compression, friction, aspect)
     user_seed = seed if isinstance(seed, (int, np.integer)) or seed is None else None
     rng = np.random.default_rng(seed)
-
-    a = 2.0 * radius / (1.0 + compression)
-    nx, ny = _lattice_shape(n, aspect)
-    rect = Box(nx * a, ny * a * math.sqrt(3.0) / 2.0)
-    col, row = np.meshgrid(np.arange(nx), np.arange(ny))
-    sites = np.stack(
-        [(col + 0.5 * (row % 2)).ravel() * a, row.ravel() * a * math.sqrt(3.0) / 2.0], axis=1
-    )
-    sites = sites[np.sort(rng.choice(sites.shape[0], size=n, replace=False))]
-    sites = sites + rng.normal(0.0, jitter * a, size=sites.shape)
-    box = Box(rect.Lx, rect.Ly, xy)
-    pos = box.wrap(rect.map_affine(rect.wrap(sites), box))
-    radii = radius * (1.0 + dispersity * rng.uniform(-1.0, 1.0, size=n))
-
+    box, pos, radii = _jittered_lattice(n, rng, radius, dispersity, jitter, compression, aspect, xy)
     pairs = _overlapping_pairs(box, pos, radii)
     if pairs.shape[0] == 0:
         raise InputError(
             f"no overlapping pairs for compression={compression}, dispersity={dispersity}; "
             "increase compression"
         )
-    i, j = pairs[:, 0], pairs[:, 1]
-    raw = pos[j] - pos[i]
-    image = -box.image_of(raw)
-    branch = raw + box.shift(image)
-    dist = np.linalg.norm(branch, axis=1)
-    normal = branch / dist[:, None]
-    overlap = radii[i] + radii[j] - dist
-    point = pos[i] + normal * (radii[i] - overlap / 2.0)[:, None]
-    # Normal part of the Love-Weber trace is sum fn |l|; t is perpendicular to l, so ft
-    # does not enter the pressure and k follows from one division.
-    k = 2.0 * pressure * box.area / np.sum(overlap * dist)
-    fn = k * overlap
-    ft = friction * fn * rng.uniform(-0.5, 0.5, size=fn.shape)
-    contacts = ContactSet(
-        i=i,
-        j=j,
-        fn=fn,
-        ft=ft,
-        normal=normal,
-        branch=branch,
-        image=image,
-        point=point,
-        overlap=overlap,
-        sliding=np.zeros(fn.shape, bool),
-        spring=ft / k,
-    )
+    contacts, k = _overlap_contacts(box, pos, radii, pairs, pressure, friction, rng)
     params = {
         "n": n,
         "pressure": float(pressure),
@@ -222,6 +169,75 @@ def make_packing(
             "params": params,
         },
     )
+
+
+def _check_packing_args(n, pressure, radius, dispersity, jitter, compression, friction, aspect):
+    """Validate make_packing's arguments; ``n`` as an int."""
+    n = int(n)
+    if n < 2:
+        raise InputError(f"make_packing needs n >= 2 discs, got {n}")
+    for name, val, lo, hi in (
+        ("dispersity", dispersity, 0.0, 0.5),
+        ("jitter", jitter, 0.0, 0.25),
+        ("compression", compression, 1e-6, 0.5),
+    ):
+        if not (lo <= val <= hi) or (name == "dispersity" and val >= hi):
+            raise InputError(f"{name} must lie in [{lo}, {hi}], got {val!r}")
+    if not (np.isfinite(pressure) and pressure > 0):
+        raise InputError(f"pressure must be > 0 N/m, got {pressure!r}")
+    if not (np.isfinite(radius) and radius > 0):
+        raise InputError(f"radius must be > 0 m, got {radius!r}")
+    if not (friction >= 0) or not (aspect > 0):
+        raise InputError(f"need friction >= 0 and aspect > 0, got {friction!r}, {aspect!r}")
+    return n
+
+
+def _jittered_lattice(n, rng, radius, dispersity, jitter, compression, aspect, xy):
+    """Box, centres (n of the jittered triangular-lattice sites) and radii of the discs."""
+    a = 2.0 * radius / (1.0 + compression)
+    nx, ny = _lattice_shape(n, aspect)
+    rect = Box(nx * a, ny * a * math.sqrt(3.0) / 2.0)
+    col, row = np.meshgrid(np.arange(nx), np.arange(ny))
+    sites = np.stack(
+        [(col + 0.5 * (row % 2)).ravel() * a, row.ravel() * a * math.sqrt(3.0) / 2.0], axis=1
+    )
+    sites = sites[np.sort(rng.choice(sites.shape[0], size=n, replace=False))]
+    sites = sites + rng.normal(0.0, jitter * a, size=sites.shape)
+    box = Box(rect.Lx, rect.Ly, xy)
+    pos = box.wrap(rect.map_affine(rect.wrap(sites), box))
+    radii = radius * (1.0 + dispersity * rng.uniform(-1.0, 1.0, size=n))
+    return box, pos, radii
+
+
+def _overlap_contacts(box, pos, radii, pairs, pressure, friction, rng):
+    """Contacts of the overlapping pairs (``fn = k overlap``, ``k`` set by ``pressure``), k."""
+    i, j = pairs[:, 0], pairs[:, 1]
+    raw = pos[j] - pos[i]
+    image = -box.image_of(raw)
+    branch = raw + box.shift(image)
+    dist = np.linalg.norm(branch, axis=1)
+    normal = branch / dist[:, None]
+    overlap = radii[i] + radii[j] - dist
+    point = pos[i] + normal * (radii[i] - overlap / 2.0)[:, None]
+    # Normal part of the Love-Weber trace is sum fn |l|; t is perpendicular to l, so ft
+    # does not enter the pressure and k follows from one division.
+    k = 2.0 * pressure * box.area / np.sum(overlap * dist)
+    fn = k * overlap
+    ft = friction * fn * rng.uniform(-0.5, 0.5, size=fn.shape)
+    contacts = ContactSet(
+        i=i,
+        j=j,
+        fn=fn,
+        ft=ft,
+        normal=normal,
+        branch=branch,
+        image=image,
+        point=point,
+        overlap=overlap,
+        sliding=np.zeros(fn.shape, bool),
+        spring=ft / k,
+    )
+    return contacts, k
 
 
 def _scale_matrix(snapshot: Snapshot, target) -> tuple[np.ndarray, np.ndarray]:
