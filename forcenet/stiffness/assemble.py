@@ -233,6 +233,100 @@ class StiffnessMatrix:
         return solve_sliding(self, dsigma, method=method, cg_rtol=cg_rtol, order=order)
 
 
+def _load_bearing_contacts(c, n, min_contacts, open_contacts):
+    """Rattlers, active contacts and released contacts ``(rattler, active, released)``."""
+    m_all = len(c)
+    rattler0, active0 = find_rattlers(c, n, int(min_contacts))
+    if open_contacts is None:
+        return rattler0, active0, np.zeros(m_all, bool)
+    opened = np.array(open_contacts, dtype=bool)
+    if opened.shape != (m_all,):
+        raise InputError(f"open_contacts must have shape ({m_all},), got {opened.shape}")
+    reduced = c.select(~opened) if opened.any() else c
+    keep = np.flatnonzero(~opened)
+    rattler, act_r = find_rattlers(reduced, n, int(min_contacts))
+    active = np.zeros(m_all, bool)
+    active[keep[act_r]] = True
+    # Forces that were carried in the reference state and no longer are.
+    released = active0 & ~active
+    return rattler, active, released
+
+
+def _sliding_state(c, law, frictional, sliding, slide_sign, slide_offset, slide_tol):
+    """Sliding set, sliding directions and slide offsets ``(slide, sign, offset)``."""
+    m_all = len(c)
+    if sliding is None:
+        slide = np.asarray(c.sliding, bool) | (np.abs(c.ft) >= law.mu * c.fn * (1 - slide_tol))
+    else:
+        slide = np.array(sliding, dtype=bool)
+        if slide.shape != (m_all,):
+            raise InputError(f"sliding must have shape ({m_all},), got {slide.shape}")
+    if not frictional:
+        slide = np.zeros(m_all, bool) if not law.has_tangential else np.ones(m_all, bool)
+    sign_all = np.where(c.ft >= 0, 1.0, -1.0)
+    if slide_sign is not None:
+        sign_all = np.where(slide, np.sign(np.asarray(slide_sign, dtype=float)), sign_all)
+    offset = np.zeros(m_all) if slide_offset is None else np.array(slide_offset, dtype=float)
+    if offset.shape != (m_all,):
+        raise InputError(f"slide_offset must have shape ({m_all},), got {offset.shape}")
+    if law.mu == 0:
+        slide = np.ones(m_all, bool)
+    return slide, sign_all, offset
+
+
+def _spin_free_discs(c, n, law, rattler, active, slide):
+    """Active discs whose rotation meets no tangential spring at all (not an unknown)."""
+    a = np.flatnonzero(active)
+    stick = a[~slide[a]] if law.has_tangential else a[:0]
+    has_spring = np.zeros(n, bool)
+    has_spring[c.i[stick]] = True
+    has_spring[c.j[stick]] = True
+    return ~rattler & ~has_spring
+
+
+def _same_contacts(base, snapshot, law, geometric, active, released) -> bool:
+    """Whether ``base`` differs from the matrix to assemble at most in its sliding states."""
+    return (
+        base.snapshot is snapshot
+        and base.law == law
+        and base.geometric == bool(geometric)
+        and np.array_equal(base.active_contact, active)
+        and np.array_equal(base.released, released)
+    )
+
+
+def _full_blocks(snapshot, law, active, slide, sign_all, geometric, rs, L, sig0):
+    """The four blocks ``(kpp, kpc, kcp, kcc)`` summed over every active contact."""
+    n = snapshot.n_particles
+    a = np.flatnonzero(active)
+    Kl, ci, cj = _local_blocks(snapshot, law, a, slide[a], sign_all[a], geometric, rs, L)
+    kpp, kpc, kcp, kcc = _scatter_blocks(Kl, ci, cj, 3 * n)
+    if geometric:
+        # Cauchy stress control: d(A sigma0) = A sigma0 (E_xx + E_yy); scaled by 1/A.
+        s0 = np.array([sig0[0, 0], sig0[1, 1], sig0[0, 1]])
+        kcc[:, 0] += s0
+        kcc[:, 1] += s0
+    return kpp, kpc, kcp, kcc
+
+
+def _updated_blocks(base, snapshot, law, active, slide, sign_all, geometric, rs, L):
+    """The blocks of ``base`` plus the change of the contacts whose sliding state changed."""
+    # Same contacts as ``base``, other sliding states: add the change of the
+    # blocks of the contacts whose state changed (a few percent of them).
+    n = snapshot.n_particles
+    bb = base._blocks
+    old_slide, old_sign = base.sliding, bb["sign"]
+    new_slide = slide & active
+    k = np.flatnonzero(active & ((new_slide != old_slide) | (new_slide & (sign_all != old_sign))))
+    kpp, kpc, kcp, kcc = bb["kpp"], bb["kpc"], bb["kcp"], bb["kcc"]
+    if k.size:
+        Kn, ci, cj = _local_blocks(snapshot, law, k, slide[k], sign_all[k], geometric, rs, L)
+        Ko, _, _ = _local_blocks(snapshot, law, k, old_slide[k], old_sign[k], geometric, rs, L)
+        dpp, dpc, dcp, dcc = _scatter_blocks(Kn - Ko, ci, cj, 3 * n)
+        kpp, kpc, kcp, kcc = kpp + dpp, kpc + dpc, kcp + dcp, kcc + dcc
+    return kpp, kpc, kcp, kcc
+
+
 def assemble_stiffness(
     snapshot: Snapshot,
     *,
@@ -317,86 +411,23 @@ def assemble_stiffness(
         else contact_law(snapshot, E=E, kt_ratio=kt_ratio, mu=mu, lever=lever)
     )
     c = snapshot.contacts
-    m_all = len(c)
     n = snapshot.n_particles
     frictional = law.has_tangential and law.mu > 0
     if min_contacts is None:
         min_contacts = 2 if frictional else 3
-    rattler0, active0 = find_rattlers(c, n, int(min_contacts))
-    if open_contacts is None:
-        rattler, active = rattler0, active0
-        released = np.zeros(m_all, bool)
-    else:
-        opened = np.array(open_contacts, dtype=bool)
-        if opened.shape != (m_all,):
-            raise InputError(f"open_contacts must have shape ({m_all},), got {opened.shape}")
-        reduced = c.select(~opened) if opened.any() else c
-        keep = np.flatnonzero(~opened)
-        rattler, act_r = find_rattlers(reduced, n, int(min_contacts))
-        active = np.zeros(m_all, bool)
-        active[keep[act_r]] = True
-        # Forces that were carried in the reference state and no longer are.
-        released = active0 & ~active
-    if sliding is None:
-        slide = np.asarray(c.sliding, bool) | (np.abs(c.ft) >= law.mu * c.fn * (1 - slide_tol))
-    else:
-        slide = np.array(sliding, dtype=bool)
-        if slide.shape != (m_all,):
-            raise InputError(f"sliding must have shape ({m_all},), got {slide.shape}")
-    if not frictional:
-        slide = np.zeros(m_all, bool) if not law.has_tangential else np.ones(m_all, bool)
-    sign_all = np.where(c.ft >= 0, 1.0, -1.0)
-    if slide_sign is not None:
-        sign_all = np.where(slide, np.sign(np.asarray(slide_sign, dtype=float)), sign_all)
-    offset = np.zeros(m_all) if slide_offset is None else np.array(slide_offset, dtype=float)
-    if offset.shape != (m_all,):
-        raise InputError(f"slide_offset must have shape ({m_all},), got {offset.shape}")
-    if law.mu == 0:
-        slide = np.ones(m_all, bool)
+    rattler, active, released = _load_bearing_contacts(c, n, min_contacts, open_contacts)
+    slide, sign_all, offset = _sliding_state(
+        c, law, frictional, sliding, slide_sign, slide_offset, slide_tol
+    )
     rs = float(np.mean(snapshot.radii))
     L = math.sqrt(box.area)
     sig0 = love_weber_stress(box, c)
-
-    a = np.flatnonzero(active)
-    # Rotations with no tangential spring at all are not unknowns.
-    stick = a[~slide[a]] if law.has_tangential else a[:0]
-    has_spring = np.zeros(n, bool)
-    has_spring[c.i[stick]] = True
-    has_spring[c.j[stick]] = True
-    spin_free = ~rattler & ~has_spring
-
-    base = _base
-    if base is not None and not (
-        base.snapshot is snapshot
-        and base.law == law
-        and base.geometric == bool(geometric)
-        and np.array_equal(base.active_contact, active)
-        and np.array_equal(base.released, released)
-    ):
-        base = None
-    if base is None:
-        Kl, ci, cj = _local_blocks(snapshot, law, a, slide[a], sign_all[a], geometric, rs, L)
-        kpp, kpc, kcp, kcc = _scatter_blocks(Kl, ci, cj, 3 * n)
-        if geometric:
-            # Cauchy stress control: d(A sigma0) = A sigma0 (E_xx + E_yy); scaled by 1/A.
-            s0 = np.array([sig0[0, 0], sig0[1, 1], sig0[0, 1]])
-            kcc[:, 0] += s0
-            kcc[:, 1] += s0
+    spin_free = _spin_free_discs(c, n, law, rattler, active, slide)
+    if _base is not None and _same_contacts(_base, snapshot, law, geometric, active, released):
+        blocks = _updated_blocks(_base, snapshot, law, active, slide, sign_all, geometric, rs, L)
     else:
-        # Same contacts as ``base``, other sliding states: add the change of the
-        # blocks of the contacts whose state changed (a few percent of them).
-        bb = base._blocks
-        old_slide, old_sign = base.sliding, bb["sign"]
-        new_slide = slide & active
-        k = np.flatnonzero(
-            active & ((new_slide != old_slide) | (new_slide & (sign_all != old_sign)))
-        )
-        kpp, kpc, kcp, kcc = bb["kpp"], bb["kpc"], bb["kcp"], bb["kcc"]
-        if k.size:
-            Kn, ci, cj = _local_blocks(snapshot, law, k, slide[k], sign_all[k], geometric, rs, L)
-            Ko, _, _ = _local_blocks(snapshot, law, k, old_slide[k], old_sign[k], geometric, rs, L)
-            dpp, dpc, dcp, dcc = _scatter_blocks(Kn - Ko, ci, cj, 3 * n)
-            kpp, kpc, kcp, kcc = kpp + dpp, kpc + dpc, kcp + dcp, kcc + dcc
+        blocks = _full_blocks(snapshot, law, active, slide, sign_all, geometric, rs, L, sig0)
+    kpp, kpc, kcp, kcc = blocks
     K = sp.bmat([[kpp, sp.csr_matrix(kpc)], [sp.csr_matrix(kcp), sp.csr_matrix(kcc)]], format="csr")
     return StiffnessMatrix(
         K=K,
