@@ -19,6 +19,16 @@ def register(subparsers) -> None:
         "`forcenet export --csv`) and write them as one forcenet GSD trajectory, which every "
         "other command reads. OUT is written completely or not at all.",
     )
+    _add_sources(p)
+    _add_reading_options(p)
+    _add_unit_options(p)
+    _add_frame_options(p)
+    p.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
+    p.set_defaults(func=run)
+
+
+def _add_sources(p) -> None:
+    """OUT and the input files, one of --lammps, --csv, --from."""
     p.add_argument("out", metavar="OUT.gsd", help="trajectory file to write")
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument(
@@ -42,6 +52,10 @@ def register(subparsers) -> None:
         "one state per triple, see forcenet.io.yade) or 'pegs SOLVED.mat [...]' (PeGS "
         "solver output, one image each, see forcenet.io.pegs)",
     )
+
+
+def _add_reading_options(p) -> None:
+    """--param and --pair-columns: what the input files hold besides the arrays."""
     p.add_argument(
         "--param",
         action="append",
@@ -56,6 +70,10 @@ def register(subparsers) -> None:
         "fy,ftx,fty; other names are ignored); default: the documented layout "
         "'index,id1,id2,force,fx,fy,ftx,fty' or the header's own names",
     )
+
+
+def _add_unit_options(p) -> None:
+    """The input's length, force and time units and the LAMMPS time step."""
     p.add_argument(
         "--length-scale",
         type=float,
@@ -85,6 +103,10 @@ def register(subparsers) -> None:
         metavar="DT",
         help="LAMMPS time step, to compute times from step counts",
     )
+
+
+def _add_frame_options(p) -> None:
+    """Per-frame policies: attractive pairs, sliding flags, the CSV box, unmatched steps."""
     p.add_argument(
         "--attractive",
         choices=("error", "drop", "clip"),
@@ -112,8 +134,6 @@ def register(subparsers) -> None:
         help="LAMMPS time steps in only one of the two dumps: fail naming them (default) "
         "or keep the common steps with a warning",
     )
-    p.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
-    p.set_defaults(func=run)
 
 
 def run(args) -> int:
