@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -265,6 +265,7 @@ def _predicted_snapshot(
     ctrl,
     ds,
 ) -> tuple[Snapshot, int]:
+    """The reference snapshot moved by the increment, and its number of opened contacts."""
     c = ref.contacts
     box = ref.box
     E = inc["E"]
@@ -325,6 +326,196 @@ def _predicted_snapshot(
         extra=dict(ref.extra),
     )
     return snap, int(opening.sum())
+
+
+def _state_changes(sm, inc, at_limit, sign, offset, opened, bearing0, unilateral):
+    """Contacts whose sliding, sticking or open state the solution ``inc`` contradicts.
+
+    Returns ``(unload, load, new_sign, new_offset, new_open)``.
+    """
+    c = sm.snapshot.contacts
+    law = sm.law
+    kt = inc["kt"]
+    scale = max(float(np.max(np.abs(inc["slip"]))), 1e-300) * 1e-9
+    with np.errstate(divide="ignore", invalid="ignore"):
+        plastic = inc["slip"] + inc["dft"] / kt
+    # A sliding contact whose slip does not oppose its force unloads (sticks).
+    unload = sm.sliding & (sign * plastic > scale)
+    # A sticking contact at the limit whose elastic increment leaves the cone slides.
+    trial = sign * inc["dft"] - law.mu * inc["dfn"]
+    fscale = max(float(np.max(np.abs(inc["dfn"]))), 1e-300) * 1e-9
+    stick = ~sm.sliding & sm.active_contact
+    load = at_limit & stick & (trial > fscale)
+    # Inside the cone but pushed through it by this finite increment: slides too,
+    # from the point where it meets the cone (force jump s mu fn - ft onto it).
+    ft1, fn1 = c.ft + inc["dft"], c.fn + inc["dfn"]
+    cross = ~at_limit & stick & (np.abs(ft1) > law.mu * fn1 + fscale) & (fn1 > 0)
+    load |= cross
+    new_sign = np.where(cross, np.sign(ft1), sign)
+    new_offset = np.where(cross, new_sign * law.mu * c.fn - c.ft, offset)
+    if not law.has_tangential:
+        unload[:] = False
+        load[:] = False
+    new_open = opened.copy()
+    if unilateral:
+        # Contacts that would go into tension open; opened ones that close again
+        # (positive overlap after the increment) are put back.
+        new_open |= sm.active_contact & (c.fn + inc["dfn"] < 0)
+        new_open &= ~(opened & (c.overlap - inc["gn"] > 0))
+        new_open &= bearing0
+    return unload, load, new_sign, new_offset, new_open
+
+
+@dataclass(frozen=True, eq=False)
+class _ConsistentSolution:
+    """Outcome of the sliding/opening iterations: the last matrix, its solution, counts."""
+
+    sm: StiffnessMatrix
+    inc: dict
+    ds: list
+    residual: float
+    n_floppy: int | None
+    at_limit: np.ndarray
+    opened: np.ndarray
+    slip_iterations: int
+    converged: bool
+    n_inconsistent: int
+    assembly_seconds: float
+    solve_seconds: float
+
+
+def _slip_iterations(
+    snapshot, sm, ds, *, geometric, min_contacts, unilateral, method, order, max_iterations, tm
+) -> _ConsistentSolution:
+    """Solve, correct the contact states the solution contradicts, re-assemble, repeat."""
+    c = snapshot.contacts
+    law = sm.law
+    opened = np.zeros(len(c), bool)
+    bearing0 = sm.active_contact.copy()
+    assembly = sm.assembly_seconds
+    at_limit = sm.sliding.copy()
+    sign = sm._blocks["sign"].copy()
+    offset = np.zeros(len(c))
+    flips = np.zeros(len(c), np.int64)
+    solve_s = 0.0
+    it = 0
+    converged = True
+    n_inconsistent = 0
+    while True:
+        it += 1
+        q, ds, dt, rel, n_floppy = solve_sliding(
+            sm, ds, method=method, order=order, floppy=False, timings=tm
+        )
+        tm["factorisations"] += method == "lu"
+        solve_s += dt
+        t1 = time.perf_counter()
+        inc = _contact_increments(sm, q)
+        unload, load, new_sign, new_offset, new_open = _state_changes(
+            sm, inc, at_limit, sign, offset, opened, bearing0, unilateral
+        )
+        want = unload | load | (new_open != opened)
+        tm["increments"] = tm.get("increments", 0.0) + time.perf_counter() - t1
+        if not want.any():
+            break
+        # Anti-cycling: a contact that has already changed state twice keeps its state.
+        frozen = want & (flips >= 2)
+        if it >= max_iterations or not (want & ~frozen).any():
+            converged = False
+            n_inconsistent = int(want.sum())
+            break
+        unload &= ~frozen
+        load &= ~frozen
+        new_open = np.where(frozen, opened, new_open)
+        flips += want & ~frozen
+        new = (sm.sliding & ~unload) | load
+        sign = new_sign
+        offset = np.where(new & ~at_limit, new_offset, 0.0)
+        opened = new_open
+        t1 = time.perf_counter()
+        sm = assemble_stiffness(
+            snapshot,
+            law=law,
+            geometric=geometric,
+            sliding=new,
+            slide_sign=sign,
+            slide_offset=offset,
+            open_contacts=opened if opened.any() else None,
+            min_contacts=min_contacts,
+            _base=sm,
+        )
+        assembly += time.perf_counter() - t1
+    return _ConsistentSolution(
+        sm=sm,
+        inc=inc,
+        ds=ds,
+        residual=rel,
+        n_floppy=n_floppy,
+        at_limit=at_limit,
+        opened=opened,
+        slip_iterations=it,
+        converged=converged,
+        n_inconsistent=n_inconsistent,
+        assembly_seconds=assembly,
+        solve_seconds=solve_s,
+    )
+
+
+def _check_not_collapsed(inc: dict, opened: np.ndarray) -> None:
+    """Raise DegenerateDataError if the linearised cell strain is not small."""
+    if not np.all(np.isfinite(inc["E"])) or np.abs(inc["E"]).max() > 0.1:
+        raise DegenerateDataError(
+            f"the increment collapses the packing: linearised cell strain "
+            f"{np.abs(inc['E']).max():.3g} after {int(opened.sum())} contacts opened; "
+            "expected a small increment (this one is beyond the packing's stability)"
+        )
+
+
+def _response_of(
+    snapshot: Snapshot, sol: _ConsistentSolution, ctrl, geometric, n_floppy
+) -> IncrementalResponse:
+    """The result of the consistent solution (``predicted`` still the reference)."""
+    c = snapshot.contacts
+    sm, inc, ds, at_limit = sol.sm, sol.inc, sol.ds, sol.at_limit
+    mag = np.hypot(c.fn, c.ft)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dmag = np.where(mag > 0, (c.fn * inc["dfn"] + c.ft * inc["dft"]) / mag, inc["dfn"])
+    dsig = np.array([[ds[0], ds[2]], [ds[2], ds[1]]], dtype=float)
+    dsig = np.where(np.array([[ctrl[0], ctrl[2]], [ctrl[2], ctrl[1]]]), dsig, np.nan)
+    n_dofs = int(sm.particle_dofs().size + sum(ctrl))
+    return IncrementalResponse(
+        dsigma=dsig,
+        strain=inc["E"],
+        displacements=inc["disp"],
+        fluctuations=inc["fluct"],
+        rotations=inc["theta"],
+        dfn=inc["dfn"],
+        dft=inc["dft"],
+        df=inc["df"],
+        dmagnitude=dmag,
+        sliding=sm.sliding.copy(),
+        n_sliding=int(sm.sliding.sum()),
+        n_at_limit=int(at_limit.sum()),
+        n_stuck=int((at_limit & ~sm.sliding).sum()),
+        n_new_sliding=int((sm.sliding & ~at_limit).sum()),
+        rattler=sm.rattler,
+        n_rattlers=int(sm.rattler.sum()),
+        n_spin_free=int(sm.spin_free.sum()),
+        n_dofs=n_dofs,
+        n_floppy=n_floppy,
+        opened=sm.released.copy(),
+        n_opening=int(sm.released.sum()),
+        slip_iterations=sol.slip_iterations,
+        converged=sol.converged,
+        n_inconsistent=sol.n_inconsistent,
+        residual=sol.residual,
+        assembly_seconds=sol.assembly_seconds,
+        solve_seconds=sol.solve_seconds,
+        geometric=bool(geometric),
+        law=sm.law,
+        branch_change=inc["dl"],
+        reference=snapshot,
+        predicted=snapshot,
+    )
 
 
 def incremental_response(
@@ -425,19 +616,6 @@ def incremental_response(
         min_contacts=min_contacts,
         slide_tol=slide_tol,
     )
-    c = snapshot.contacts
-    opened = np.zeros(len(c), bool)
-    bearing0 = sm.active_contact.copy()
-    law = sm.law
-    assembly = sm.assembly_seconds
-    at_limit = sm.sliding.copy()
-    sign = sm._blocks["sign"].copy()
-    offset = np.zeros(len(c))
-    flips = np.zeros(len(c), np.int64)
-    solve_s = 0.0
-    it = 0
-    converged = True
-    n_inconsistent = 0
     tm = {} if timings is None else timings
     tm.clear()
     tm["assembly"] = sm.assembly_seconds
@@ -445,136 +623,32 @@ def incremental_response(
     order = particle_order(sm, ordering) if method == "lu" else None
     tm["ordering"] = time.perf_counter() - t1
     tm["factorisations"] = 0
-    while True:
-        it += 1
-        q, ds, dt, rel, n_floppy = solve_sliding(
-            sm, ds, method=method, order=order, floppy=False, timings=tm
-        )
-        tm["factorisations"] += method == "lu"
-        solve_s += dt
-        t1 = time.perf_counter()
-        inc = _contact_increments(sm, q)
-        kt = inc["kt"]
-        scale = max(float(np.max(np.abs(inc["slip"]))), 1e-300) * 1e-9
-        with np.errstate(divide="ignore", invalid="ignore"):
-            plastic = inc["slip"] + inc["dft"] / kt
-        # A sliding contact whose slip does not oppose its force unloads (sticks).
-        unload = sm.sliding & (sign * plastic > scale)
-        # A sticking contact at the limit whose elastic increment leaves the cone slides.
-        trial = sign * inc["dft"] - law.mu * inc["dfn"]
-        fscale = max(float(np.max(np.abs(inc["dfn"]))), 1e-300) * 1e-9
-        stick = ~sm.sliding & sm.active_contact
-        load = at_limit & stick & (trial > fscale)
-        # Inside the cone but pushed through it by this finite increment: slides too,
-        # from the point where it meets the cone (force jump s mu fn - ft onto it).
-        ft1, fn1 = c.ft + inc["dft"], c.fn + inc["dfn"]
-        cross = ~at_limit & stick & (np.abs(ft1) > law.mu * fn1 + fscale) & (fn1 > 0)
-        load |= cross
-        new_sign = np.where(cross, np.sign(ft1), sign)
-        new_offset = np.where(cross, new_sign * law.mu * c.fn - c.ft, offset)
-        if not law.has_tangential:
-            unload[:] = False
-            load[:] = False
-        new_open = opened.copy()
-        if unilateral:
-            # Contacts that would go into tension open; opened ones that close again
-            # (positive overlap after the increment) are put back.
-            new_open |= sm.active_contact & (c.fn + inc["dfn"] < 0)
-            new_open &= ~(opened & (c.overlap - inc["gn"] > 0))
-            new_open &= bearing0
-        want = unload | load | (new_open != opened)
-        tm["increments"] = tm.get("increments", 0.0) + time.perf_counter() - t1
-        if not want.any():
-            break
-        # Anti-cycling: a contact that has already changed state twice keeps its state.
-        frozen = want & (flips >= 2)
-        if it >= max_slip_iterations or not (want & ~frozen).any():
-            converged = False
-            n_inconsistent = int(want.sum())
-            break
-        unload &= ~frozen
-        load &= ~frozen
-        new_open = np.where(frozen, opened, new_open)
-        flips += want & ~frozen
-        new = (sm.sliding & ~unload) | load
-        sign = new_sign
-        offset = np.where(new & ~at_limit, new_offset, 0.0)
-        opened = new_open
-        t1 = time.perf_counter()
-        sm = assemble_stiffness(
-            snapshot,
-            law=law,
-            geometric=geometric,
-            sliding=new,
-            slide_sign=sign,
-            slide_offset=offset,
-            open_contacts=opened if opened.any() else None,
-            min_contacts=min_contacts,
-            _base=sm,
-        )
-        assembly += time.perf_counter() - t1
-    tm["assembly"] = assembly
+    sol = _slip_iterations(
+        snapshot,
+        sm,
+        ds,
+        geometric=geometric,
+        min_contacts=min_contacts,
+        unilateral=unilateral,
+        method=method,
+        order=order,
+        max_iterations=max_slip_iterations,
+        tm=tm,
+    )
+    tm["assembly"] = sol.assembly_seconds
     factor = tm.pop("factor", None)
     eps = tm.pop("eps", None)
     t1 = time.perf_counter()
+    n_floppy = sol.n_floppy
     if n_floppy is None:
         n_floppy = count_floppy({"factor": factor, "eps": eps})
     tm["floppy_count"] = time.perf_counter() - t1
     t1 = time.perf_counter()
-    if not np.all(np.isfinite(inc["E"])) or np.abs(inc["E"]).max() > 0.1:
-        raise DegenerateDataError(
-            f"the increment collapses the packing: linearised cell strain "
-            f"{np.abs(inc['E']).max():.3g} after {int(opened.sum())} contacts opened; "
-            "expected a small increment (this one is beyond the packing's stability)"
-        )
-    mag = np.hypot(c.fn, c.ft)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        dmag = np.where(mag > 0, (c.fn * inc["dfn"] + c.ft * inc["dft"]) / mag, inc["dfn"])
-    dsig = np.array([[ds[0], ds[2]], [ds[2], ds[1]]], dtype=float)
-    dsig = np.where(np.array([[ctrl[0], ctrl[2]], [ctrl[2], ctrl[1]]]), dsig, np.nan)
-    n_dofs = int(sm.particle_dofs().size + sum(ctrl))
-    partial = IncrementalResponse(
-        dsigma=dsig,
-        strain=inc["E"],
-        displacements=inc["disp"],
-        fluctuations=inc["fluct"],
-        rotations=inc["theta"],
-        dfn=inc["dfn"],
-        dft=inc["dft"],
-        df=inc["df"],
-        dmagnitude=dmag,
-        sliding=sm.sliding.copy(),
-        n_sliding=int(sm.sliding.sum()),
-        n_at_limit=int(at_limit.sum()),
-        n_stuck=int((at_limit & ~sm.sliding).sum()),
-        n_new_sliding=int((sm.sliding & ~at_limit).sum()),
-        rattler=sm.rattler,
-        n_rattlers=int(sm.rattler.sum()),
-        n_spin_free=int(sm.spin_free.sum()),
-        n_dofs=n_dofs,
-        n_floppy=n_floppy,
-        opened=sm.released.copy(),
-        n_opening=int(sm.released.sum()),
-        slip_iterations=it,
-        converged=converged,
-        n_inconsistent=n_inconsistent,
-        residual=rel,
-        assembly_seconds=assembly,
-        solve_seconds=solve_s,
-        geometric=bool(geometric),
-        law=law,
-        branch_change=inc["dl"],
-        reference=snapshot,
-        predicted=snapshot,
-    )
+    _check_not_collapsed(sol.inc, sol.opened)
+    partial = _response_of(snapshot, sol, ctrl, geometric, n_floppy)
     dsig_lw = partial.stress_increment()
-    pred, n_open = _predicted_snapshot(snapshot, sm, inc, dsig_lw, sm.sliding, ctrl, ds)
+    sm = sol.sm
+    pred, n_open = _predicted_snapshot(snapshot, sm, sol.inc, dsig_lw, sm.sliding, ctrl, sol.ds)
     tm["predicted"] = time.perf_counter() - t1
     tm["total"] = time.perf_counter() - t0
-    return _replace(partial, predicted=pred, n_opening=max(n_open, partial.n_opening))
-
-
-def _replace(obj, **changes):
-    from dataclasses import replace
-
-    return replace(obj, **changes)
+    return replace(partial, predicted=pred, n_opening=max(n_open, partial.n_opening))
