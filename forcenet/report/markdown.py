@@ -208,6 +208,26 @@ def render_markdown(report) -> str:
         Markdown: claims table, summary table, run sections, one section per test.
     """
     d = report.to_dict()
+    L = _header_md(d)
+    L += _claims_md(d["claims"])
+    L += _summary_md(report, d["tests"])
+    for label, run in d["runs"].items():
+        L += [f"## Run `{label}`", ""] + _run_md(run) + [""]
+        L += _network_md(label, d["network"].get(label))
+        L += _comparison_md(label, d["comparison"].get(label))
+    L += ["## Tests", ""]
+    for k, t in enumerate(d["tests"], 1):
+        L += _test_md(t, k)
+    rest = [f for f in d["figures"] if f["test"] is None]
+    if rest:
+        L += ["## Further figures", ""]
+        for f in rest:
+            L += [f"![{Path(f['file']).stem}]({f['file']})", "", f"*{f['caption']}*", ""]
+    return "\n".join(L).rstrip() + "\n"
+
+
+def _header_md(d: Mapping) -> list[str]:
+    """Title, provenance line and notes of the report."""
     L = [
         f"# {d['title']}",
         "",
@@ -218,10 +238,15 @@ def render_markdown(report) -> str:
     ]
     for note in d["notes"]:
         L += [f"> {note}", ""]
-    if d["claims"] and any("ours_2" in c for c in d["claims"]):
+    return L
+
+
+def _claims_md(claims: Sequence[Mapping]) -> list[str]:
+    """The paper's claims next to our numbers (one or two readings); empty if none."""
+    if claims and any("ours_2" in c for c in claims):
         # two readings of the isobaric preparation side by side (forcenet reproduce)
-        first = next((c for c in d["claims"] if "reading_1" in c), {})
-        L += ["## The paper's claims next to our numbers", ""]
+        first = next((c for c in claims if "reading_1" in c), {})
+        L = ["## The paper's claims next to our numbers", ""]
         L += ["Two readings of the paper's isobaric preparation:", ""]
         for key in ("1", "2"):
             if f"reading_{key}" in first:
@@ -248,12 +273,13 @@ def render_markdown(report) -> str:
                     c.get("verdict", "")
                     + (f"; reading 2: {c['verdict_2']}" if c.get("verdict_2") else ""),
                 ]
-                for c in d["claims"]
+                for c in claims
             ],
         )
         L.append("")
-    elif d["claims"]:
-        L += ["## The paper's claims next to our numbers", ""]
+        return L
+    if claims:
+        L = ["## The paper's claims next to our numbers", ""]
         L += _table(
             ["claim", "paper", "ours", "95% CI", "verdict"],
             [
@@ -264,62 +290,67 @@ def render_markdown(report) -> str:
                     _fmt_ci(c.get("ci")),
                     c.get("verdict", ""),
                 ]
-                for c in d["claims"]
+                for c in claims
             ],
         )
         L.append("")
-    L += ["## Summary of tests", ""]
+        return L
+    return []
+
+
+def _summary_md(report, tests: Sequence[Mapping]) -> list[str]:
+    """Summary table of the tests that ran, then the list of skipped ones."""
+    L = ["## Summary of tests", ""]
     L += _table(SUMMARY_COLUMNS, _summary_rows(report))
     L.append("")
-    skipped = [t for t in d["tests"] if t["status"] == "skipped"]
+    skipped = [t for t in tests if t["status"] == "skipped"]
     if skipped:
         L += ["Tests that do not apply to these trajectories:", ""]
         L += _table(
             ["test", "run", "reason"], [[t["name"], t["run"], t["reason"]] for t in skipped]
         )
         L.append("")
-    for label, run in d["runs"].items():
-        L += [f"## Run `{label}`", ""] + _run_md(run) + [""]
-        net = d["network"].get(label)
-        if net:
-            L += [f"### Network summary of run `{label}` (frame {net.get('frame', 'n/a')})", ""]
-            L += _table(
-                ["quantity", "value"],
-                [(k, fmt(v)) for k, v in net.items() if not isinstance(v, (list, dict))],
-            )
-            L.append("")
-        cmp_ = d["comparison"].get(label)
-        if cmp_:
-            L += [f"### Model comparison of run `{label}`", ""]
-            if "skipped" in cmp_:
-                L += [f"Not computed: {cmp_['skipped']}", ""]
-            else:
-                L += [
-                    "The same statistics on the contact network and on generative models "
-                    "sized like it (forcenet.network.comparison): attachment exponent "
-                    "alpha_k, growth slope of df on f dp/p, Gini and CV of v/<v> at the "
-                    "first and last "
-                    "stage, tail type.",
-                    "",
-                ]
-                cols = cmp_["columns"]
-                L += _table(
-                    cols,
-                    [
-                        [_fmt_ci(r.get(c)) if c.endswith("_ci") else fmt(r.get(c)) for c in cols]
-                        for r in cmp_["rows"]
-                    ],
-                )
-                notes = [f"{r['system']}: {r['note']}" for r in cmp_["rows"] if r.get("note")]
-                if notes:
-                    L += [""] + [f"- {n}" for n in notes]
-                L.append("")
-    L += ["## Tests", ""]
-    for k, t in enumerate(d["tests"], 1):
-        L += _test_md(t, k)
-    rest = [f for f in d["figures"] if f["test"] is None]
-    if rest:
-        L += ["## Further figures", ""]
-        for f in rest:
-            L += [f"![{Path(f['file']).stem}]({f['file']})", "", f"*{f['caption']}*", ""]
-    return "\n".join(L).rstrip() + "\n"
+    return L
+
+
+def _network_md(label: str, net: Mapping | None) -> list[str]:
+    """Network summary table of one run; empty if there is none."""
+    if not net:
+        return []
+    L = [f"### Network summary of run `{label}` (frame {net.get('frame', 'n/a')})", ""]
+    L += _table(
+        ["quantity", "value"],
+        [(k, fmt(v)) for k, v in net.items() if not isinstance(v, (list, dict))],
+    )
+    L.append("")
+    return L
+
+
+def _comparison_md(label: str, cmp_: Mapping | None) -> list[str]:
+    """Model comparison table of one run (or why it was not computed); empty if none."""
+    if not cmp_:
+        return []
+    L = [f"### Model comparison of run `{label}`", ""]
+    if "skipped" in cmp_:
+        return L + [f"Not computed: {cmp_['skipped']}", ""]
+    L += [
+        "The same statistics on the contact network and on generative models "
+        "sized like it (forcenet.network.comparison): attachment exponent "
+        "alpha_k, growth slope of df on f dp/p, Gini and CV of v/<v> at the "
+        "first and last "
+        "stage, tail type.",
+        "",
+    ]
+    cols = cmp_["columns"]
+    L += _table(
+        cols,
+        [
+            [_fmt_ci(r.get(c)) if c.endswith("_ci") else fmt(r.get(c)) for c in cols]
+            for r in cmp_["rows"]
+        ],
+    )
+    notes = [f"{r['system']}: {r['note']}" for r in cmp_["rows"] if r.get("note")]
+    if notes:
+        L += [""] + [f"- {n}" for n in notes]
+    L.append("")
+    return L
