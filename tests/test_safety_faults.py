@@ -187,7 +187,7 @@ def test_item07_failed_checkpoint_write_leaves_no_temporary(tmp_path):
         f"""
         import numpy as np, resource, sys
         from pathlib import Path
-        from sims.presets import _save_checkpoint
+        from sims.presets._checkpoint import _save_checkpoint
 
         class Engine:  # the state of a real engine is arrays and JSON strings
             def __init__(self, n):

@@ -249,7 +249,8 @@ def test_damaged_checkpoint_is_one_line_naming_it(tmp_path, capsys, content):
 def test_truncated_real_checkpoint(tmp_path):
     """A real checkpoint cut in half is reported as damaged, naming the file."""
     from forcenet.errors import FileFormatError
-    from sims.presets import _load_checkpoint, _save_checkpoint, get_preset, make_engine
+    from sims.presets import get_preset, make_engine
+    from sims.presets._checkpoint import _load_checkpoint, _save_checkpoint
 
     eng = make_engine(get_preset("quick-hydrostatic", n=20), 1)
     p = tmp_path / "c.ckpt.npz"

@@ -1,0 +1,66 @@
+"""The checkpoint file of a preset run, shared by the runner and the preparation stage.
+
+A checkpoint ``<out>.ckpt.npz`` holds the engine's :meth:`state_dict` arrays plus
+``runner_json``, the runner's JSON record (configuration, seed, and where the run is:
+a preparation phase, or the next state of the loading path and the frames written).
+It is written atomically, so a kill leaves the previous checkpoint or the new one.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from forcenet._safeio import atomic_path, display
+from forcenet.errors import FileFormatError
+
+__all__ = ["checkpoint_path"]
+
+
+def checkpoint_path(out) -> Path:
+    """The checkpoint file kept next to trajectory ``out``."""
+    out = Path(out)
+    return out.with_name(out.name + ".ckpt.npz")
+
+
+def _save_checkpoint(path: Path, engine, info: dict) -> None:
+    """Write the checkpoint atomically (temporary file, fsync, rename; removed on error)."""
+    st = engine.state_dict()
+    st["runner_json"] = json.dumps(info)
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **st)
+            fh.flush()
+
+
+def _load_checkpoint(path: Path) -> dict:
+    """The arrays of a checkpoint; a damaged file is one FileFormatError naming it."""
+    hint = "remove it (or use --force) to start over"
+    if not zipfile.is_zipfile(path):
+        raise FileFormatError(
+            f"checkpoint {display(path)} is damaged (not a complete .npz archive: truncated "
+            f"or overwritten); {hint}"
+        )
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            st = {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
+        reason = type(exc).__name__ if "pickle" in str(exc) else str(exc).splitlines()[0]
+        raise FileFormatError(f"checkpoint {display(path)} is damaged ({reason}); {hint}") from None
+    except Exception as exc:  # zlib.error, CRC errors of a corrupt member
+        raise FileFormatError(
+            f"checkpoint {display(path)} is damaged ({type(exc).__name__}); {hint}"
+        ) from None
+    if "runner_json" not in st:
+        raise FileFormatError(f"checkpoint {display(path)} is not a forcenet checkpoint; {hint}")
+    return st
+
+
+def _read_checkpoint(path: Path) -> tuple[dict, dict]:
+    """The engine arrays and the runner's JSON record of a checkpoint."""
+    st = _load_checkpoint(path)
+    info = json.loads(str(st.pop("runner_json")))
+    return st, info

@@ -1,0 +1,286 @@
+"""The preset table and :func:`get_preset`: a named configuration with overrides applied.
+
+A configuration is a plain dict (``n``, ``protocol``, ``prepare``, ``params``,
+``grading``, ``equilibrium``, ``gas_packing_fraction`` and the protocol's path section:
+``pressures``, ``isobaric``, ``compress`` or ``path``); :func:`validate` checks every
+value of one before anything runs. The presets themselves are described in
+:mod:`sims.presets`.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+from dataclasses import fields
+
+from forcenet.errors import InputError
+from sims.base import Equilibrium
+from sims.grading import radii_uniform_by_mass
+from sims.overrides import MISSING, parse_override
+from sims.presets.loading import build_path
+
+__all__ = ["PRESETS", "READINGS", "get_preset", "validate"]
+
+_COMMON = {
+    "grading": {"rmin": 0.75e-3, "rmax": 1.2e-3, "weighting": "r3"},
+    "params": {"E": 1e9, "kt_ratio": 1.0, "mu": 0.5},
+    "gas_packing_fraction": 0.45,
+    "equilibrium": {
+        "unbalanced_ratio": 1e-5,
+        "stress_tolerance": 1e-4,
+        "min_steps": 200,
+        "max_steps": 3_000_000,
+    },
+}
+
+PRESETS: dict[str, dict] = {
+    "paper-hydrostatic": {
+        "n": 5000,
+        "protocol": "hydrostatic",
+        "prepare": {"pressure": 10.0, "porosity": 0.167, "mu_prep": 0.06, "fast_pressure": 1000.0},
+        "pressures": [10.0, 50.0, 100.0, 200.0, 210.0, 300.0, 400.0, 500.0, 600.0, 800.0, 1000.0],
+    },
+    "paper-isobaric": {
+        "n": 5000,
+        "protocol": "isobaric",
+        "prepare": {"pressure": 1000.0, "porosity": 0.151, "mu_prep": 0.0, "fast_pressure": None},
+        "isobaric": {"p": 1000.0, "q_over_p": 0.1, "dsigma": 10.0, "n_ramp": 10, "n_increments": 1},
+    },
+    "quick-hydrostatic": {
+        "n": 1000,
+        "protocol": "hydrostatic",
+        "prepare": {"pressure": 10.0, "porosity": 0.167, "mu_prep": 0.06, "fast_pressure": 1000.0},
+        "pressures": [10.0, 100.0, 200.0, 210.0, 300.0, 500.0, 1000.0],
+    },
+    "quick-isobaric": {
+        "n": 1000,
+        "protocol": "isobaric",
+        "prepare": {"pressure": 1000.0, "porosity": 0.151, "mu_prep": 0.0, "fast_pressure": None},
+        "isobaric": {"p": 1000.0, "q_over_p": 0.1, "dsigma": 10.0, "n_ramp": 10, "n_increments": 1},
+    },
+    # The second reading of the paper's isobaric preparation: jammed at 0.01 kN/m as in
+    # the hydrostatic test (frictionless, dense), then compressed with friction mu to the
+    # test pressure 1 kN/m through the written stage "compress" (states 200, 210, 1000 N/m:
+    # the Eq. 4 increment of Fig. 2 on the dense sample comes for free). The jam uses the
+    # hydrostatic preset's jam-then-unload route (fast_pressure): a frictionless packing
+    # unloaded elastically (p/E ~ 1e-6) to 10 N/m; jamming straight at 10 N/m takes ~25x
+    # more steps (README, "Preparation speed"). The frictionless packing at 10 N/m hovers
+    # at an unbalanced ratio ~1e-2 under the servo (470 000 steps without settling to the
+    # loose 1e-3, N = 1000), so the unloaded jam stops after jam_steps and the frictional
+    # relaxation to the full criterion (1e-5) follows.
+    "paper-isobaric-compressed": {
+        "n": 5000,
+        "protocol": "isobaric",
+        "prepare": {
+            "pressure": 10.0,
+            "porosity": 0.151,
+            "mu_prep": 0.0,
+            "fast_pressure": 1000.0,
+            "jam_steps": 40_000,
+        },
+        "compress": [200.0, 210.0],
+        "isobaric": {"p": 1000.0, "q_over_p": 0.1, "dsigma": 10.0, "n_ramp": 10, "n_increments": 1},
+    },
+    "quick-isobaric-compressed": {
+        "n": 1000,
+        "protocol": "isobaric",
+        "prepare": {
+            "pressure": 10.0,
+            "porosity": 0.151,
+            "mu_prep": 0.0,
+            "fast_pressure": 1000.0,
+            "jam_steps": 40_000,
+        },
+        "compress": [200.0, 210.0],
+        "isobaric": {"p": 1000.0, "q_over_p": 0.1, "dsigma": 10.0, "n_ramp": 10, "n_increments": 1},
+    },
+}
+# General loading directions (issue #15): the quick-isobaric sample, then principal axes
+# rotating by 90 degrees in 5-degree steps at fixed p and q/p = 0.1 (stage "rotate"),
+# or a closed hydrostatic load-unload cycle 1 -> 1.1 -> 1 kN/m in 5 + 5 steps.
+PRESETS["quick-rotation"] = {
+    "n": 1000,
+    "protocol": "rotation",
+    "prepare": {"pressure": 1000.0, "porosity": 0.151, "mu_prep": 0.0, "fast_pressure": None},
+    "isobaric": {"p": 1000.0, "q_over_p": 0.1, "dsigma": 10.0, "n_ramp": 10, "n_increments": 0},
+    "path": {"angles": [5.0 * k for k in range(1, 19)]},
+}
+PRESETS["quick-cycle"] = {
+    "n": 1000,
+    "protocol": "cycle",
+    "prepare": {"pressure": 1000.0, "porosity": 0.151, "mu_prep": 0.0, "fast_pressure": None},
+    "path": {"p": 1000.0, "p_max": 1100.0, "n_cycle": 5},
+}
+for _p in PRESETS.values():
+    for _k, _v in _COMMON.items():
+        _p.setdefault(_k, copy.deepcopy(_v))
+
+#: How each isobaric preset prepares its sample (the reading of the paper it implements).
+READINGS: dict[str, str] = {
+    "paper-isobaric": "jammed at the test pressure 1 kN/m (mu_prep = 0)",
+    "quick-isobaric": "jammed at the test pressure 1 kN/m (mu_prep = 0)",
+    "paper-isobaric-compressed": (
+        "jammed at 0.01 kN/m (mu_prep = 0), then compressed with friction mu to 1 kN/m"
+    ),
+    "quick-isobaric-compressed": (
+        "jammed at 0.01 kN/m (mu_prep = 0), then compressed with friction mu to 1 kN/m"
+    ),
+}
+
+
+def _param_names(engine: str = "dem"):
+    if engine == "pymunk":
+        from sims.pymunk_engine import PymunkParams
+
+        return set(PymunkParams.__dataclass_fields__)
+    from sims.dem.engine import DEMParams
+
+    return {f.name for f in fields(DEMParams)}
+
+
+def _coerce(value: str):
+    """Parse a ``--set`` value: JSON (numbers, true/false, null, lists) or a bare string."""
+    if not isinstance(value, str):
+        return value
+    try:
+        return json.loads(value)
+    except json.JSONDecodeError:
+        return value
+
+
+def _default(key: str, cfg: dict, engine: str):
+    """The current value of override ``key`` in ``cfg`` (its type types the override)."""
+    if engine == "pymunk":
+        from sims.pymunk_engine import PymunkParams as P
+    else:
+        from sims.dem.engine import DEMParams as P
+    params = {f.name: f.default for f in fields(P)}
+    if key in params:
+        return cfg["params"].get(key, params[key])
+    if key == "jam_pressure":
+        return cfg["prepare"]["pressure"]
+    if key == "jam_ratio":
+        return 1.0
+    if key in ("porosity", "fast_pressure", "jam_steps"):
+        return None  # a number, or null for none
+    for section in ("prepare", "equilibrium", "grading", "isobaric", "path"):
+        if key in cfg.get(section, {}):
+            return cfg[section][key]
+    if key == "p":
+        return 1.0
+    if key in ("pressures", "compress"):
+        return [1.0]
+    return cfg.get(key, MISSING)
+
+
+def get_preset(name: str, *, n: int | None = None, overrides: dict | None = None) -> dict:
+    """A deep copy of preset ``name`` with ``n`` and parameter overrides applied.
+
+    Overrides are ``{key: value}``: a DEM parameter name (``mu``, ``E``, ``damping``,
+    ``relax_method``, ...) sets ``params[key]``; ``porosity``, ``mu_prep``,
+    ``pressure`` and ``fast_pressure`` set the preparation; ``unbalanced_ratio``,
+    ``stress_tolerance``, ``min_steps``, ``max_steps`` the equilibrium criterion;
+    ``rmin``, ``rmax``, ``weighting`` the grading; ``pressures`` (list) the
+    hydrostatic states; ``q_over_p``, ``dsigma``, ``n_ramp``, ``n_increments`` the
+    isobaric path; ``gas_packing_fraction`` the initial gas. Preparation history:
+    ``jam_pressure`` (same as ``pressure``), ``jam_ratio`` (test pressure / jam
+    pressure, >= 1: sets the jam pressure from the test pressure), ``compress`` (list of
+    intermediate hydrostatic states of the stage ``compress``, N/m).
+
+    Raises InputError for an unknown preset, an unknown key or an invalid value.
+    """
+    if name not in PRESETS:
+        raise InputError(f"unknown preset {name!r}; expected one of {sorted(PRESETS)}")
+    cfg = copy.deepcopy(PRESETS[name])
+    cfg["name"] = name
+    if n is not None:
+        if int(n) != n or n < 2:
+            raise InputError(f"n must be an integer >= 2, got {n!r}")
+        cfg["n"] = int(n)
+    ov = dict(overrides or {})
+    # engine: "dem" (default) or "pymunk" (rigid discs, walls; sims.pymunk_engine)
+    engine = _coerce(ov.pop("engine", cfg.get("engine", "dem")))
+    if engine not in ("dem", "pymunk"):
+        raise InputError(f"engine must be 'dem' or 'pymunk', got {engine!r}")
+    if engine == "pymunk":
+        cfg["engine"] = engine
+        cfg["params"] = {"mu": cfg["params"].get("mu", 0.5)}  # E, kt: no meaning for rigid
+    pnames = _param_names(engine)
+    jam_ratio = None
+    for key, raw in ov.items():
+        v = parse_override(key, raw, _default(key, cfg, engine))
+        if key in pnames:
+            cfg["params"][key] = v
+        elif key in ("porosity", "mu_prep", "pressure", "fast_pressure", "jam_steps"):
+            cfg["prepare"][key] = v
+        elif key == "jam_pressure":
+            cfg["prepare"]["pressure"] = v
+        elif key == "jam_ratio" and "isobaric" in cfg:
+            jam_ratio = v
+        elif key == "compress" and "isobaric" in cfg:
+            cfg["compress"] = v
+        elif key in cfg.get("path", {}):
+            cfg["path"][key] = v
+        elif key in ("unbalanced_ratio", "stress_tolerance", "min_steps", "max_steps"):
+            cfg["equilibrium"][key] = v
+        elif key in ("rmin", "rmax", "weighting"):
+            cfg["grading"][key] = v
+        elif key == "pressures" and cfg["protocol"] == "hydrostatic":
+            cfg["pressures"] = list(v)
+        elif key in ("q_over_p", "dsigma", "n_ramp", "n_increments", "p") and "isobaric" in cfg:
+            cfg["isobaric"][key] = v
+        elif key == "gas_packing_fraction":
+            cfg[key] = v
+        else:
+            raise InputError(f"unknown override {key!r} for preset {name!r}")
+    if jam_ratio is not None:
+        if isinstance(jam_ratio, bool) or not (
+            isinstance(jam_ratio, (int, float)) and math.isfinite(jam_ratio) and jam_ratio >= 1
+        ):
+            raise InputError(f"jam_ratio must be a number >= 1, got {jam_ratio!r}")
+        test_p = cfg["isobaric"].get("p", cfg["prepare"]["pressure"])
+        cfg["prepare"]["pressure"] = float(test_p) / float(jam_ratio)
+    validate(cfg)
+    return cfg
+
+
+def validate(cfg: dict) -> None:
+    """Check every value of a preset configuration (InputError before anything runs)."""
+    from sims.dem.engine import DEMParams
+
+    try:
+        if cfg.get("engine", "dem") == "pymunk":
+            from sims.pymunk_engine import preset_params
+
+            preset_params(cfg)
+        else:
+            DEMParams(**cfg["params"])
+    except TypeError as exc:
+        raise InputError(f"bad DEM parameters: {exc}") from None
+    g = cfg["grading"]
+    radii_uniform_by_mass(1, g["rmin"], g["rmax"], weighting=g["weighting"], rng=0)
+    Equilibrium(**cfg["equilibrium"])
+    prep = cfg["prepare"]
+    if not (isinstance(prep["pressure"], (int, float)) and prep["pressure"] > 0):
+        raise InputError(f"prepare pressure must be > 0 N/m, got {prep['pressure']!r}")
+    phi = prep.get("porosity")
+    if phi is not None and not (isinstance(phi, (int, float)) and 0 < phi < 1):
+        raise InputError(f"porosity must lie in (0, 1), got {phi!r}")
+    js = prep.get("jam_steps")
+    if js is not None:
+        if isinstance(js, bool) or not isinstance(js, (int, float)) or js != int(js) or js < 1:
+            raise InputError(f"jam_steps must be an integer >= 1 or null, got {js!r}")
+        prep["jam_steps"] = int(js)  # a --set value arrives as a JSON number
+    mp = prep.get("mu_prep")
+    if mp != "auto" and not (isinstance(mp, (int, float)) and mp >= 0):
+        raise InputError(f"mu_prep must be >= 0 or 'auto', got {mp!r}")
+    comp = cfg.get("compress", [])
+    if not isinstance(comp, (list, tuple)) or not all(
+        isinstance(c, (int, float)) and not isinstance(c, bool) and c > 0 for c in comp
+    ):
+        raise InputError(f"compress must be a list of pressures > 0 N/m, got {comp!r}")
+    gp = cfg["gas_packing_fraction"]
+    if not (isinstance(gp, (int, float)) and 0 < gp < 0.55):
+        raise InputError(f"gas_packing_fraction must lie in (0, 0.55), got {gp!r}")
+    build_path(cfg)  # validates the path values
