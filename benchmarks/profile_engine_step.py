@@ -38,7 +38,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 
 def _loops():
-    from sims.dem import kernels as k
+    from sims.dem.kernels import _run_steps as k
 
     @njit
     def loop_pair(n, pos, vel, omega, radii, mass, h, L, pk, pb, spring, dt, prm, cbi, cbj, part):

@@ -12,7 +12,7 @@ an earlier forcenet run): contact-law parameters, centre correction, spring stat
   from forces that are not the imported ones;
 - :func:`spring_elongations` - the tangential spring state ``s = -ft / kt`` of every
   contact, so that the engine's first force evaluation returns the imported
-  tangential forces (forcenet's sign: ``ft = -kt s``, see ``sims/dem/kernels.py``).
+  tangential forces (forcenet's sign: ``ft = -kt s``, see ``sims/dem/kernels/_linear_law.py``).
 """
 
 from __future__ import annotations

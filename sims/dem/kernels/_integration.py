@@ -1,0 +1,345 @@
+"""Time integration: net forces, FIRE power, damped leapfrog update, cell servo.
+
+:func:`gather_rows` / :func:`gather` sum each particle's net force and torque in one
+fixed order; :func:`_power` gives FIRE its power and norms; :func:`step_integrate`
+(serial form :func:`_step_integrate_serial`) is the leapfrog update with Cundall local
+damping or FIRE mixing; :func:`servo` sets the cell's velocity gradient.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from sims.dem.kernels._layout import NCHUNK, _chunk
+
+
+@njit(cache=True, inline="always")
+def _sign(x):
+    """sign(x) in {-1.0, 0.0, 1.0} (0.0 for NaN), without a branch: the signs of the
+    damping terms are random from particle to particle, and mispredicted branches
+    cost more than the rest of the integration."""
+    return np.float64(x > 0.0) - np.float64(x < 0.0)
+
+
+@njit(cache=True, inline="always")
+def _net_rows(k, iptr, jptr, cbi, cbj, fx, fy, tq):
+    # the net force on k: its i-side rows, then its j-side rows (one fixed order)
+    for p in range(iptr[k], iptr[k + 1]):
+        fx += cbi[p, 0]
+        fy += cbi[p, 1]
+        tq += cbi[p, 2]
+    for q in range(jptr[k], jptr[k + 1]):
+        fx += cbj[q, 0]
+        fy += cbj[q, 1]
+        tq += cbj[q, 2]
+    return fx, fy, tq
+
+
+@njit(cache=True, parallel=True)
+def gather_rows(iptr, jptr, cbi, cbj, wf, force, torque):
+    """Net force and torque per particle from the rows written by :func:`pair_step`
+    (same sums, in the same order, as :func:`gather` and the integration)."""
+    n = force.shape[0]
+    for c in prange(NCHUNK):
+        lo, hi = _chunk(n, c)
+        for k in range(lo, hi):
+            fx, fy, tq = _net_rows(k, iptr, jptr, cbi, cbj, wf[k, 0], wf[k, 1], wf[k, 2])
+            force[k, 0] = fx
+            force[k, 1] = fy
+            torque[k] = tq
+
+
+@njit(cache=True, parallel=True)
+def gather(iptr, jptr, jpair, fx_p, fy_p, ti_p, tj_p, wf, force, torque):
+    """Net contact force and torque on every particle from per-pair forces.
+
+    ``wf`` (N, 3) holds the wall force (x, y) and torque of each particle (zeros
+    without walls); it is added first, then the i-side and the j-side pairs in the
+    order of :func:`build_incidence` (the time step's order: bitwise the same sums).
+    """
+    n = force.shape[0]
+    for c in prange(NCHUNK):
+        lo, hi = _chunk(n, c)
+        for k in range(lo, hi):
+            fx = wf[k, 0]
+            fy = wf[k, 1]
+            tq = wf[k, 2]
+            for p in range(iptr[k], iptr[k + 1]):
+                fx -= fx_p[p]
+                fy -= fy_p[p]
+                tq += ti_p[p]
+            for q in range(jptr[k], jptr[k + 1]):
+                p = jpair[q]
+                fx += fx_p[p]
+                fy += fy_p[p]
+                tq += tj_p[p]
+            force[k, 0] = fx
+            force[k, 1] = fy
+            torque[k] = tq
+
+
+@njit(cache=True, parallel=True)
+def _power(vel, omega, force, torque, part):
+    n = vel.shape[0]
+    for c in prange(NCHUNK):
+        lo, hi = _chunk(n, c)
+        pw = 0.0
+        v2 = 0.0
+        f2 = 0.0
+        w2 = 0.0
+        t2 = 0.0
+        for k in range(lo, hi):
+            pw += force[k, 0] * vel[k, 0] + force[k, 1] * vel[k, 1] + torque[k] * omega[k]
+            v2 += vel[k, 0] * vel[k, 0] + vel[k, 1] * vel[k, 1]
+            f2 += force[k, 0] * force[k, 0] + force[k, 1] * force[k, 1]
+            w2 += omega[k] * omega[k]
+            t2 += torque[k] * torque[k]
+        part[c, 0] = pw
+        part[c, 1] = v2
+        part[c, 2] = f2
+        part[c, 3] = w2
+        part[c, 4] = t2
+
+
+@njit(cache=True, inline="always")
+def _step_integrate_chunk(
+    c,
+    pos,
+    vel,
+    omega,
+    force,
+    torque,
+    inv_m,
+    inv_i,
+    L,
+    dt,
+    alpha,
+    mix_a,
+    cv,
+    cw,
+    pos0,
+    M,
+    part,
+    do_gather,
+    walls,
+    iptr,
+    jptr,
+    cbi,
+    cbj,
+    wf,
+):
+    n = pos.shape[0]
+    L00, L01, L11 = L[0, 0], L[0, 1], L[1, 1]
+    M00, M01, M10, M11 = M[0, 0], M[0, 1], M[1, 0], M[1, 1]
+    lo, hi = _chunk(n, c)
+    dmax = 0.0
+    vmax = 0.0
+    for k in range(lo, hi):
+        im = inv_m[k]
+        if do_gather:
+            if walls:
+                fx = wf[k, 0]
+                fy = wf[k, 1]
+                tq = wf[k, 2]
+            else:  # wf holds +0.0 without walls
+                fx = 0.0
+                fy = 0.0
+                tq = 0.0
+            fx, fy, tq = _net_rows(k, iptr, jptr, cbi, cbj, fx, fy, tq)
+            # ``force``/``torque`` are not written here: only FIRE (gather_rows) reads them
+        else:
+            fx = force[k, 0]
+            fy = force[k, 1]
+            tq = torque[k]
+        if alpha > 0.0:
+            # Cundall local non-viscous damping (YADE NewtonIntegrator form)
+            vx = vel[k, 0] + 0.5 * dt * fx * im
+            vy = vel[k, 1] + 0.5 * dt * fy * im
+            wz = omega[k] + 0.5 * dt * tq * inv_i[k]
+            fx *= 1.0 - alpha * _sign(fx * vx)
+            fy *= 1.0 - alpha * _sign(fy * vy)
+            tq *= 1.0 - alpha * _sign(tq * wz)
+        vx = vel[k, 0] + dt * fx * im
+        vy = vel[k, 1] + dt * fy * im
+        wz = omega[k] + dt * tq * inv_i[k]
+        if mix_a > 0.0:
+            # FIRE mixing towards the force direction (cv = |v|/|F|, cw = |w|/|T|)
+            vx = (1.0 - mix_a) * vx + mix_a * cv * force[k, 0]
+            vy = (1.0 - mix_a) * vy + mix_a * cv * force[k, 1]
+            wz = (1.0 - mix_a) * wz + mix_a * cw * torque[k]
+        vel[k, 0] = vx
+        vel[k, 1] = vy
+        omega[k] = wz
+        x = pos[k, 0]
+        y = pos[k, 1]
+        # affine remap (I + L dt) x plus the fluctuating displacement
+        nxp = x + dt * (L00 * x + L01 * y + vx)
+        nyp = y + dt * (L11 * y + vy)
+        pos[k, 0] = nxp
+        pos[k, 1] = nyp
+        ex = nxp - (M00 * pos0[k, 0] + M01 * pos0[k, 1])
+        ey = nyp - (M10 * pos0[k, 0] + M11 * pos0[k, 1])
+        d2 = ex * ex + ey * ey
+        if d2 > dmax:
+            dmax = d2
+        v2 = vx * vx + vy * vy
+        if v2 > vmax:
+            vmax = v2
+    part[c, 0] = dmax
+    part[c, 1] = math.sqrt(vmax)
+
+
+@njit(cache=True, parallel=True)
+def step_integrate(
+    pos,
+    vel,
+    omega,
+    force,
+    torque,
+    inv_m,
+    inv_i,
+    L,
+    dt,
+    alpha,
+    mix_a,
+    cv,
+    cw,
+    pos0,
+    M,
+    part,
+    do_gather,
+    walls,
+    iptr,
+    jptr,
+    cbi,
+    cbj,
+    wf,
+):
+    """Leapfrog update of velocities (local damping or FIRE mixing) and positions.
+
+    With ``do_gather`` the net force and torque of each particle are first summed
+    from its rows of ``cbi`` and ``cbj`` (written by :func:`pair_step`),
+    starting from the wall force ``wf`` when ``walls``; otherwise they are read
+    from ``force``/``torque`` (FIRE, after :func:`gather_rows`).
+
+    ``part[c, 0]`` receives the chunk max of |x - M x0|^2 (displacement since the
+    last pair-list build, in the current affine frame), ``part[c, 1]`` the max |v|.
+    """
+    for c in prange(NCHUNK):
+        _step_integrate_chunk(
+            c,
+            pos,
+            vel,
+            omega,
+            force,
+            torque,
+            inv_m,
+            inv_i,
+            L,
+            dt,
+            alpha,
+            mix_a,
+            cv,
+            cw,
+            pos0,
+            M,
+            part,
+            do_gather,
+            walls,
+            iptr,
+            jptr,
+            cbi,
+            cbj,
+            wf,
+        )
+
+
+@njit(cache=True)
+def _step_integrate_serial(
+    pos,
+    vel,
+    omega,
+    force,
+    torque,
+    inv_m,
+    inv_i,
+    L,
+    dt,
+    alpha,
+    mix_a,
+    cv,
+    cw,
+    pos0,
+    M,
+    part,
+    do_gather,
+    walls,
+    iptr,
+    jptr,
+    cbi,
+    cbj,
+    wf,
+):
+    # :func:`step_integrate` on one thread without an OpenMP region (bitwise the same)
+    for c in range(NCHUNK):
+        _step_integrate_chunk(
+            c,
+            pos,
+            vel,
+            omega,
+            force,
+            torque,
+            inv_m,
+            inv_i,
+            L,
+            dt,
+            alpha,
+            mix_a,
+            cv,
+            cw,
+            pos0,
+            M,
+            part,
+            do_gather,
+            walls,
+            iptr,
+            jptr,
+            cbi,
+            cbj,
+            wf,
+        )
+
+
+@njit(cache=True)
+def servo(h, L, sig, kaff, mode, target, rate, beta, maxstrain, dt):
+    """Velocity gradient of the cell for the next step.
+
+    Components (xx, yy, xy) with ``mode == 1`` are stress-controlled: the strain
+    increment per step is ``beta (sigma - target) / K_affine`` (capped at
+    ``maxstrain``), which expands the cell when it is over-compressed (compression
+    positive). ``mode == 0`` components follow the prescribed strain rate.
+    """
+    comp = ((0, 0), (1, 1), (0, 1))
+    for a in range(3):
+        r, c = comp[a]
+        if mode[a] == 1:
+            err = sig[a] - target[a]
+            if kaff[a] > 0.0:
+                de = beta * err / kaff[a]
+            elif err > 0.0:
+                de = maxstrain
+            elif err < 0.0:
+                de = -maxstrain
+            else:
+                de = 0.0
+            if de > maxstrain:
+                de = maxstrain
+            elif de < -maxstrain:
+                de = -maxstrain
+            L[r, c] = de / dt
+        else:
+            L[r, c] = rate[a]
+    L[1, 0] = 0.0

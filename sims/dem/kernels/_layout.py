@@ -1,0 +1,42 @@
+"""Array layouts shared by the DEM kernels: index constants, status codes, chunking.
+
+The kernels take plain arrays; the parameter vector ``prm``, the FIRE state ``fire``
+and the run statistics ``stats`` are float64 vectors read at the indices named here.
+Every reduction runs over ``NCHUNK`` fixed chunks (:func:`_chunk`), which makes the
+results bitwise identical for any number of threads.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+NCHUNK = 64
+
+# indices into the float parameter vector ``prm``
+P_E, P_KTR, P_MU, P_ALPHA, P_ZETA, P_SKIN, P_RMAX, P_BETA, P_MAXSTRAIN, P_OVMAX, P_VMAX = range(11)
+P_WMU = 11
+# contact law (see _hertz_mindlin_law): law code, the effective
+# moduli E* and G* (Pa) and the overlap ratio the time step was chosen for
+P_LAW, P_ESTAR, P_GSTAR, P_OVDT = 12, 13, 14, 15
+N_PRM = 16
+LAW_LINEAR, LAW_HERTZ_MINDLIN = 0, 1
+# indices into the FIRE state vector ``fire`` (float64)
+F_DT, F_A, F_NPOS, F_DTMAX, F_A0, F_FINC, F_FDEC, F_FA, F_NDELAY, F_ON = range(10)
+N_FIRE = 10
+# indices into the run statistics vector ``stats`` (float64, N_STATS) of run_steps:
+# time (s), steps, last sigma_xx, sigma_yy, sigma_xy (N/m), max overlap ratio, contacts,
+# max |v| dt / rmin
+S_TIME, S_STEPS, S_SXX, S_SYY, S_SXY, S_OVMAX, S_NCONTACT, S_MAXMOVE = range(8)
+N_STATS = 8
+
+# status codes returned by run_steps
+OK, REBUILD, BLOW_NAN, BLOW_OVERLAP, BLOW_VELOCITY = 0, 1, 2, 3, 4
+# run_steps status: a Hertz-Mindlin overlap approaches the one the time step was set for
+RETIME = 5
+
+
+@njit(cache=True)
+def _chunk(n, c):
+    lo = (n * c) // NCHUNK
+    hi = (n * (c + 1)) // NCHUNK
+    return lo, hi
