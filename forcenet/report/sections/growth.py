@@ -217,8 +217,34 @@ def collect_growth(ctx: _Context) -> None:
     a, b = hydrostatic_pair(run, opt)
     ref, cur = run.frames[a], run.frames[b]
     res = growth.hydrostatic_growth(ref, cur, which=opt.which)
-    cav = _equilibrium_caveats(run, (a, b), res.dp / res.p_ref)
-    fit = res.fit
+    _record_eq4(ctx, res, (a, b))
+    try:
+        ker = growth.growth_kernel(ref, cur, which=opt.which)
+    except ForcenetError as exc:
+        _skip(ctx, SPEC_KERNEL, str(exc).splitlines()[0])
+    else:
+        _record_kernel(ctx, ker, (a, b))
+    try:
+        st = growth.strength_growth(ref, cur, which=opt.which)
+    except ForcenetError as exc:
+        _skip(ctx, SPEC_STRENGTH, str(exc).splitlines()[0])
+    else:
+        _ok(
+            ctx,
+            SPEC_STRENGTH,
+            n=st.n,
+            estimate=st.fit.slope,
+            ci=st.fit.ci,
+            p_value=st.fit.p_value,
+            verdict=st.verdict,
+            frames=(a, b),
+            caveats=_equilibrium_caveats(run, (a, b)),
+            details=_fit_details(st.fit),
+        )
+
+
+def _eq4_details(res) -> dict:
+    """Details of the Eq. 4 test: pressures, fit, contact matching, weak/strong slopes, bins."""
     det = {
         "p_ref": res.p_ref,
         "p_cur": res.p_cur,
@@ -226,7 +252,7 @@ def collect_growth(ctx: _Context) -> None:
         "dp_over_p": res.dp / res.p_ref,
         "which": res.which,
     }
-    det.update(_fit_details(fit))
+    det.update(_fit_details(res.fit))
     m = res.match or {}
     det.update(
         {
@@ -249,6 +275,14 @@ def collect_growth(ctx: _Context) -> None:
             "ratio_mean": bins.ratio_mean,
             "ratio_se": bins.ratio_se,
         }
+    return det
+
+
+def _record_eq4(ctx: _Context, res, frames: tuple[int, int]) -> None:
+    """Record the Eq. 4 test of a hydrostatic growth result, with its Fig. 2 figure."""
+    cav = _equilibrium_caveats(ctx.run, frames, res.dp / res.p_ref)
+    fit = res.fit
+    det = _eq4_details(res)
     cav = list(cav)
     if res.fit_weak is not None and not res.fit_weak.consistent:
         cav.append(
@@ -280,51 +314,32 @@ def collect_growth(ctx: _Context) -> None:
         p_value=fit.p_value,
         verdict=res.verdict,
         caveats=cav,
-        frames=(a, b),
+        frames=frames,
         details=det,
         figures=figs,
     )
 
-    try:
-        ker = growth.growth_kernel(ref, cur, which=opt.which)
-    except ForcenetError as exc:
-        _skip(ctx, SPEC_KERNEL, str(exc).splitlines()[0])
-    else:
-        _ok(
-            ctx,
-            SPEC_KERNEL,
-            n=ker.n,
-            estimate=ker.exponent,
-            ci=ker.ci,
-            p_value=ker.p_value,
-            verdict=ker.verdict,
-            caveats=_equilibrium_caveats(run, (a, b)),
-            frames=(a, b),
-            details={
-                "amplitude": ker.amplitude,
-                "amplitude_ci": list(ker.amplitude_ci),
-                "f_scale": ker.f_scale,
-                "n_dropped": ker.n_dropped,
-                "r2": ker.r2,
-            },
-        )
-    try:
-        st = growth.strength_growth(ref, cur, which=opt.which)
-    except ForcenetError as exc:
-        _skip(ctx, SPEC_STRENGTH, str(exc).splitlines()[0])
-    else:
-        _ok(
-            ctx,
-            SPEC_STRENGTH,
-            n=st.n,
-            estimate=st.fit.slope,
-            ci=st.fit.ci,
-            p_value=st.fit.p_value,
-            verdict=st.verdict,
-            frames=(a, b),
-            caveats=_equilibrium_caveats(run, (a, b)),
-            details=_fit_details(st.fit),
-        )
+
+def _record_kernel(ctx: _Context, ker, frames: tuple[int, int]) -> None:
+    """Record the growth-kernel exponent test."""
+    _ok(
+        ctx,
+        SPEC_KERNEL,
+        n=ker.n,
+        estimate=ker.exponent,
+        ci=ker.ci,
+        p_value=ker.p_value,
+        verdict=ker.verdict,
+        caveats=_equilibrium_caveats(ctx.run, frames),
+        frames=frames,
+        details={
+            "amplitude": ker.amplitude,
+            "amplitude_ci": list(ker.amplitude_ci),
+            "f_scale": ker.f_scale,
+            "n_dropped": ker.n_dropped,
+            "r2": ker.r2,
+        },
+    )
 
 
 def _collapse_frames(run: Run, options: ReportOptions) -> list[int]:
@@ -366,6 +381,12 @@ def collect_collapse(ctx: _Context) -> None:
     run, opt = ctx.run, ctx.options
     use = _collapse_frames(run, opt)
     res = growth.collapse([run.frames[k] for k in use], ref=0, which=opt.which)
+    _record_eq5(ctx, res, use)
+    _record_persistence(ctx, res, use)
+
+
+def _collapse_details(res, use: list[int]) -> dict:
+    """Details of the Eq. 5 test: reference, per-state ratios, persistence, fits."""
     fit = res.fit
     states = [
         {
@@ -402,6 +423,15 @@ def collect_collapse(ctx: _Context) -> None:
             "weighted_n_clusters": w.n_clusters,
         }
     )
+    return det
+
+
+def _record_eq5(ctx: _Context, res, use: list[int]) -> None:
+    """Record the Eq. 5 collapse test of a collapse result, with its Fig. 3 figure."""
+    run, opt = ctx.run, ctx.options
+    fit = res.fit
+    det = _collapse_details(res, use)
+    w = res.weighted
     cav = _equilibrium_caveats(run, use)
     meds = ", ".join(f"{st.ratio_median:.3g}" for st in res.states)
     cav.append(
@@ -442,6 +472,10 @@ def collect_collapse(ctx: _Context) -> None:
         details=det,
         figures=figs,
     )
+
+
+def _record_persistence(ctx: _Context, res, use: list[int]) -> None:
+    """Record the share of the p0 contacts still present at the last state."""
     last = res.states[-1]
     frac = last.persisting_fraction_ref
     gap = 100 * (frac - 0.92)
