@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from forcenet.core.matching import match_contacts
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import DegenerateDataError, InputError
 from forcenet.stiffness.response import IncrementalResponse, incremental_response
@@ -148,6 +149,126 @@ class IncrementComparison:
         }
 
 
+def _checked_response(ref, dsv, response, kwargs) -> IncrementalResponse:
+    """The linear prediction for ``ref``: computed here, or the given one checked."""
+    if response is None:
+        return incremental_response(ref, dsv, **kwargs)
+    if response.reference is not ref and not (
+        response.reference.step == ref.step
+        and response.reference.n_particles == ref.n_particles
+        and np.array_equal(response.reference.positions, ref.positions)
+        and len(response.reference.contacts) == len(ref.contacts)
+    ):
+        raise InputError("response was computed for another reference snapshot")
+    return response
+
+
+def _persisting_load_bearing(ref, later, response):
+    """Matched contacts between load-bearing discs ``(ir, il)`` and the match."""
+    m = match_contacts(ref, later)
+    ir, il = m.ref_index, m.cur_index
+    cr = ref.contacts
+    keep = ~(response.rattler[cr.i[ir]] | response.rattler[cr.j[ir]]) & (cr.fn[ir] > 0)
+    ir, il = ir[keep], il[keep]
+    if ir.size < 3:
+        raise DegenerateDataError(
+            f"only {ir.size} persisting load-bearing contacts; need >= 3 to compare"
+        )
+    return ir, il, m
+
+
+def _force_increments(which, ref, later, ir, il, response):
+    """Force measure ``f0``, its simulated and predicted increments, and the axis ``e``.
+
+    ``e`` is the principal stress direction of ``which`` = "x" or "y" (else None).
+    """
+    cr, cl = ref.contacts, later.contacts
+    e = None
+    if which == "total":
+        f0 = np.hypot(cr.fn[ir], cr.ft[ir])
+        df_sim = np.hypot(cl.fn[il], cl.ft[il]) - f0
+        # |f| of the predicted force minus |f| of the reference (exact for weak contacts,
+        # where the first-order dmagnitude is not).
+        df_pred = np.hypot(cr.fn[ir] + response.dfn[ir], cr.ft[ir] + response.dft[ir]) - f0
+    elif which == "normal":
+        f0 = cr.fn[ir]
+        df_sim = cl.fn[il] - f0
+        df_pred = response.dfn[ir]
+    else:
+        # Eq. 6: |f . e_i| along the principal direction of the reference stress closest
+        # to the x (or y) axis.
+        w, vec = np.linalg.eigh(0.5 * (ref.stress + ref.stress.T))
+        k = int(np.argmax(np.abs(vec[0 if which == "x" else 1])))
+        e = vec[:, k]
+        fr = cr.forces()[ir]
+        f0 = np.abs(fr @ e)
+        df_sim = np.abs(cl.forces()[il] @ e) - f0
+        df_pred = np.abs((fr + response.df[ir]) @ e) - f0
+    return f0, df_sim, df_pred, e
+
+
+def _elastic_contacts(ref, later, ir, il, response):
+    """Compared contacts that neither slide nor sit at the Coulomb limit, in any state."""
+    cr, cl = ref.contacts, later.contacts
+    at_limit = np.asarray(cr.sliding, bool) | (
+        np.abs(cr.ft) >= response.law.mu * cr.fn * (1 - 1e-6)
+    )
+    return ~(response.sliding[ir] | at_limit[ir] | np.asarray(cl.sliding, bool)[il])
+
+
+def _slope_fit(df_pred, df_sim):
+    """Through-origin slope with its 95% CI, slope and intercept of the free fit, and r."""
+    n = df_pred.size
+    sxx = float(df_pred @ df_pred)
+    if sxx == 0:
+        raise DegenerateDataError("the predicted increments are all zero (dsigma = 0?)")
+    slope = float(df_pred @ df_sim / sxx)
+    res = df_sim - slope * df_pred
+    se = math.sqrt(float(res @ res) / max(n - 1, 1) / sxx)
+    from scipy import stats
+
+    tq = float(stats.t.ppf(0.975, max(n - 1, 1)))
+    A = np.stack([df_pred, np.ones(n)], axis=1)
+    (b1, b0), *_ = np.linalg.lstsq(A, df_sim, rcond=None)
+    r = np.corrcoef(df_pred, df_sim)[0, 1] if np.std(df_sim) > 0 else 0.0
+    return slope, (slope - tq * se, slope + tq * se), b1, b0, r
+
+
+def _relative_errors(df_sim, df_pred, elastic):
+    """Max and rms relative error of the prediction over the elastic contacts (or NaN)."""
+    de = df_sim[elastic] - df_pred[elastic]
+    if elastic.any() and np.any(df_sim[elastic] != 0):
+        rel_max = float(np.max(np.abs(de)) / np.max(np.abs(df_sim[elastic])))
+        rel_rms = float(np.linalg.norm(de) / np.linalg.norm(df_sim[elastic]))
+    else:
+        rel_max = rel_rms = float("nan")
+    return rel_max, rel_rms
+
+
+def _growth_rate(which, e, ds, ref, dp, p):
+    """Rate of the preferential-growth reference line ``df = rate * f``."""
+    if which in ("x", "y"):
+        # Eq. 6 of the paper: df_i/f_i = dsigma_i/sigma_i (the Fig. 4 scatter).
+        return float(e @ ds @ e) / float(e @ ref.stress @ e)
+    # Eq. 4 of the paper: df/f = dp/p; d = deviation from it (the Fig. 2 scatter).
+    return dp / p
+
+
+def _scatter_decomposition(f0, rate, df_sim, df_pred):
+    """Elastic share and rms scatters (sim, pred, residual) about ``df = rate * f``."""
+    n = f0.size
+    x = f0 * rate
+    d_sim, d_pred = df_sim - x, df_pred - x
+    ss = float(d_sim @ d_sim)
+    share = 1.0 - float((d_sim - d_pred) @ (d_sim - d_pred)) / ss if ss > 0 else float("nan")
+    return (
+        share,
+        math.sqrt(ss / n),
+        math.sqrt(float(d_pred @ d_pred) / n),
+        math.sqrt(float((df_sim - df_pred) @ (df_sim - df_pred)) / n),
+    )
+
+
 def compare_with_increment(
     ref: Snapshot,
     later: Snapshot,
@@ -190,90 +311,28 @@ def compare_with_increment(
         Fewer than 3 persisting load-bearing contacts, or every predicted increment
         is zero.
     """
-    from forcenet.core.matching import match_contacts
-
     if which not in ("total", "normal", "x", "y"):
         raise InputError(f"which must be 'total', 'normal', 'x' or 'y', got {which!r}")
     ds = np.asarray(later.stress, float) - np.asarray(ref.stress, float)
     dsv = (ds[0, 0], ds[1, 1], 0.5 * (ds[0, 1] + ds[1, 0]))
-    if response is None:
-        response = incremental_response(ref, dsv, **kwargs)
-    elif response.reference is not ref and not (
-        response.reference.step == ref.step
-        and response.reference.n_particles == ref.n_particles
-        and np.array_equal(response.reference.positions, ref.positions)
-        and len(response.reference.contacts) == len(ref.contacts)
-    ):
-        raise InputError("response was computed for another reference snapshot")
-    m = match_contacts(ref, later)
-    ir, il = m.ref_index, m.cur_index
-    cr, cl = ref.contacts, later.contacts
-    keep = ~(response.rattler[cr.i[ir]] | response.rattler[cr.j[ir]]) & (cr.fn[ir] > 0)
-    ir, il = ir[keep], il[keep]
-    if ir.size < 3:
-        raise DegenerateDataError(
-            f"only {ir.size} persisting load-bearing contacts; need >= 3 to compare"
-        )
-    if which == "total":
-        f0 = np.hypot(cr.fn[ir], cr.ft[ir])
-        df_sim = np.hypot(cl.fn[il], cl.ft[il]) - f0
-        # |f| of the predicted force minus |f| of the reference (exact for weak contacts,
-        # where the first-order dmagnitude is not).
-        df_pred = np.hypot(cr.fn[ir] + response.dfn[ir], cr.ft[ir] + response.dft[ir]) - f0
-    elif which == "normal":
-        f0 = cr.fn[ir]
-        df_sim = cl.fn[il] - f0
-        df_pred = response.dfn[ir]
-    else:
-        # Eq. 6: |f . e_i| along the principal direction of the reference stress closest
-        # to the x (or y) axis.
-        w, vec = np.linalg.eigh(0.5 * (ref.stress + ref.stress.T))
-        k = int(np.argmax(np.abs(vec[0 if which == "x" else 1])))
-        e = vec[:, k]
-        fr = cr.forces()[ir]
-        f0 = np.abs(fr @ e)
-        df_sim = np.abs(cl.forces()[il] @ e) - f0
-        df_pred = np.abs((fr + response.df[ir]) @ e) - f0
-    at_limit = np.asarray(cr.sliding, bool) | (
-        np.abs(cr.ft) >= response.law.mu * cr.fn * (1 - 1e-6)
-    )
-    elastic = ~(response.sliding[ir] | at_limit[ir] | np.asarray(cl.sliding, bool)[il])
+    response = _checked_response(ref, dsv, response, kwargs)
+    ir, il, m = _persisting_load_bearing(ref, later, response)
+    f0, df_sim, df_pred, e = _force_increments(which, ref, later, ir, il, response)
+    elastic = _elastic_contacts(ref, later, ir, il, response)
     n = ir.size
-    sxx = float(df_pred @ df_pred)
-    if sxx == 0:
-        raise DegenerateDataError("the predicted increments are all zero (dsigma = 0?)")
-    slope = float(df_pred @ df_sim / sxx)
-    res = df_sim - slope * df_pred
-    se = math.sqrt(float(res @ res) / max(n - 1, 1) / sxx)
-    from scipy import stats
-
-    tq = float(stats.t.ppf(0.975, max(n - 1, 1)))
-    A = np.stack([df_pred, np.ones(n)], axis=1)
-    (b1, b0), *_ = np.linalg.lstsq(A, df_sim, rcond=None)
-    r = np.corrcoef(df_pred, df_sim)[0, 1] if np.std(df_sim) > 0 else 0.0
-    de = df_sim[elastic] - df_pred[elastic]
-    if elastic.any() and np.any(df_sim[elastic] != 0):
-        rel_max = float(np.max(np.abs(de)) / np.max(np.abs(df_sim[elastic])))
-        rel_rms = float(np.linalg.norm(de) / np.linalg.norm(df_sim[elastic]))
-    else:
-        rel_max = rel_rms = float("nan")
+    slope, slope_ci, b1, b0, r = _slope_fit(df_pred, df_sim)
+    rel_max, rel_rms = _relative_errors(df_sim, df_pred, elastic)
     p, dp = ref.pressure, later.pressure - ref.pressure
-    if which in ("x", "y"):
-        # Eq. 6 of the paper: df_i/f_i = dsigma_i/sigma_i (the Fig. 4 scatter).
-        rate = float(e @ ds @ e) / float(e @ ref.stress @ e)
-    else:
-        # Eq. 4 of the paper: df/f = dp/p; d = deviation from it (the Fig. 2 scatter).
-        rate = dp / p
-    x = f0 * rate
-    d_sim, d_pred = df_sim - x, df_pred - x
-    ss = float(d_sim @ d_sim)
-    share = 1.0 - float((d_sim - d_pred) @ (d_sim - d_pred)) / ss if ss > 0 else float("nan")
+    rate = _growth_rate(which, e, ds, ref, dp, p)
+    share, scatter_sim, scatter_pred, scatter_residual = _scatter_decomposition(
+        f0, rate, df_sim, df_pred
+    )
     return IncrementComparison(
         which=which,
         n=int(n),
         n_elastic=int(elastic.sum()),
         slope=slope,
-        slope_ci=(slope - tq * se, slope + tq * se),
+        slope_ci=slope_ci,
         slope_with_intercept=float(b1),
         intercept=float(b0),
         r2=float(r * r),
@@ -281,9 +340,9 @@ def compare_with_increment(
         rel_error_rms=rel_rms,
         elastic_share=share,
         rearrangement_share=1.0 - share,
-        scatter_sim=math.sqrt(ss / n),
-        scatter_pred=math.sqrt(float(d_pred @ d_pred) / n),
-        scatter_residual=math.sqrt(float((df_sim - df_pred) @ (df_sim - df_pred)) / n),
+        scatter_sim=scatter_sim,
+        scatter_pred=scatter_pred,
+        scatter_residual=scatter_residual,
         p=float(p),
         rate=float(rate),
         dp=float(dp),
