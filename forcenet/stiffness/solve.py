@@ -224,6 +224,7 @@ class _Factor:
             )
 
     def solve(self, b):
+        """Solve ``a x = b`` (``b`` a vector or columns) in the original numbering."""
         if self.perm is None:
             return self.lu.solve(b)
         x = np.empty_like(b)
@@ -236,6 +237,7 @@ class _Factor:
 
 
 def _factorize(kpp, perm=None):
+    """The LU factor of ``kpp`` (in the order ``perm``), or None if exactly singular."""
     try:
         return _Factor(kpp, perm)
     except RuntimeError:  # exactly singular
