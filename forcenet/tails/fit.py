@@ -93,7 +93,25 @@ def find_xmin(
         raise InputError(f"xmin scan family must be one of {SCAN_FAMILIES}; got {family!r}")
     min_tail = max(int(min_tail), MIN_TAIL)
     n = xs.size
-    first, last = _tie_bounds(xs)
+    cand = _xmin_candidates(xs, min_tail, xmin_range)
+    scan = _KSScan(xs, cand, _scan_params(xs, cand, family), family)
+    best_i, best, n_exact = _minimum_ks(scan)
+    k = cand[best_i]
+    p = float(scan.par[best_i]) + (1.0 if family == "power_law" else 0.0)
+    return XminScan(
+        xmin=float(xs[k]),
+        ks=best,
+        family=family,
+        n_tail=int(n - k),
+        n_candidates=int(cand.size),
+        n_exact=n_exact,
+        param=p,
+    )
+
+
+def _xmin_candidates(xs, min_tail: int, xmin_range) -> np.ndarray:
+    """Indices of the distinct sorted values that leave ``min_tail`` points above them."""
+    n = xs.size
     cand = np.flatnonzero(np.r_[True, xs[1:] != xs[:-1]])
     cand = cand[(n - cand >= min_tail) & (xs[cand] < xs[-1])]
     if xmin_range is not None:
@@ -103,9 +121,21 @@ def find_xmin(
         raise DegenerateDataError(
             f"no xmin candidate leaves >= {min_tail} points in the tail (n = {n})"
         )
-    par = _scan_params(xs, cand, family)
+    return cand
 
-    def lower_bounds(idx, npts):
+
+class _KSScan:
+    """KS distances between the sorted data and each candidate's closed-form tail fit."""
+
+    def __init__(self, xs, cand, par, family):
+        self.xs, self.cand, self.par, self.family = xs, cand, par, family
+        self.n = xs.size
+        self.first, self.last = _tie_bounds(xs)
+
+    def lower_bounds(self, idx, npts):
+        """Lower bounds of the candidates' KS distances from about ``npts`` points each."""
+        xs, cand, par, n = self.xs, self.cand, self.par, self.n
+        first, last = self.first, self.last
         # KS deviations at a subset of each candidate's tail points bound D from below
         step = max(1, n // npts)
         g = np.unique(np.r_[np.arange(0, n, step), n - 1])
@@ -117,68 +147,66 @@ def find_xmin(
             k = cand[ii][:, None]
             m = (n - k).astype(np.float64)
             cols = np.maximum(g[None, :], k)  # points below k replaced by k itself
-            f = _scan_cdf(xs[cols], xs[k], par[ii][:, None], family)
+            f = _scan_cdf(xs[cols], xs[k], par[ii][:, None], self.family)
             dev = np.maximum((last[cols] - k + 1) / m - f, f - (first[cols] - k) / m)
             am = dev.argmax(axis=1)
             out[a : a + chunk] = dev[np.arange(ii.size), am]
             where[a : a + chunk] = np.take_along_axis(cols, am[:, None], axis=1)[:, 0]
         return out, where, step
 
-    def dev_range(i, lo, hi):
-        k = cand[i]
+    def dev_range(self, i, lo, hi):
+        """Largest KS deviation of candidate ``i`` over the sorted points ``lo:hi``."""
+        first, last, n = self.first, self.last, self.n
+        k = self.cand[i]
         m = n - k
-        f = _scan_cdf(xs[lo:hi], xs[k], par[i], family)
+        f = _scan_cdf(self.xs[lo:hi], self.xs[k], self.par[i], self.family)
         return max(
             float(((last[lo:hi] - k + 1) / m - f).max()), float((f - (first[lo:hi] - k) / m).max())
         )
 
-    def exact(i, bound):
+    def exact(self, i, bound, at, steps):
+        """Exact KS distance of candidate ``i``, or any value > ``bound`` once it exceeds it."""
         # exact D, abandoned (returning a value > bound) as soon as it cannot beat
         # bound; the neighbourhood of the coarse maximum is tried first
-        k = cand[i]
+        n = self.n
+        k = self.cand[i]
         c, st = int(at[i]), int(steps[i])
-        d = dev_range(i, max(k, c - st), min(n, c + st + 1))
+        d = self.dev_range(i, max(k, c - st), min(n, c + st + 1))
         if d > bound:
             return d
         for lo in range(k, n, 8192):
-            d = max(d, dev_range(i, lo, min(n, lo + 8192)))
+            d = max(d, self.dev_range(i, lo, min(n, lo + 8192)))
             if d > bound:
                 break
         return d
 
+
+def _minimum_ks(scan: _KSScan) -> tuple[int, float, int]:
+    """Candidate with the smallest KS distance, that distance and the exact evaluations."""
+    n = scan.n
     n_exact = 0
-    idx = np.arange(cand.size)
-    lb, at, st0 = lower_bounds(idx, 64)
-    steps = np.full(cand.size, st0)
+    idx = np.arange(scan.cand.size)
+    lb, at, st0 = scan.lower_bounds(idx, 64)
+    steps = np.full(scan.cand.size, st0)
     best_i = int(np.argmin(lb))
-    best = exact(best_i, np.inf)
+    best = scan.exact(best_i, np.inf, at, steps)
     n_exact += 1
     for npts in (1024, None):
         idx = idx[lb[idx] < best]
         if npts is not None:
             if idx.size and n > 2 * npts:
-                lb[idx], at[idx], steps[idx] = lower_bounds(idx, npts)
+                lb[idx], at[idx], steps[idx] = scan.lower_bounds(idx, npts)
             continue
         for i in idx[np.argsort(lb[idx], kind="stable")]:
             if lb[i] >= best:
                 break
             if i == best_i:
                 continue
-            d = exact(i, best)
+            d = scan.exact(i, best, at, steps)
             n_exact += 1
             if d < best or (d == best and i < best_i):
                 best, best_i = d, int(i)
-    k = cand[best_i]
-    p = float(par[best_i]) + (1.0 if family == "power_law" else 0.0)
-    return XminScan(
-        xmin=float(xs[k]),
-        ks=best,
-        family=family,
-        n_tail=int(n - k),
-        n_candidates=int(cand.size),
-        n_exact=n_exact,
-        param=p,
-    )
+    return best_i, best, n_exact
 
 
 # ====================================================================================
