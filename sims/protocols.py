@@ -147,9 +147,7 @@ def isobaric_path(
     return out
 
 
-def rotation_path(
-    p: float, q_over_p: float, angles_deg, *, stage: str = "rotate"
-) -> list[State]:
+def rotation_path(p: float, q_over_p: float, angles_deg, *, stage: str = "rotate") -> list[State]:
     """Principal axes rotating at fixed principal values ``p (1 -/+ q/p)``.
 
     The major principal stress ``p + q`` acts along the direction at angle ``theta``
@@ -429,31 +427,19 @@ def prepare(
     if not (math.isfinite(mu) and mu >= 0):
         raise InputError(f"mu must be >= 0, got {mu!r}")
     can_set = hasattr(engine, "set_params")
-    attempts = []
     if mu_prep == "auto" and porosity is not None and can_set:
-        gas = engine.state_dict()
-        lo, hi = 0.0, float(mu)
-        cand = float(mu)
-        best = None
-        for a in range(int(max_attempts)):
-            if a:
-                engine.load_state_dict(gas)
-            phi = _compact(engine, pressure, cand, mu, crit, fast_pressure, progress, jam_steps)
-            attempts.append({"mu_prep": cand, "porosity": phi})
-            if best is None or abs(phi - porosity) < abs(best[1] - porosity):
-                best = (cand, phi, engine.state_dict())
-            if abs(phi - porosity) <= porosity_tol:
-                break
-            if phi > porosity:  # too loose: less friction
-                hi = cand
-            else:
-                lo = cand
-            if a == 0 and phi > porosity:
-                cand = 0.0 if mu == 0 else float(mu) / 4
-            else:
-                cand = 0.5 * (lo + hi)
-        mu_used, _, st = best
-        engine.load_state_dict(st)
+        mu_used, attempts = _search_mu_prep(
+            engine,
+            pressure,
+            porosity,
+            mu,
+            crit,
+            fast_pressure,
+            progress,
+            jam_steps,
+            porosity_tol=porosity_tol,
+            max_attempts=max_attempts,
+        )
     else:
         if mu_prep == "auto":
             mu_used = float(mu)
@@ -471,25 +457,13 @@ def prepare(
             progress,
             jam_steps,
         )
-        attempts.append({"mu_prep": mu_used, "porosity": phi})
+        attempts = [{"mu_prep": mu_used, "porosity": phi}]
     if can_set:
         engine.set_params(mu=float(mu))
     engine.set_target(StressTarget.hydrostatic(pressure))
     engine.relax(crit, progress=progress)
     reached = float(engine.snapshot().porosity)
-    note = ""
-    dev = None
-    if porosity is not None:
-        dev = reached - porosity
-        if abs(dev) > porosity_tol:
-            side = "looser" if dev > 0 else "denser"
-            note = (
-                f"porosity target {porosity:.4f} not reached: got {reached:.4f} "
-                f"({side} by {abs(dev):.4f}) after {len(attempts)} compaction(s) with "
-                f"mu_prep in {[round(a['mu_prep'], 4) for a in attempts]}"
-            )
-            if not can_set:
-                note += " (engine cannot change its friction)"
+    dev = None if porosity is None else reached - porosity
     return PrepareResult(
         pressure=pressure,
         porosity_target=porosity,
@@ -497,8 +471,68 @@ def prepare(
         porosity_deviation=dev,
         mu_prep=float(mu_used),
         attempts=attempts,
-        note=note,
+        note=_porosity_note(porosity, reached, porosity_tol, attempts, can_set),
     )
+
+
+def _search_mu_prep(
+    engine,
+    pressure,
+    porosity,
+    mu,
+    crit,
+    fast_pressure,
+    progress,
+    jam_steps,
+    *,
+    porosity_tol,
+    max_attempts,
+):
+    """Bisect ``mu_prep`` on [0, mu] for the porosity; (mu_prep, attempts) of the closest.
+
+    Every compaction starts from the same gas; the closest packing is left in ``engine``.
+    """
+    attempts = []
+    gas = engine.state_dict()
+    lo, hi = 0.0, float(mu)
+    cand = float(mu)
+    best = None
+    for a in range(int(max_attempts)):
+        if a:
+            engine.load_state_dict(gas)
+        phi = _compact(engine, pressure, cand, mu, crit, fast_pressure, progress, jam_steps)
+        attempts.append({"mu_prep": cand, "porosity": phi})
+        if best is None or abs(phi - porosity) < abs(best[1] - porosity):
+            best = (cand, phi, engine.state_dict())
+        if abs(phi - porosity) <= porosity_tol:
+            break
+        if phi > porosity:  # too loose: less friction
+            hi = cand
+        else:
+            lo = cand
+        if a == 0 and phi > porosity:
+            cand = 0.0 if mu == 0 else float(mu) / 4
+        else:
+            cand = 0.5 * (lo + hi)
+    mu_used, _, st = best
+    engine.load_state_dict(st)
+    return mu_used, attempts
+
+
+def _porosity_note(porosity, reached, porosity_tol, attempts, can_set) -> str:
+    """The PrepareResult note: empty, or why the porosity target was not reached."""
+    if porosity is None or not abs(reached - porosity) > porosity_tol:
+        return ""
+    dev = reached - porosity
+    side = "looser" if dev > 0 else "denser"
+    note = (
+        f"porosity target {porosity:.4f} not reached: got {reached:.4f} "
+        f"({side} by {abs(dev):.4f}) after {len(attempts)} compaction(s) with "
+        f"mu_prep in {[round(a['mu_prep'], 4) for a in attempts]}"
+    )
+    if not can_set:
+        note += " (engine cannot change its friction)"
+    return note
 
 
 def porosity_metadata(result: PrepareResult) -> dict:
