@@ -214,9 +214,9 @@ def test_json_to_readonly_path_fails_before_the_computation(traj, tmp_path, monk
     def denied(*a, **k):
         raise PermissionError(13, "Permission denied")
 
-    from forcenet import _safeio
+    import tempfile
 
-    monkeypatch.setattr(_safeio.tempfile, "mkstemp", denied)
+    monkeypatch.setattr(tempfile, "mkstemp", denied)
     rc = main(["analyze", "growth", str(traj), "--json", str(tmp_path / "o.json")])
     err = capsys.readouterr().err
     assert rc == 2 and "o.json: write failed: permission denied" in err

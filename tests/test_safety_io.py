@@ -11,6 +11,7 @@ import resource
 import stat
 import subprocess
 import sys
+import tempfile
 import textwrap
 
 import pytest
@@ -75,7 +76,7 @@ def test_unwritable_directory_refused_up_front(tmp_path, monkeypatch):
     def denied(*a, **k):
         raise PermissionError(errno.EACCES, "Permission denied")
 
-    monkeypatch.setattr(S.tempfile, "mkstemp", denied)
+    monkeypatch.setattr(tempfile, "mkstemp", denied)
     with pytest.raises(WriteError, match=r"x\.json: write failed: permission denied"):
         S.check_output(tmp_path / "x.json", option="--json")
 
@@ -84,7 +85,7 @@ def test_readonly_existing_file_refused(tmp_path, monkeypatch):
     p = tmp_path / "ro.json"
     p.write_text("{}")
     real = os.access
-    monkeypatch.setattr(S.os, "access", lambda q, m: False if str(q) == str(p) else real(q, m))
+    monkeypatch.setattr(os, "access", lambda q, m: False if str(q) == str(p) else real(q, m))
     with pytest.raises(WriteError, match=r"ro\.json: write failed: the existing file is read-only"):
         S.check_output(p, force=True)
 

@@ -1,0 +1,254 @@
+"""Staged multi-file outputs: a set of files made visible in one rename.
+
+:class:`StagedDir` writes a set of files (a report's md, json, html and figures) into a
+staging folder and switches the directory's visible set in one rename: every visible
+name ``DIR/<name>`` is a symbolic link to ``.current/<name>`` and ``DIR/.current`` is a
+symbolic link to one complete generation in ``DIR/.sets/``, so at every instant a
+reader resolves either the entire old or the entire new set. Staging folders of dead
+processes are removed by the next run.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import tempfile
+import time
+from collections.abc import Iterable
+from pathlib import Path
+
+from forcenet._safeio._atomic import _fault_point, _fsync_dir, _fsync_file
+from forcenet._safeio._common import dir_mode, make_dirs, pid_alive, write_error
+from forcenet._safeio._lock import OutputLock
+
+__all__ = ["StagedDir"]
+
+
+class StagedDir:
+    """Write a set of files into a staging folder, then switch to it in one step.
+
+    Parameters
+    ----------
+    out_dir : str or path-like
+        The output directory (created with the umask's permissions). Files of
+        ``out_dir`` that are not part of a staged set are never touched.
+    legacy_names : iterable of str
+        Names of a set written by an older forcenet as plain files (e.g. an old
+        report's md, json and figures): they are adopted into the first generation
+        so the switch stays all-or-nothing.
+
+    Notes
+    -----
+    Layout: ``DIR/.sets/<pid>-<ns>/`` holds one complete generation,
+    ``DIR/.current`` links to the live one and every visible ``DIR/<name>`` links to
+    ``.current/<name>``. :meth:`commit` (1) links new names (they dangle until the
+    switch: absent in the old set), (2) replaces ``.current`` with one
+    ``os.replace``, (3) removes the links of names the new set lacks (dangling since
+    the switch) and (4) the old generation. A kill after any step leaves either the
+    whole old or the whole new set visible; the next run removes the leftovers.
+    Without symbolic links (some network or FAT file systems) files are renamed one
+    by one, the last-named file last.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> d = tempfile.mkdtemp()
+    >>> with StagedDir(d) as st:
+    ...     _ = (st.dir / "a.txt").write_text("new")
+    ...     names = st.commit(last="a.txt")
+    >>> open(os.path.join(d, "a.txt")).read(), os.path.islink(os.path.join(d, "a.txt"))
+    ('new', True)
+    """
+
+    SETS = ".sets"
+    CURRENT = ".current"
+
+    def __init__(self, out_dir, *, legacy_names: Iterable[str] = ()):
+        self.out = make_dirs(out_dir)
+        self.legacy_names = set(legacy_names)
+        self.committed = False
+        self._lock = OutputLock(self.out, kind="dir").acquire()
+        try:
+            self.sets = make_dirs(self.out / self.SETS)
+            self.cleanup()
+            self.dir = Path(
+                tempfile.mkdtemp(prefix=f"{os.getpid()}-{time.time_ns()}-", dir=self.sets)
+            )
+            os.chmod(self.dir, dir_mode())
+        except OSError as exc:
+            self._lock.release()
+            raise write_error(self.out, exc) from None
+        except BaseException:
+            self._lock.release()
+            raise
+
+    # -- bookkeeping ------------------------------------------------------------------------
+    def current(self) -> Path | None:
+        """The live generation folder, or None before the first staged commit.
+
+        Returns
+        -------
+        pathlib.Path or None
+            The resolved target of ``DIR/.current``, or None if that link is absent.
+        """
+        link = self.out / self.CURRENT
+        try:
+            target = os.readlink(link)
+        except OSError:
+            return None
+        return (self.out / target).resolve()
+
+    def cleanup(self) -> list[str]:
+        """Remove generations of dead processes that are not live, and old temp folders.
+
+        Generations in ``DIR/.sets/`` of this process or of dead processes are removed
+        unless ``.current`` points at them; so are ``.report-tmp-*`` folders of the
+        pre-staging writer and leftover ``.current.*.tmp`` links.
+
+        Returns
+        -------
+        list of str
+            Names of the removed folders (generations and ``.report-tmp-*``).
+        """
+        removed = []
+        cur = self.current()
+        for d in self.sets.iterdir() if self.sets.is_dir() else ():
+            pid = d.name.split("-", 1)[0]
+            if d.resolve() == cur or not pid.isdigit():
+                continue
+            if int(pid) == os.getpid() or not pid_alive(int(pid)):
+                shutil.rmtree(d, ignore_errors=True)
+                removed.append(d.name)
+        for d in self.out.glob(".report-tmp-*"):  # folders of the pre-staging writer
+            shutil.rmtree(d, ignore_errors=True)
+            removed.append(d.name)
+        for d in self.out.glob(f"{self.CURRENT}.*.tmp"):
+            with contextlib.suppress(OSError):
+                d.unlink()
+        return removed
+
+    def _link(self, name: str, target: str) -> None:
+        """Make ``DIR/name`` a symbolic link to ``target`` in one rename."""
+        tmp = self.out / f".{name}.{os.getpid()}.link.tmp"
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+        os.symlink(target, tmp)
+        os.replace(tmp, self.out / name)
+
+    def _is_link_to(self, name: str, target: str) -> bool:
+        try:
+            return os.readlink(self.out / name) == target
+        except OSError:
+            return False
+
+    def _adopt_legacy(self, names: set[str]) -> None:
+        """Turn plain files of the set (an older writer's, or a killed adoption's) into
+        links into the live generation, without a visible change."""
+        gen = self.current()
+        live = {p.name for p in gen.iterdir()} if gen is not None and gen.is_dir() else set()
+        plain = sorted(
+            n
+            for n in names | self.legacy_names | live
+            if (self.out / n).is_file() and not (self.out / n).is_symlink()
+        )
+        if not plain:
+            return
+        fresh = gen is None
+        if fresh:
+            gen = Path(
+                tempfile.mkdtemp(prefix=f"{os.getpid()}-{time.time_ns()}-legacy-", dir=self.sets)
+            )
+            os.chmod(gen, dir_mode())
+        for n in plain:
+            if not (gen / n).exists():
+                try:
+                    os.link(self.out / n, gen / n)
+                except OSError:
+                    shutil.copy2(self.out / n, gen / n)
+        _fsync_dir(gen)
+        if fresh:
+            self._link(self.CURRENT, os.path.join(self.SETS, gen.name))
+            _fault_point("adopt: switch .current to the old set")
+        for n in plain:
+            self._link(n, os.path.join(self.CURRENT, n))
+            _fault_point(f"adopt: link {n}")
+
+    # -- the switch -------------------------------------------------------------------------
+    def commit(self, *, last: str | None = None) -> list[str]:
+        """Make the staged files the visible set of the directory in one step.
+
+        Parameters
+        ----------
+        last : str, optional
+            Without symbolic links, the name renamed last (e.g. the JSON index).
+
+        Returns
+        -------
+        list of str
+            The visible names of the new set.
+
+        Raises
+        ------
+        WriteError
+            An OS error; the old set stays visible and complete.
+        """
+        names = sorted(
+            p.name for p in self.dir.iterdir() if p.is_file() and not p.name.startswith(".")
+        )
+        try:
+            for n in names:
+                _fsync_file(self.dir / n)
+            _fsync_dir(self.dir)
+            try:
+                probe = self.out / f".symlink-probe.{os.getpid()}"
+                os.symlink(".", probe)
+                probe.unlink()
+            except OSError:
+                return self._commit_plain(names, last)
+            self._adopt_legacy(set(names))
+            old = self.current()
+            old_names = {p.name for p in old.iterdir()} if old is not None else set()
+            for n in names:
+                if not self._is_link_to(n, os.path.join(self.CURRENT, n)):
+                    self._link(n, os.path.join(self.CURRENT, n))
+                    _fault_point(f"link {n}")
+            self._link(self.CURRENT, os.path.join(self.SETS, self.dir.name))
+            self.committed = True
+            _fault_point("switch .current to the new set")
+            _fsync_dir(self.out)
+            for n in sorted(old_names - set(names)):
+                if self._is_link_to(n, os.path.join(self.CURRENT, n)):
+                    (self.out / n).unlink()
+                    _fault_point(f"unlink {n}")
+            if old is not None and old != self.dir.resolve():
+                shutil.rmtree(old, ignore_errors=True)
+                _fault_point("remove the old set")
+        except OSError as exc:
+            raise write_error(self.out, exc) from None
+        return names
+
+    def _commit_plain(self, names: list[str], last: str | None) -> list[str]:
+        order = [n for n in names if n != last] + ([last] if last in names else [])
+        for n in order:
+            os.replace(self.dir / n, self.out / n)
+            _fault_point(f"replace {n}")
+        self.committed = True
+        shutil.rmtree(self.dir, ignore_errors=True)
+        return names
+
+    def discard(self) -> None:
+        """Remove the staging folder (nothing visible changes) and drop the lock."""
+        if not self.committed:
+            shutil.rmtree(self.dir, ignore_errors=True)
+        self._lock.release()
+
+    def close(self) -> None:
+        """Drop the directory lock (after :meth:`commit`, or to abandon the stage)."""
+        self.discard()
+
+    def __enter__(self) -> StagedDir:
+        return self
+
+    def __exit__(self, exc_type, *rest) -> None:
+        self.discard()
