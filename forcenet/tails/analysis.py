@@ -87,10 +87,7 @@ def analyze_tails(
     if isinstance(n_boot, bool) or not isinstance(n_boot, int | np.integer) or n_boot < 0:
         raise InputError(f"n_boot must be an integer >= 0 (bootstrap resamples), got {n_boot!r}")
     rng = np.random.default_rng(rng)
-    f = np.array(forces, dtype=np.float64, copy=True).ravel()
-    if f.size and np.all(np.isfinite(f)):
-        f = f[f != 0]
-    xs = _as_positive(f, "forces")
+    xs = _nonzero_forces(forces)
     mean = float(np.mean(xs))
     if not normalise:
         # Fit f/<f> whatever the force unit (root finders and likelihoods are well
@@ -111,28 +108,9 @@ def analyze_tails(
         return rescale_analysis(inner, mean / inner.mean_force, _ro(xs))
     if normalise:
         xs = _ro(xs / mean)
-    scan = None
-    if isinstance(xmin, str):
-        if xmin != "ks":
-            raise InputError(f"xmin must be a number or 'ks', got {xmin!r}")
-        scan = find_xmin(xs, scan_family, min_tail=min_tail)
-        xm = scan.xmin
-    else:
-        xm = float(xmin)
+    xm, scan = _choose_xmin(xs, xmin, scan_family, min_tail)
     tail = _tail_of(xs, xm, MIN_TAIL)
-    fits: dict[str, TailFit] = {}
-    skipped: dict[str, str] = {}
-    for fam in families:
-        try:
-            fits[_check_family(fam)] = _fit_sorted_tail(tail, fam, xm, level)
-        except DegenerateDataError as exc:  # at its limit: the nested family represents it
-            skipped[fam] = str(exc)
-    names = list(fits)
-    comps = []
-    lp = {k: v.logpdf(tail) for k, v in fits.items()}
-    for i, a in enumerate(names):
-        for b in names[i + 1 :]:
-            comps.append(_lr(a, b, lp[a], lp[b]))
+    fits, skipped = _fit_families(tail, families, xm, level)
     res = TailAnalysis(
         data=_ro(xs),
         mean_force=mean,
@@ -140,7 +118,7 @@ def analyze_tails(
         xmin=xm,
         scan=scan,
         fits=MappingProxyType(fits),
-        comparisons=tuple(comps),
+        comparisons=_pairwise_ratios(tail, fits),
         gof=None,
         weak=None,
     )
@@ -156,12 +134,7 @@ def analyze_tails(
             min_tail=min_tail,
             rng=rng,
         )
-    wk = None
-    if weak:
-        try:
-            wk = weak_force_exponent(xs, upper=float(np.mean(xs)))
-        except DegenerateDataError:
-            wk = None
+    wk = _weak_exponent_or_none(xs) if weak else None
     return TailAnalysis(
         data=res.data,
         mean_force=mean,
@@ -174,3 +147,52 @@ def analyze_tails(
         weak=wk,
         skipped=MappingProxyType(skipped),
     )
+
+
+def _nonzero_forces(forces) -> np.ndarray:
+    """A float64 copy of ``forces`` without its zeros, checked positive and finite."""
+    f = np.array(forces, dtype=np.float64, copy=True).ravel()
+    if f.size and np.all(np.isfinite(f)):
+        f = f[f != 0]
+    return _as_positive(f, "forces")
+
+
+def _choose_xmin(xs, xmin, scan_family: str, min_tail: int):
+    """The threshold (given, or by the minimum-KS scan) and the scan (or None)."""
+    if isinstance(xmin, str):
+        if xmin != "ks":
+            raise InputError(f"xmin must be a number or 'ks', got {xmin!r}")
+        scan = find_xmin(xs, scan_family, min_tail=min_tail)
+        return scan.xmin, scan
+    return float(xmin), None
+
+
+def _weak_exponent_or_none(xs):
+    """The weak-force exponent on ``f < <f>``, or None where that range is degenerate."""
+    try:
+        return weak_force_exponent(xs, upper=float(np.mean(xs)))
+    except DegenerateDataError:
+        return None
+
+
+def _fit_families(tail, families, xm: float, level: float):
+    """Fit of every family to the tail; families at their nested limit go to ``skipped``."""
+    fits: dict[str, TailFit] = {}
+    skipped: dict[str, str] = {}
+    for fam in families:
+        try:
+            fits[_check_family(fam)] = _fit_sorted_tail(tail, fam, xm, level)
+        except DegenerateDataError as exc:  # at its limit: the nested family represents it
+            skipped[fam] = str(exc)
+    return fits, skipped
+
+
+def _pairwise_ratios(tail, fits: dict) -> tuple:
+    """Log-likelihood ratio test of every pair of fitted families, in fit order."""
+    names = list(fits)
+    comps = []
+    lp = {k: v.logpdf(tail) for k, v in fits.items()}
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            comps.append(_lr(a, b, lp[a], lp[b]))
+    return tuple(comps)
