@@ -169,6 +169,13 @@ def _complete(f, frame: int) -> bool:
 
 
 def _read_frame(path: str, f, k: int) -> Snapshot:
+    """Frame ``k`` of an open GSD file as a Snapshot, its chunks verified by checksum."""
+    raw, n, m, extra_layout, has_target = _verified_chunks(path, f, k)
+    return _snapshot_from_chunks(path, k, raw, n, m, extra_layout, has_target)
+
+
+def _verified_chunks(path: str, f, k: int):
+    """Every forcenet chunk of frame ``k`` (checked against its CRC-32), and the layout."""
     _check_schema(path, f, k)
     if not _complete(f, k):
         raise FileFormatError(f"{path}: frame {k} is incomplete (no checksum chunk)")
@@ -212,6 +219,11 @@ def _read_frame(path: str, f, k: int) -> Snapshot:
         raise FileFormatError(
             f"{path}: frame {k} is corrupt (CRC-32 checksum mismatch in log/forcenet chunks)"
         )
+    return raw, n, m, extra_layout, has_target
+
+
+def _snapshot_from_chunks(path: str, k: int, raw: dict, n: int, m: int, extra_layout, has_target):
+    """The Snapshot held by frame ``k``'s chunks, each checked for its shape and dtype."""
 
     def shaped(name, shape, dtype=np.float64):
         a = np.asarray(raw[name])
