@@ -611,6 +611,30 @@ class DEMEngine(Engine):
             pol = self._thread_policy = ThreadPolicy(self.threads)
         return pol
 
+    def _step_arrays(self, k):
+        """The arrays of :func:`sims.dem.kernels.run_steps`, grouped as it takes them
+        (the rebuilds replace arrays: built again for every call)."""
+        return (
+            k.Particles(
+                self.pos, self.vel, self.omega, self.radii, self.inv_m, self.inv_i, self.mass
+            ),
+            k.Cell(self.h, self.L, self.h0inv),
+            k.PairList(
+                self.iptr,
+                self.jptr,
+                self._pk,
+                self._pb,
+                self._cbi,
+                self._cbj,
+                self.spring,
+                self.pos0,
+            ),
+            k.Walls(self.per, self.sw, self.wfn, self.wft, self.wf),
+            k.Control(self.prm, self.mode, self.target, self.rate, self.fire),
+            self.stats,
+            k.Scratch(self.force, self.torque, self._part8, self._part5, self._part2, self._partw),
+        )
+
     def _advance(self, nsteps: int) -> None:
         k = _kernels()
         import numba
@@ -622,45 +646,7 @@ class DEMEngine(Engine):
             nth, block = pol.next_block(left)
             numba.set_num_threads(min(nth, numba.config.NUMBA_NUM_THREADS))
             t0 = _time.perf_counter()
-            done, status = k.run_steps(
-                block,
-                self.pos,
-                self.vel,
-                self.omega,
-                self.radii,
-                self.inv_m,
-                self.inv_i,
-                self.mass,
-                self.h,
-                self.L,
-                self.iptr,
-                self.jptr,
-                self._pk,
-                self._pb,
-                self._cbi,
-                self._cbj,
-                self.spring,
-                self.pos0,
-                self.h0inv,
-                self.prm,
-                self.mode,
-                self.target,
-                self.rate,
-                self.fire,
-                self.stats,
-                self.force,
-                self.torque,
-                self._part8,
-                self._part5,
-                self._part2,
-                self.per,
-                self.sw,
-                self.wfn,
-                self.wft,
-                self.wf,
-                self._partw,
-                nth == 1,
-            )
+            done, status = k.run_steps(block, *self._step_arrays(k), nth == 1)
             pol.record(nth, done, _time.perf_counter() - t0)
             left -= done
             if status == k.REBUILD:

@@ -23,7 +23,7 @@ Modules, in import order (each imports only the ones above it):
 - ``_linear_law``, ``_hertz_mindlin_law``: the pair kernels of the two contact laws;
 - ``_walls``: contacts with the flat walls of non-periodic axes;
 - ``_integration``: net forces, FIRE power, damped leapfrog update, cell servo;
-- ``_run_steps``: the step driver :func:`run_steps`.
+- ``_run_steps``: the step driver :func:`run_steps` and the groups of arrays it takes.
 """
 
 from sims.dem.kernels._hertz_mindlin_law import pair_forces_hm, pair_step_hm
@@ -85,10 +85,24 @@ from sims.dem.kernels._pair_list import (
     transfer_springs,
     wrap_positions,
 )
-from sims.dem.kernels._run_steps import run_steps
+from sims.dem.kernels._run_steps import (
+    Cell,
+    Control,
+    PairList,
+    Particles,
+    Scratch,
+    Walls,
+    run_steps,
+)
 from sims.dem.kernels._walls import wall_forces
 
 __all__ = [
+    "Cell",
+    "Control",
+    "PairList",
+    "Particles",
+    "Scratch",
+    "Walls",
     "BLOW_NAN",
     "BLOW_OVERLAP",
     "BLOW_VELOCITY",
