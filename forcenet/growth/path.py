@@ -214,7 +214,8 @@ class CollapseResult(_Result):
         Returns
         -------
         str
-            Several lines of text ending with the verdict.
+            Several lines of text ending with the pooled slope and its verdict, then the
+            force-weighted headline fit (when computed) with its own verdict.
         """
         lines = [
             f"{self.test}: {len(self.states)} states against the reference (frame "
@@ -233,12 +234,12 @@ class CollapseResult(_Result):
             )
         f = self.fit
         lines.append(
-            f"  pooled slope of f/f0 - 1 on p/p0 - 1: {f.slope:.4g} "
-            f"(clustered CI {_ci_text(f.ci)}, n = {f.n})"
+            f"  pooled slope of f/f0 - 1 on p/p0 - 1 (driven by the weakest reference "
+            f"contacts): {f.slope:.4g} (clustered CI {_ci_text(f.ci)}, n = {f.n}); "
+            f"{self.verdict}"
         )
         if self.weighted is not None:
-            lines.append("  " + self.weighted.summary())
-        lines.append(f"  verdict: {self.verdict}")
+            lines.append("  headline: " + self.weighted.summary())
         return "\n".join(lines)
 
 
