@@ -63,6 +63,7 @@ def config_of(member) -> dict:
         "overrides": {str(k): str(v) for k, v in sorted(dict(m.get("overrides") or {}).items())},
     }
 
+
 _NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
 
 
@@ -209,6 +210,27 @@ def run_member(member: Member | dict, out_dir, timeout: float | None = None) -> 
         "host": os.uname().nodename,
         "member": asdict(member),
     }
+    refused = _not_to_run(member, out_dir, traj, base)
+    if refused is not None:
+        return refused
+    t0 = time.perf_counter()
+    log = out_dir / f"{member.name}.log"
+    rc, timed_out = _run_process(member, traj, log, out_dir, timeout)
+    seconds = time.perf_counter() - t0
+    if rc != 0:
+        err = _failure_message(rc, timed_out, timeout, log)
+        return {**base, "status": "failed", "frames": None, "seconds": seconds, "error": err}
+    import forcenet
+
+    with forcenet.open(traj) as t:
+        frames = len(t)
+    with atomic_open(_done_path(out_dir, member.name)) as fh:
+        fh.write(json.dumps({"frames": frames, "member": asdict(member)}))
+    return {**base, "status": "done", "frames": frames, "seconds": seconds, "error": None}
+
+
+def _not_to_run(member: Member, out_dir: Path, traj: Path, base: dict) -> dict | None:
+    """The result of a member that is not run (finished, locked, or another run's file)."""
     if is_finished(member, out_dir):
         frames = json.loads(_done_path(out_dir, member.name).read_text())["frames"]
         return {**base, "status": "skipped", "frames": frames, "seconds": 0.0, "error": None}
@@ -231,7 +253,11 @@ def run_member(member: Member | dict, out_dir, timeout: float | None = None) -> 
                 + "); use another --out"
             )
             return {**base, "status": "failed", "frames": None, "seconds": 0.0, "error": err}
-    t0 = time.perf_counter()
+    return None
+
+
+def _run_process(member: Member, traj: Path, log: Path, out_dir: Path, timeout) -> tuple:
+    """Run the member's ``forcenet simulate`` process, output to ``log``; (rc, timed out)."""
     env = dict(os.environ)
     # members running side by side must not oversubscribe the cores
     env.update(
@@ -242,7 +268,6 @@ def run_member(member: Member | dict, out_dir, timeout: float | None = None) -> 
             "MKL_NUM_THREADS": "1",
         }
     )
-    log = out_dir / f"{member.name}.log"
     with open(log, "w") as fh:
         # own process group (killed as a whole), and SIGKILL when the parent dies
         proc = subprocess.Popen(
@@ -268,23 +293,17 @@ def run_member(member: Member | dict, out_dir, timeout: float | None = None) -> 
             with _LIVE_LOCK:
                 _LIVE.discard(proc)
     (out_dir / f"{member.name}.pid").unlink(missing_ok=True)
-    seconds = time.perf_counter() - t0
-    if rc != 0:
-        if timed_out:
-            err = f"timed out after {timeout:g} s (--timeout); rerun to continue it"
-        elif rc < 0:
-            err = f"killed by signal {signal.Signals(-rc).name}"
-        else:
-            tail = [ln for ln in log.read_text().splitlines() if ln.strip()]
-            err = tail[-1] if tail else f"exit status {rc}"
-        return {**base, "status": "failed", "frames": None, "seconds": seconds, "error": err}
-    import forcenet
+    return rc, timed_out
 
-    with forcenet.open(traj) as t:
-        frames = len(t)
-    with atomic_open(_done_path(out_dir, member.name)) as fh:
-        fh.write(json.dumps({"frames": frames, "member": asdict(member)}))
-    return {**base, "status": "done", "frames": frames, "seconds": seconds, "error": None}
+
+def _failure_message(rc: int, timed_out: bool, timeout, log: Path) -> str:
+    """Why a member process ended with status ``rc`` != 0 (timeout, signal, last log line)."""
+    if timed_out:
+        return f"timed out after {timeout:g} s (--timeout); rerun to continue it"
+    if rc < 0:
+        return f"killed by signal {signal.Signals(-rc).name}"
+    tail = [ln for ln in log.read_text().splitlines() if ln.strip()]
+    return tail[-1] if tail else f"exit status {rc}"
 
 
 def _kill_group(proc) -> None:
@@ -343,74 +362,91 @@ def run_ensemble(
 
 
 def _run_locked(members, names, out_dir, scheduler, workers, progress, timeout) -> dict:
+    """Run the members (``out_dir`` locked) and write ``ensemble.json``; the summary."""
     from forcenet._progress import progress_bar
 
     results = {}
     bar = progress_bar(total=len(members), desc="ensemble", unit="member", disable=not progress)
+
+    def record(r):
+        results[r["name"]] = r
+        bar.set_postfix_str(f"{r['name']}: {r['status']}")
+        bar.update()
+
     if scheduler is None:
-        pool = ThreadPoolExecutor(max_workers=int(workers))
-        try:
-            futs = [pool.submit(run_member, m, out_dir, timeout) for m in members]
-            for f in as_completed(futs):
-                r = f.result()
-                results[r["name"]] = r
-                bar.set_postfix_str(f"{r['name']}: {r['status']}")
-                bar.update()
-        except BaseException:  # Ctrl-C or an error: stop the members, do not orphan them
-            for f in futs:
-                f.cancel()
-            with _LIVE_LOCK:
-                live = list(_LIVE)
-            for proc in live:
-                _kill_group(proc)
-            raise
-        finally:
-            pool.shutdown(wait=True)
+        _run_local(members, out_dir, workers, timeout, record)
     else:
-        try:
-            from distributed import Client
-            from distributed import as_completed as das_completed
-        except ImportError as exc:  # pragma: no cover - depends on the extra
-            raise InputError(
-                "a Dask scheduler needs the [cluster] extra: pip install 'forcenet[cluster]'"
-            ) from exc
-        own = not isinstance(scheduler, Client)
-        client = Client(scheduler) if own else scheduler
-        try:
-            futs = [
-                client.submit(
-                    run_member,
-                    asdict(m),
-                    str(out_dir.resolve()),
-                    timeout,
-                    key=f"forcenet-member-{m.name}",
-                    pure=False,
-                )
-                for m in members
-            ]
-            by_key = {f.key: m for f, m in zip(futs, members)}
-            for f in das_completed(futs):
-                m = by_key[f.key]
-                try:
-                    r = f.result()
-                except Exception as exc:  # e.g. KilledWorker after Dask's retries
-                    r = {
-                        "name": m.name,
-                        "status": "failed",
-                        "frames": None,
-                        "seconds": None,
-                        "error": f"{type(exc).__name__}: {exc}".splitlines()[0],
-                        "path": str(out_dir / f"{m.name}.gsd"),
-                        "host": None,
-                        "member": asdict(m),
-                    }
-                results[r["name"]] = r
-                bar.set_postfix_str(f"{r['name']}: {r['status']}")
-                bar.update()
-        finally:
-            if own:
-                client.close()
+        _run_on_dask(members, out_dir, scheduler, timeout, record)
     bar.close()
+    return _write_summary(out_dir, names, results)
+
+
+def _run_local(members, out_dir, workers, timeout, record) -> None:
+    """Run the members in a pool of ``workers`` threads, each result to ``record``."""
+    pool = ThreadPoolExecutor(max_workers=int(workers))
+    try:
+        futs = [pool.submit(run_member, m, out_dir, timeout) for m in members]
+        for f in as_completed(futs):
+            record(f.result())
+    except BaseException:  # Ctrl-C or an error: stop the members, do not orphan them
+        for f in futs:
+            f.cancel()
+        with _LIVE_LOCK:
+            live = list(_LIVE)
+        for proc in live:
+            _kill_group(proc)
+        raise
+    finally:
+        pool.shutdown(wait=True)
+
+
+def _run_on_dask(members, out_dir, scheduler, timeout, record) -> None:
+    """Run the members as tasks of a Dask cluster, each result to ``record``."""
+    try:
+        from distributed import Client
+        from distributed import as_completed as das_completed
+    except ImportError as exc:  # pragma: no cover - depends on the extra
+        raise InputError(
+            "a Dask scheduler needs the [cluster] extra: pip install 'forcenet[cluster]'"
+        ) from exc
+    own = not isinstance(scheduler, Client)
+    client = Client(scheduler) if own else scheduler
+    try:
+        futs = [
+            client.submit(
+                run_member,
+                asdict(m),
+                str(out_dir.resolve()),
+                timeout,
+                key=f"forcenet-member-{m.name}",
+                pure=False,
+            )
+            for m in members
+        ]
+        by_key = {f.key: m for f, m in zip(futs, members)}
+        for f in das_completed(futs):
+            m = by_key[f.key]
+            try:
+                r = f.result()
+            except Exception as exc:  # e.g. KilledWorker after Dask's retries
+                r = {
+                    "name": m.name,
+                    "status": "failed",
+                    "frames": None,
+                    "seconds": None,
+                    "error": f"{type(exc).__name__}: {exc}".splitlines()[0],
+                    "path": str(out_dir / f"{m.name}.gsd"),
+                    "host": None,
+                    "member": asdict(m),
+                }
+            record(r)
+    finally:
+        if own:
+            client.close()
+
+
+def _write_summary(out_dir: Path, names: list, results: dict) -> dict:
+    """Write ``ensemble.json``: this run's results after those of earlier invocations."""
     ordered = [results[n] for n in names]
     # ensemble.json accumulates: members of earlier invocations stay listed
     try:
