@@ -149,7 +149,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     import os
 
-    from sims.dem.engine import _kernels
+    from sims.dem._kernel_loader import _kernels
 
     _kernels()  # decides the OpenMP wait policy from the load (see sims.dem.engine)
     out = {

@@ -1,0 +1,46 @@
+"""Loading the numba kernels: the OpenMP threading layer and wait policy, chosen once."""
+
+from __future__ import annotations
+
+_THREADING_SET = False
+
+
+def _machine_busy() -> bool:
+    """True when the 1-minute load average leaves no core free for a second thread."""
+    import os
+
+    try:
+        ncpu = len(os.sched_getaffinity(0))
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):
+        return True
+    return load > ncpu - 0.5
+
+
+def _kernels():
+    """Import the numba kernels (and pick the OpenMP threading layer) on first use."""
+    global _THREADING_SET
+    if not _THREADING_SET:
+        import os
+
+        # OpenMP wait policy (speed only, never results). With a free core, GNU OpenMP's
+        # default short spin between parallel regions is fastest (measured, N = 5000,
+        # 2 threads, quiet machine: 2.6e7 particle-steps/s against 1.4e7 with passive
+        # waiting); on an oversubscribed machine spinning threads steal the cores the
+        # others need (2 threads ran 2x slower than passive under a load of 4, 50x
+        # with OMP_WAIT_POLICY=ACTIVE at a load of 11). So: passive only when the
+        # machine is busy when the kernels are first used. A user setting wins.
+        if "OMP_WAIT_POLICY" not in os.environ and _machine_busy():
+            os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
+        import numba
+
+        try:  # numba's default workqueue pool is slower on 2 threads than on 1
+            from numba.np.ufunc import omppool  # noqa: F401
+
+            numba.config.THREADING_LAYER = "omp"
+        except ImportError:
+            pass
+        _THREADING_SET = True
+    from sims.dem import kernels
+
+    return kernels
