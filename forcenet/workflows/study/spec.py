@@ -339,69 +339,14 @@ def parse_study(text: str, *, source: str = "<study>") -> StudySpec:
     unknown = sorted(set(doc) - _TOP_KEYS)
     if unknown:
         raise bad(f"unknown entry {unknown[0]!r}; expected some of {sorted(_TOP_KEYS)}")
-    name = doc.get("name")
-    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
-        raise bad(f"name must be a file-safe string [A-Za-z0-9_.-]+, got {name!r}")
-    preset = doc.get("preset")
-    if not isinstance(preset, str):
-        raise bad(f"preset must be a preset name string, got {preset!r}")
-    n = doc.get("n")
-    if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 2):
-        raise bad(f"n must be an integer >= 2, got {n!r}")
-    seeds = doc.get("seeds")
-    if not isinstance(seeds, list) or not seeds:
-        raise bad(f"seeds must be a non-empty list of integers >= 0, got {seeds!r}")
-    for s in seeds:
-        if isinstance(s, bool) or not isinstance(s, int) or s < 0:
-            raise bad(f"seed {s!r} must be an integer >= 0")
-    dup = sorted({s for s in seeds if seeds.count(s) > 1})
-    if dup:
-        raise bad(f"duplicate seed {dup[0]!r} in seeds")
-    metrics = doc.get("metrics", list(METRICS))
-    if not isinstance(metrics, list) or not metrics:
-        raise bad(f"metrics must be a non-empty list, got {metrics!r}")
-    for m in metrics:
-        if m not in METRICS:
-            raise bad(f"unknown metric {m!r}; expected one of {list(METRICS)}")
-    if len(set(metrics)) != len(metrics):
-        raise bad("duplicate metric names in metrics")
+    name, preset, n = _header(doc, bad)
+    seeds = _seeds(doc, bad)
+    metrics = _metrics(doc, bad)
     fixed = doc.get("fixed", {})
     if not isinstance(fixed, dict):
         raise bad(f"[fixed] must be a table of overrides, got {fixed!r}")
-    rawf = doc.get("factor")
-    if not isinstance(rawf, list) or not rawf:
-        raise bad("a study needs at least one [[factor]] table with name and levels")
-    factors = []
-    for k, f in enumerate(rawf):
-        if not isinstance(f, dict) or set(f) - {"name", "levels"}:
-            raise bad(f"factor {k + 1} must hold only 'name' and 'levels', got {f!r}")
-        fname = f.get("name")
-        if not isinstance(fname, str) or not fname:
-            raise bad(f"factor {k + 1} needs a name, got {fname!r}")
-        if fname in {x.name for x in factors}:
-            raise bad(f"duplicate factor name {fname!r}")
-        if fname in fixed:
-            raise bad(f"factor {fname!r} is also set in [fixed]")
-        levels = f.get("levels")
-        if not isinstance(levels, list) or not levels:
-            raise bad(f"factor {fname!r}: levels must be a non-empty list, got {levels!r}")
-        for v in levels:
-            if not _scalar_ok(v):
-                raise bad(f"factor {fname!r}: level {v!r} is not a finite number/string/list")
-        keys = [json.dumps(v, sort_keys=True) for v in levels]
-        if len(set(keys)) != len(keys):
-            dupv = next(v for v, key in zip(levels, keys) if keys.count(key) > 1)
-            raise bad(f"factor {fname!r}: duplicate level {dupv!r}")
-        factors.append(Factor(fname, tuple(levels)))
-    report = doc.get("report", {})
-    if not isinstance(report, dict):
-        raise bad(f"[report] must be a table of ReportOptions fields, got {report!r}")
-    timeout = doc.get("timeout")
-    if timeout is not None and not (isinstance(timeout, int | float) and timeout > 0):
-        raise bad(f"timeout must be a number of seconds > 0, got {timeout!r}")
-    cache = doc.get("prep_cache")
-    if cache is not None and not isinstance(cache, str):
-        raise bad(f"prep_cache must be a directory path string, got {cache!r}")
+    factors = _factors(doc, fixed, bad)
+    report, timeout, cache = _run_options(doc, bad)
     spec = StudySpec(
         name=name,
         description=str(doc.get("description", "")),
@@ -423,6 +368,95 @@ def parse_study(text: str, *, source: str = "<study>") -> StudySpec:
         dupn = next(x for x in names if names.count(x) > 1)
         raise bad(f"two levels give the same member name {dupn!r}; make the levels distinct")
     return spec
+
+
+def _header(doc: dict, bad) -> tuple:
+    """The study's ``name``, ``preset`` and ``n``, checked."""
+    name = doc.get("name")
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
+        raise bad(f"name must be a file-safe string [A-Za-z0-9_.-]+, got {name!r}")
+    preset = doc.get("preset")
+    if not isinstance(preset, str):
+        raise bad(f"preset must be a preset name string, got {preset!r}")
+    n = doc.get("n")
+    if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 2):
+        raise bad(f"n must be an integer >= 2, got {n!r}")
+    return name, preset, n
+
+
+def _seeds(doc: dict, bad) -> list:
+    """The ``seeds`` list: non-empty, integers >= 0, no duplicates."""
+    seeds = doc.get("seeds")
+    if not isinstance(seeds, list) or not seeds:
+        raise bad(f"seeds must be a non-empty list of integers >= 0, got {seeds!r}")
+    for s in seeds:
+        if isinstance(s, bool) or not isinstance(s, int) or s < 0:
+            raise bad(f"seed {s!r} must be an integer >= 0")
+    dup = sorted({s for s in seeds if seeds.count(s) > 1})
+    if dup:
+        raise bad(f"duplicate seed {dup[0]!r} in seeds")
+    return seeds
+
+
+def _metrics(doc: dict, bad) -> list:
+    """The ``metrics`` list (default: every metric), names checked."""
+    metrics = doc.get("metrics", list(METRICS))
+    if not isinstance(metrics, list) or not metrics:
+        raise bad(f"metrics must be a non-empty list, got {metrics!r}")
+    for m in metrics:
+        if m not in METRICS:
+            raise bad(f"unknown metric {m!r}; expected one of {list(METRICS)}")
+    if len(set(metrics)) != len(metrics):
+        raise bad("duplicate metric names in metrics")
+    return metrics
+
+
+def _factors(doc: dict, fixed: dict, bad) -> list:
+    """The ``[[factor]]`` tables as :class:`Factor` objects, names and levels checked."""
+    rawf = doc.get("factor")
+    if not isinstance(rawf, list) or not rawf:
+        raise bad("a study needs at least one [[factor]] table with name and levels")
+    factors = []
+    for k, f in enumerate(rawf):
+        if not isinstance(f, dict) or set(f) - {"name", "levels"}:
+            raise bad(f"factor {k + 1} must hold only 'name' and 'levels', got {f!r}")
+        fname = f.get("name")
+        if not isinstance(fname, str) or not fname:
+            raise bad(f"factor {k + 1} needs a name, got {fname!r}")
+        if fname in {x.name for x in factors}:
+            raise bad(f"duplicate factor name {fname!r}")
+        if fname in fixed:
+            raise bad(f"factor {fname!r} is also set in [fixed]")
+        factors.append(Factor(fname, tuple(_levels(fname, f.get("levels"), bad))))
+    return factors
+
+
+def _levels(fname: str, levels, bad) -> list:
+    """The levels of factor ``fname``: a non-empty list of distinct scalars or lists."""
+    if not isinstance(levels, list) or not levels:
+        raise bad(f"factor {fname!r}: levels must be a non-empty list, got {levels!r}")
+    for v in levels:
+        if not _scalar_ok(v):
+            raise bad(f"factor {fname!r}: level {v!r} is not a finite number/string/list")
+    keys = [json.dumps(v, sort_keys=True) for v in levels]
+    if len(set(keys)) != len(keys):
+        dupv = next(v for v, key in zip(levels, keys) if keys.count(key) > 1)
+        raise bad(f"factor {fname!r}: duplicate level {dupv!r}")
+    return levels
+
+
+def _run_options(doc: dict, bad) -> tuple:
+    """``[report]``, ``timeout`` and ``prep_cache``, type-checked."""
+    report = doc.get("report", {})
+    if not isinstance(report, dict):
+        raise bad(f"[report] must be a table of ReportOptions fields, got {report!r}")
+    timeout = doc.get("timeout")
+    if timeout is not None and not (isinstance(timeout, int | float) and timeout > 0):
+        raise bad(f"timeout must be a number of seconds > 0, got {timeout!r}")
+    cache = doc.get("prep_cache")
+    if cache is not None and not isinstance(cache, str):
+        raise bad(f"prep_cache must be a directory path string, got {cache!r}")
+    return report, timeout, cache
 
 
 def _check_report(spec: StudySpec, source: str) -> None:
