@@ -235,3 +235,14 @@ def test_row_order_does_not_matter():
         n_groups=d.n_groups,
     )
     assert_allclose(at.fit_kernel(shuffled).alpha, at.fit_kernel(d).alpha, rtol=1e-10, atol=0)
+
+
+def test_empty_attachment_data_summary_says_so():
+    """An AttachmentData with no candidate rows (no events) summarises instead of raising."""
+    import numpy as np
+
+    from forcenet.network.attachment import AttachmentData
+
+    e = np.empty(0)
+    d = AttachmentData(np.empty(0, np.int64), e, e, e, by="degree", n_groups=0)
+    assert d.summary() == "attachment data (degree): 0 events in 0 groups, no candidate rows"

@@ -97,10 +97,14 @@ class AttachmentData:
         str
             Human-readable text, one line or a few.
         """
+        span = (
+            f"values {self.value.min():.4g}..{self.value.max():.4g}"
+            if self.value.size
+            else "no candidate rows"
+        )
         return (
             f"attachment data ({self.by}{', ' + self.source if self.source else ''}): "
-            f"{self.n_events} events in {self.n_groups} groups, "
-            f"values {self.value.min():.4g}..{self.value.max():.4g}"
+            f"{self.n_events} events in {self.n_groups} groups, {span}"
         )
 
     def to_dict(self) -> dict:
