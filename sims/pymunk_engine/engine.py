@@ -450,11 +450,48 @@ class PymunkEngine(WallServoMixin, ContactForcesMixin, ForceIndeterminacyMixin, 
         """
         m = self._measure()
         d = self._diagnostics(m)
-        L0, F0 = self.L0, self.F0
+        L0 = self.L0
         faces = d["_faces"]
         centre = np.array([faces[0] + faces[1], faces[2] + faces[3]]) / 2
         box = Box(d["_lx"] * L0, d["_ly"] * L0, periodic=(False, False))
         pos = (m["pos"] - centre) * L0
+        contacts = self._disc_contacts(m, centre)
+        wall = self._wall_contacts(m, centre, pos)
+        s_contacts = love_weber_stress(box, contacts)
+        s_wall_terms = np.einsum("ca,cb->ab", wall["f"], wall["arm"]) / box.area
+        stress = s_contacts + s_wall_terms
+        # boundary form: sigma = -(1/A) sum over wall contacts of F(wall on disc) x_c
+        s_walls = np.einsum("ca,cb->ab", wall["f"], wall["point"]) / box.area
+        return Snapshot(
+            box=box,
+            positions=pos,
+            radii=self._radii,
+            contacts=contacts,
+            step=self._step,
+            time=self.time,
+            velocities=m["vel"] * (L0 / self.T0),
+            omega=m["omega"] / self.T0,
+            stress=stress,
+            target_stress=self._target.matrix(),
+            diagnostics=self._snapshot_diagnostics(d, stress),
+            metadata=self._snapshot_metadata(),
+            extra={
+                "wall_particle": wall["particle"].astype(np.int64),
+                "wall_id": wall["id"].astype(np.int64),
+                "wall_fn": wall["fn"],
+                "wall_ft": wall["ft"],
+                "wall_normal": wall["normal"],
+                "wall_point": wall["point"],
+                "wall_stress": d["_wall_stress"] * self.S0,
+                "wall_position": (faces - np.repeat(centre, 2)) * L0,
+                "stress_contacts": s_contacts,
+                "stress_walls": s_walls,
+            },
+        )
+
+    def _disc_contacts(self, m: dict, centre: np.ndarray) -> ContactSet:
+        """The disc-disc contacts of a measurement (SI, centred), ordered by (i, j)."""
+        L0, F0 = self.L0, self.F0
         f = m["f"] * F0
         branch = m["branch"] * L0
         length = np.linalg.norm(branch, axis=1)
@@ -470,7 +507,7 @@ class PymunkEngine(WallServoMixin, ContactForcesMixin, ForceIndeterminacyMixin, 
         order = np.lexsort((m["j"], m["i"]))
         order = order[keep[order]]
         sliding = np.abs(ft) >= mu * fn * (1 - 1e-9)
-        contacts = ContactSet(
+        return ContactSet(
             i=m["i"][order],
             j=m["j"][order],
             fn=fn[order],
@@ -481,25 +518,36 @@ class PymunkEngine(WallServoMixin, ContactForcesMixin, ForceIndeterminacyMixin, 
             overlap=m["overlap"][order] * L0,
             sliding=sliding[order],
         )
-        # wall contacts: normal from disc towards the wall (the wall's outward axis)
+
+    def _wall_contacts(self, m: dict, centre: np.ndarray, pos: np.ndarray) -> dict:
+        """The disc-wall contacts of a measurement (SI, centred), ordered by (disc, wall).
+
+        Keys ``particle``, ``id``, ``f`` (force on the disc), ``normal`` (from the disc
+        towards the wall: the wall's outward axis), ``fn``, ``ft``, ``point`` and ``arm``
+        (branch from the disc centre to the contact point).
+        """
         wp, wid = m["wall_particle"], m["wall_id"]
         wo = np.lexsort((wid, wp))
         wp, wid = wp[wo], wid[wo]
-        fw = m["wall_f"][wo] * F0
+        fw = m["wall_f"][wo] * self.F0
         wn = np.zeros((wp.size, 2))
         for w in range(4):
             wn[wid == w, WALL_AXIS[w]] = WALL_SIGN[w]
         wt = np.stack([-wn[:, 1], wn[:, 0]], axis=1)
-        wfn = np.einsum("ca,ca->c", fw, wn)
-        wft = np.einsum("ca,ca->c", fw, wt)
-        wpoint = (m["wall_point"][wo] - centre) * L0
-        warm = wpoint - pos[wp]  # branch from disc centre to contact point
-        s_contacts = love_weber_stress(box, contacts)
-        s_wall_terms = np.einsum("ca,cb->ab", fw, warm) / box.area
-        stress = s_contacts + s_wall_terms
-        # boundary form: sigma = -(1/A) sum over wall contacts of F(wall on disc) x_c
-        s_walls = np.einsum("ca,cb->ab", fw, wpoint) / box.area
-        wall_stress = d["_wall_stress"] * self.S0
+        wpoint = (m["wall_point"][wo] - centre) * self.L0
+        return {
+            "particle": wp,
+            "id": wid,
+            "f": fw,
+            "normal": wn,
+            "fn": np.einsum("ca,ca->c", fw, wn),
+            "ft": np.einsum("ca,ca->c", fw, wt),
+            "point": wpoint,
+            "arm": wpoint - pos[wp],
+        }
+
+    def _snapshot_diagnostics(self, d: dict, stress: np.ndarray) -> dict:
+        """A snapshot's diagnostics: the last relaxation's (if at this step), then ``d``'s."""
         diag = _public(self._last_diag) if self._last_diag.get("step") == self._step else _public(d)
         diag.update({k: v for k, v in _public(d).items() if k not in diag})
         diag["lw_wall_mismatch"] = float(
@@ -508,7 +556,10 @@ class PymunkEngine(WallServoMixin, ContactForcesMixin, ForceIndeterminacyMixin, 
         )
         if self._indet is not None:
             diag.update(self._indet.diagnostics())
-        tgt = self._target.matrix()
+        return diag
+
+    def _snapshot_metadata(self) -> dict:
+        """A snapshot's metadata: engine, versions, parameters, units, then ``metadata``."""
         meta = {
             "engine": self.name,
             "pymunk_version": self._pm.version,
@@ -523,32 +574,7 @@ class PymunkEngine(WallServoMixin, ContactForcesMixin, ForceIndeterminacyMixin, 
         }
         if getattr(self, "_criterion", None) is not None:
             meta["equilibrium"] = self._criterion.to_dict()
-        return Snapshot(
-            box=box,
-            positions=pos,
-            radii=self._radii,
-            contacts=contacts,
-            step=self._step,
-            time=self.time,
-            velocities=m["vel"] * (L0 / self.T0),
-            omega=m["omega"] / self.T0,
-            stress=stress,
-            target_stress=tgt,
-            diagnostics=diag,
-            metadata=meta,
-            extra={
-                "wall_particle": wp.astype(np.int64),
-                "wall_id": wid.astype(np.int64),
-                "wall_fn": wfn,
-                "wall_ft": wft,
-                "wall_normal": wn,
-                "wall_point": wpoint,
-                "wall_stress": wall_stress,
-                "wall_position": (faces - np.repeat(centre, 2)) * L0,
-                "stress_contacts": s_contacts,
-                "stress_walls": s_walls,
-            },
-        )
+        return meta
 
     # -- checkpoints ------------------------------------------------------------------------
     def state_dict(self) -> dict:
