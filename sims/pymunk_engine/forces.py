@@ -46,7 +46,7 @@ class ContactForcesMixin:
         return pos, vel, om
 
     def _arbiters_int(self, space=None, dt=None):
-        """Raw contacts of the last step (internal units).
+        """Raw contacts of the last step (internal units), ordered by (a, b).
 
         Returns a, b (engine indices, walls are N..N+3), force by a on b (M, 2),
         contact point (M, 2), distance (M,) (negative = overlap).
@@ -74,7 +74,12 @@ class ContactForcesMixin:
         f = -fb[:, 0:2] / (dt or self._dt)
         point = 0.5 * (fb[:, 2:4] + fb[:, 4:6])
         dist = fb[:, 6]
-        ok = count >= 1
+        # Chipmunk lists its cached arbiters in hash-set order, keyed by the shapes' memory
+        # addresses, which changes from run to run: sort them by body pair (unique per
+        # arbiter) so that every sum over contacts (wall stresses, unbalanced ratio,
+        # Love-Weber stress) is taken in the same order in every run.
+        ok = np.flatnonzero(count >= 1)
+        ok = ok[np.lexsort((b[ok], a[ok]))]
         return a[ok], b[ok], f[ok], point[ok], dist[ok]
 
     def _measure(self, space=None, dt=None, pos=None):
