@@ -488,8 +488,9 @@ class DEMEngine(_SnapshotExport, _SnapshotImport, Engine):
                 self.wf,
                 self._partw,
             )
-            self._wall_sig = self._partw[:, :3].sum(axis=0)
-            self._wall_ovmax = float(self._partw[:, 3].max())
+            pw = self._partw
+            self._wall_sig = pw[:, k.CW_SXX : k.CW_SXY + 1].sum(axis=0)  # xx, yy, xy
+            self._wall_ovmax = float(pw[:, k.CW_OVMAX].max())
         else:
             self.wf[:] = 0.0
         k.gather(self.iptr, self.jptr, self.jpair, s[2], s[3], s[4], s[5], self.wf, force, torque)
@@ -501,13 +502,13 @@ class DEMEngine(_SnapshotExport, _SnapshotImport, Engine):
 
     def diagnostics(self) -> dict:
         """Equilibrium diagnostics of the current state (see :class:`Equilibrium`)."""
+        k = _kernels()
         spring_tmp, force, torque = self._evaluate()
         s = self._scratch
         part = self._part8
         area = self.h[0, 0] * self.h[1, 1]
-        sig = (
-            np.array([part[:, 0].sum(), part[:, 1].sum(), part[:, 2].sum()]) + self._wall_sig
-        ) / area
+        pair_sig = [part[:, k.C_SXX].sum(), part[:, k.C_SYY].sum(), part[:, k.C_SXY].sum()]
+        sig = (np.array(pair_sig) + self._wall_sig) / area
         fmag = np.hypot(s[2], s[3])
         incontact = self._in_contact()
         wmag = np.hypot(self.wfn, self.wft)[self.wfn > 0]
@@ -533,7 +534,7 @@ class DEMEngine(_SnapshotExport, _SnapshotImport, Engine):
             "sigma_xy": float(sig[2]),
             "contacts": nc,
             "kinetic_energy": ke,
-            "max_overlap_ratio": max(float(part[:, 6].max()), self._wall_ovmax),
+            "max_overlap_ratio": max(float(part[:, k.C_OVMAX].max()), self._wall_ovmax),
             "wall_contacts": int(wmag.size),
             "steps": self.step,
         }

@@ -23,7 +23,22 @@ import math
 
 from numba import njit, prange
 
-from sims.dem.kernels._layout import NCHUNK, P_ESTAR, P_GSTAR, P_MU, P_ZETA, _chunk
+from sims.dem.kernels._layout import (
+    C_KXX,
+    C_KXY,
+    C_KYY,
+    C_NCONTACT,
+    C_OVMAX,
+    C_SXX,
+    C_SXY,
+    C_SYY,
+    NCHUNK,
+    P_ESTAR,
+    P_GSTAR,
+    P_MU,
+    P_ZETA,
+    _chunk,
+)
 
 
 @njit(cache=True, inline="always")
@@ -176,14 +191,14 @@ def _pair_step_chunk_hm(
         if rel > ovmax:
             ovmax = rel
         ncont += 1.0
-    part[c, 0] = sxx
-    part[c, 1] = syy
-    part[c, 2] = sxy
-    part[c, 3] = kxx
-    part[c, 4] = kyy
-    part[c, 5] = kxy
-    part[c, 6] = ovmax
-    part[c, 7] = ncont
+    part[c, C_SXX] = sxx
+    part[c, C_SYY] = syy
+    part[c, C_SXY] = sxy
+    part[c, C_KXX] = kxx
+    part[c, C_KYY] = kyy
+    part[c, C_KXY] = kxy
+    part[c, C_OVMAX] = ovmax
+    part[c, C_NCONTACT] = ncont
 
 
 @njit(cache=True, parallel=True)
@@ -295,11 +310,11 @@ def pair_forces_hm(
             if rel > ovmax:
                 ovmax = rel
             ncont += 1.0
-        part[c, 0] = sxx
-        part[c, 1] = syy
-        part[c, 2] = sxy
-        part[c, 3] = kxx
-        part[c, 4] = kyy
-        part[c, 5] = kxy
-        part[c, 6] = ovmax
-        part[c, 7] = ncont
+        part[c, C_SXX] = sxx
+        part[c, C_SYY] = syy
+        part[c, C_SXY] = sxy
+        part[c, C_KXX] = kxx
+        part[c, C_KYY] = kyy
+        part[c, C_KXY] = kxy
+        part[c, C_OVMAX] = ovmax
+        part[c, C_NCONTACT] = ncont

@@ -29,6 +29,14 @@ N_FIRE = 10
 S_TIME, S_STEPS, S_SXX, S_SYY, S_SXY, S_OVMAX, S_NCONTACT, S_MAXMOVE = range(8)
 N_STATS = 8
 
+# columns of the pair kernels' chunk partial sums ``part`` (NCHUNK, 8): the stress sums
+# sigma_xx, sigma_yy, sigma_xy and the affine-stiffness sums K_xx, K_yy, K_xy (all times
+# the cell area, N m), the max overlap ratio, the number of contacts
+C_SXX, C_SYY, C_SXY, C_KXX, C_KYY, C_KXY, C_OVMAX, C_NCONTACT = range(8)
+# columns of the wall kernel's chunk partial sums ``part`` (NCHUNK, 4): the wall terms
+# of the stress (times area, N m), the max overlap ratio
+CW_SXX, CW_SYY, CW_SXY, CW_OVMAX = range(4)
+
 # status codes returned by run_steps
 OK, REBUILD, BLOW_NAN, BLOW_OVERLAP, BLOW_VELOCITY = 0, 1, 2, 3, 4
 # run_steps status: a Hertz-Mindlin overlap approaches the one the time step was set for

@@ -12,7 +12,22 @@ import math
 
 from numba import njit, prange
 
-from sims.dem.kernels._layout import NCHUNK, P_E, P_KTR, P_MU, P_ZETA, _chunk
+from sims.dem.kernels._layout import (
+    C_KXX,
+    C_KXY,
+    C_KYY,
+    C_NCONTACT,
+    C_OVMAX,
+    C_SXX,
+    C_SXY,
+    C_SYY,
+    NCHUNK,
+    P_E,
+    P_KTR,
+    P_MU,
+    P_ZETA,
+    _chunk,
+)
 
 
 @njit(cache=True, inline="always")
@@ -114,7 +129,7 @@ def pair_forces(
 
     ``part`` (NCHUNK, 8) receives chunk partial sums: sigma_xx, sigma_yy,
     sigma_xy (times area), K_xx, K_yy, K_xy (times area), max overlap/radius,
-    number of contacts.
+    number of contacts (columns ``C_*``).
     """
     E, ktr, mu, zeta = prm[P_E], prm[P_KTR], prm[P_MU], prm[P_ZETA]
     h00, h01, h11 = h[0, 0], h[0, 1], h[1, 1]
@@ -192,14 +207,14 @@ def pair_forces(
             if rel > ovmax:
                 ovmax = rel
             ncont += 1.0
-        part[c, 0] = sxx
-        part[c, 1] = syy
-        part[c, 2] = sxy
-        part[c, 3] = kxx
-        part[c, 4] = kyy
-        part[c, 5] = kxy
-        part[c, 6] = ovmax
-        part[c, 7] = ncont
+        part[c, C_SXX] = sxx
+        part[c, C_SYY] = syy
+        part[c, C_SXY] = sxy
+        part[c, C_KXX] = kxx
+        part[c, C_KYY] = kyy
+        part[c, C_KXY] = kxy
+        part[c, C_OVMAX] = ovmax
+        part[c, C_NCONTACT] = ncont
 
 
 @njit(cache=True, inline="always")
@@ -298,14 +313,14 @@ def _pair_step_chunk(
             if rel > ovmax:
                 ovmax = rel
         ncont += 1.0
-    part[c, 0] = sxx
-    part[c, 1] = syy
-    part[c, 2] = sxy
-    part[c, 3] = kxx
-    part[c, 4] = kyy
-    part[c, 5] = kxy
-    part[c, 6] = ovmax
-    part[c, 7] = ncont
+    part[c, C_SXX] = sxx
+    part[c, C_SYY] = syy
+    part[c, C_SXY] = sxy
+    part[c, C_KXX] = kxx
+    part[c, C_KYY] = kyy
+    part[c, C_KXY] = kxy
+    part[c, C_OVMAX] = ovmax
+    part[c, C_NCONTACT] = ncont
 
 
 @njit(cache=True, parallel=True)

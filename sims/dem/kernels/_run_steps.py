@@ -29,6 +29,18 @@ from sims.dem.kernels._layout import (
     BLOW_NAN,
     BLOW_OVERLAP,
     BLOW_VELOCITY,
+    C_KXX,
+    C_KXY,
+    C_KYY,
+    C_NCONTACT,
+    C_OVMAX,
+    C_SXX,
+    C_SXY,
+    C_SYY,
+    CW_OVMAX,
+    CW_SXX,
+    CW_SXY,
+    CW_SYY,
     F_A,
     F_A0,
     F_DT,
@@ -219,15 +231,15 @@ def _pair_partials(part8, sig, kaff):
     ovmax = 0.0
     ncont = 0.0
     for c in range(NCHUNK):
-        sig[0] += part8[c, 0]
-        sig[1] += part8[c, 1]
-        sig[2] += part8[c, 2]
-        kaff[0] += part8[c, 3]
-        kaff[1] += part8[c, 4]
-        kaff[2] += part8[c, 5]
-        if part8[c, 6] > ovmax:
-            ovmax = part8[c, 6]
-        ncont += part8[c, 7]
+        sig[0] += part8[c, C_SXX]
+        sig[1] += part8[c, C_SYY]
+        sig[2] += part8[c, C_SXY]
+        kaff[0] += part8[c, C_KXX]
+        kaff[1] += part8[c, C_KYY]
+        kaff[2] += part8[c, C_KXY]
+        if part8[c, C_OVMAX] > ovmax:
+            ovmax = part8[c, C_OVMAX]
+        ncont += part8[c, C_NCONTACT]
     return ovmax, ncont
 
 
@@ -236,11 +248,11 @@ def _add_wall_partials(partw, sig, ovmax):
     """Add the wall kernel's chunk partials in chunk order to ``sig``; returns the max
     overlap ratio of pairs and walls."""
     for c in range(NCHUNK):
-        sig[0] += partw[c, 0]
-        sig[1] += partw[c, 1]
-        sig[2] += partw[c, 2]
-        if partw[c, 3] > ovmax:
-            ovmax = partw[c, 3]
+        sig[0] += partw[c, CW_SXX]
+        sig[1] += partw[c, CW_SYY]
+        sig[2] += partw[c, CW_SXY]
+        if partw[c, CW_OVMAX] > ovmax:
+            ovmax = partw[c, CW_OVMAX]
     return ovmax
 
 

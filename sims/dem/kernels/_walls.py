@@ -4,7 +4,17 @@ from __future__ import annotations
 
 from numba import njit, prange
 
-from sims.dem.kernels._layout import NCHUNK, P_E, P_KTR, P_WMU, _chunk
+from sims.dem.kernels._layout import (
+    CW_OVMAX,
+    CW_SXX,
+    CW_SXY,
+    CW_SYY,
+    NCHUNK,
+    P_E,
+    P_KTR,
+    P_WMU,
+    _chunk,
+)
 
 
 @njit(cache=True, parallel=True)
@@ -17,7 +27,7 @@ def wall_forces(pos, vel, omega, radii, h, L, per, sw_in, sw_out, dt, prm, wfn, 
     formula with the wall as an infinite disc), tangential ``kt_ratio`` times it,
     Coulomb coefficient ``prm[P_WMU]``. ``wf`` receives force (x, y) and torque on
     each particle; ``part`` (NCHUNK, 4) the chunk partial sums of the wall terms of
-    the stress (times area: xx, yy, xy) and the max overlap ratio.
+    the stress (times area: xx, yy, xy) and the max overlap ratio (columns ``CW_*``).
     """
     E, ktr, wmu = prm[P_E], prm[P_KTR], prm[P_WMU]
     n = pos.shape[0]
@@ -83,7 +93,7 @@ def wall_forces(pos, vel, omega, radii, h, L, per, sw_in, sw_out, dt, prm, wfn, 
             wf[k, 0] = fxk
             wf[k, 1] = fyk
             wf[k, 2] = tqk
-        part[c, 0] = sxx
-        part[c, 1] = syy
-        part[c, 2] = sxy
-        part[c, 3] = ovmax
+        part[c, CW_SXX] = sxx
+        part[c, CW_SYY] = syy
+        part[c, CW_SXY] = sxy
+        part[c, CW_OVMAX] = ovmax
