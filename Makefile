@@ -20,13 +20,15 @@ demo: $(STAMP)
 	$(VENV)/bin/forcenet reproduce --preset quick --out runs/quick
 	@echo "report: $(CURDIR)/runs/quick/report.md"
 
-## test: set up .venv and run the whole test suite (slow tests excluded; see test-all)
+## test: set up .venv and run the whole test suite (slow tests excluded; see test-all),
+## in TEST_JOBS processes (pytest-xdist; TEST_JOBS=0 runs in this process)
+TEST_JOBS ?= 2
 test: $(STAMP)
-	$(PY) -m pytest -q -m "not slow" --timeout=900
+	$(PY) -m pytest -q -m "not slow" --timeout=900 -n $(TEST_JOBS) --dist loadfile
 
 ## test-all: every test, including the long physics runs marked slow
 test-all: $(STAMP)
-	$(PY) -m pytest -q --timeout=3600
+	$(PY) -m pytest -q --timeout=3600 -n $(TEST_JOBS) --dist loadfile
 
 ## bench: every benchmark at full size (long: tens of minutes on 2 cores), JSON in benchmarks/results/
 bench: $(STAMP)
