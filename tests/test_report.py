@@ -414,3 +414,13 @@ def test_elastic_share_skipped_when_the_sliding_iteration_does_not_settle(
     assert el.status == status
     if status == "skipped":
         assert "did not settle: 900 of " in el.reason and "no linear elastic answer" in el.reason
+
+
+@pytest.mark.skipif(not (DATA / "quick-hydrostatic.gsd").exists(), reason="no shipped data")
+def test_collapse_skip_names_the_reference_frame():
+    """--ref-p above every stored state: Eq. 5 is skipped and the reason names the frame
+    (the message used to print a literal '{ref}')."""
+    rep = R.build_report(DATA / "quick-hydrostatic.gsd", figures=False, **{**FAST, "ref_p": 1e6})
+    t = rep.test("hydrostatic_collapse")
+    assert t.status == "skipped"
+    assert "p0 = 1000 N/m (frame 6)" in t.reason and "{" not in t.reason

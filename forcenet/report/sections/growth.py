@@ -360,7 +360,7 @@ def _collapse_frames(run: Run, options: ReportOptions) -> list[int]:
     if len(use) < 2:
         raise DegenerateDataError(
             f"no hydrostatic state above the reference p0 = {p0:.4g} "
-            "N/m (frame {ref}); Eq. 5 needs states at p > p0"
+            f"N/m (frame {ref}); Eq. 5 needs states at p > p0"
         )
     return use
 
