@@ -260,3 +260,37 @@ def test_convert_bad_inputs(tmp_path, capsys):
     )
     assert rc == 2 and "pair_columns has 3 roles" in err
     assert not (tmp_path / "o.gsd").exists()
+
+
+def test_export_while_another_writer_holds_the_directory_is_refused(traj_path, tmp_path, capsys):
+    """One writer per output: an export into a DIR another process is writing gets
+    'locked by PID', exit 2, and DIR is not created."""
+    import subprocess
+    import sys
+    import textwrap
+
+    out_dir = tmp_path / "csv"
+    code = textwrap.dedent(
+        f"""
+        import sys
+        from forcenet._safeio import OutputLock
+        with OutputLock({str(out_dir)!r}):
+            print("locked", flush=True)
+            sys.stdin.readline()
+        """
+    )
+    holder = subprocess.Popen(
+        [sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        rc, _, err = run(["export", traj_path, "--csv", out_dir], capsys)
+        assert rc == 2 and f"is locked by PID {holder.pid}" in err
+        assert not out_dir.exists()
+    finally:
+        holder.stdin.write("\n")
+        holder.stdin.flush()
+        holder.wait(timeout=30)
+    rc, _, _ = run(["export", traj_path, "--csv", out_dir], capsys)
+    assert rc == 0 and (out_dir / "contacts.csv").exists()
+    assert not (tmp_path / "csv.lock").exists()

@@ -25,6 +25,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    from forcenet._safeio import OutputLock
     from forcenet.errors import InputError
     from forcenet.io.csv import write_csv
     from forcenet.io.gsd import Trajectory
@@ -39,7 +40,8 @@ def run(args) -> int:
                 else f"{args.file} holds no frames"
             )
         snap = t[args.frame]
-    write_csv(snap, args.csv, overwrite=args.force)
+    with OutputLock(args.csv):  # one writer per output: <DIR>.lock beside DIR
+        write_csv(snap, args.csv, overwrite=args.force)
     k = args.frame % n
     print(
         f"wrote frame {k} (step {snap.step}, N={snap.n_particles}, "
