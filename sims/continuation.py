@@ -32,15 +32,20 @@ from __future__ import annotations
 
 import math
 import os
+from pathlib import Path
 
 import numpy as np
 
+import forcenet
+from forcenet._safeio import OutputLock, display
 from forcenet.core.snapshot import Snapshot
-from forcenet.errors import InputError
+from forcenet.errors import FileFormatError, InputError, OutputExistsError
+from forcenet.io.gsd import TrajectoryWriter
 from sims.base import Equilibrium, StressTarget
-from sims.protocols import State, run_path
+from sims.presets._checkpoint import _read_checkpoint, _save_checkpoint, checkpoint_path
+from sims.protocols import State, annotate, run_path
 
-__all__ = ["parse_path", "continue_packing", "PATH_KINDS"]
+__all__ = ["parse_path", "continue_packing", "continue_into", "PATH_KINDS"]
 
 PATH_KINDS = ("isobaric", "hydrostatic", "increment", "file")
 
@@ -190,10 +195,17 @@ def continue_packing(
         Frame 0 (stage ``"start"``: the packing relaxed at its measured stress), then
         one frame per written state.
     """
+    eng, full, meta = _continuation(snapshot, path, params, threads, shear, refine, metadata)
+    crit = criterion if criterion is not None else Equilibrium()
+    return run_path(eng, full, criterion=crit, writer=writer, metadata=meta, progress=progress)
+
+
+def _continuation(snapshot, path, params, threads, shear, refine, metadata):
+    """The engine started from ``snapshot``, the whole path (``"start"`` first) and the
+    metadata of every frame (with the import diagnostics)."""
     from sims.dem.engine import DEMEngine
 
     states = parse_path(path, snapshot.stress, shear=shear) if isinstance(path, str) else list(path)
-    crit = criterion if criterion is not None else Equilibrium()
     eng = DEMEngine.from_snapshot(snapshot, params, threads=threads, refine=refine)
     sig = snapshot.stress
     sxy = 0.5 * float(sig[0, 1] + sig[1, 0]) if shear == "stress" else None
@@ -203,6 +215,148 @@ def continue_packing(
         **dict(metadata or {}),
         "import": {**eng.import_info, "unbalanced_ratio_imported": before["unbalanced_ratio"]},
     }
-    return run_path(
-        eng, [start, *states], criterion=crit, writer=writer, metadata=meta, progress=progress
-    )
+    return eng, [start, *states], meta
+
+
+def continue_into(
+    out,
+    snapshot: Snapshot,
+    path,
+    *,
+    run_key: dict,
+    params=None,
+    criterion: Equilibrium | None = None,
+    threads: int = 1,
+    shear: str = "strain",
+    refine: bool = True,
+    metadata: dict | None = None,
+    progress=None,
+    resume: bool = False,
+    force: bool = False,
+) -> dict:
+    """:func:`continue_packing` into the trajectory ``out``, resumable after a kill.
+
+    The frames go to ``.<out>.partial.gsd`` beside ``out``, with a checkpoint of the engine
+    after every state (``.<out>.partial.gsd.ckpt.npz``); the complete file is renamed onto
+    ``out``, so ``out`` never holds a partial run. ``out`` is locked for the run.
+
+    Parameters
+    ----------
+    out : str or path-like
+        The trajectory to write (.gsd).
+    snapshot : Snapshot
+        A static periodic packing.
+    path : str or list of State
+        See :func:`continue_packing`.
+    run_key : dict
+        JSON-serialisable description of the run (source file and frame, path, overrides):
+        a checkpoint is resumed only by a run with the same key.
+    params, criterion, threads, shear, refine, metadata, progress
+        See :func:`continue_packing`.
+    resume : bool
+        Continue an interrupted run from its checkpoint (the frames come out bitwise
+        the same as an uninterrupted run's); a complete ``out`` is left as it is.
+    force : bool
+        Replace an existing ``out`` and discard an interrupted run.
+
+    Returns
+    -------
+    dict
+        ``frames`` (frames in ``out``), ``out``, ``complete`` (True when ``resume`` found
+        ``out`` already complete) and ``resumed_at`` (index of the first state run now).
+
+    Raises
+    ------
+    OutputExistsError
+        ``out`` exists (without ``resume`` or ``force``), or an interrupted run is
+        waiting beside it (without ``resume`` or ``force``).
+    InputError
+        The checkpoint belongs to another run (``run_key`` differs).
+    FileFormatError
+        A damaged checkpoint, or a partial file that does not match its checkpoint.
+    LockedError
+        Another process is writing ``out``.
+    """
+    out = Path(out)
+    staged = out.with_name(f".{out.name}.partial.gsd")
+    ckpt = checkpoint_path(staged)
+    key = _json_roundtrip(run_key)
+    with OutputLock(out):
+        if resume and out.exists() and not ckpt.exists():
+            with forcenet.open(out) as t:
+                return {"frames": len(t), "out": str(out), "complete": True, "resumed_at": None}
+        if out.exists() and not (force or resume):
+            raise OutputExistsError(f"{display(out)}: already exists (use --force to replace it)")
+        if (staged.exists() or ckpt.exists()) and not (resume or force):
+            raise OutputExistsError(
+                f"{display(staged)}: an interrupted run of {display(out)} is waiting there "
+                "(use --resume to continue it or --force to start over)"
+            )
+        if not resume:
+            for f in (staged, ckpt):
+                f.unlink(missing_ok=True)
+        eng, full, meta = _continuation(snapshot, path, params, threads, shear, refine, metadata)
+        crit = criterion if criterion is not None else Equilibrium()
+        start, nframes = 0, 0
+        if resume and ckpt.exists():
+            start, nframes = _resume(eng, ckpt, staged, key, threads)
+        with TrajectoryWriter(staged, mode="a" if start else "w") as writer:
+            count = [nframes]
+
+            def on_state(k, st, snap):
+                m = {"stage": st.stage, "state_index": k, **meta}
+                count[0] += 1 if st.write else 0
+                info = {"run_key": key, "next_state": k + 1, "frames": count[0]}
+                _save_checkpoint(ckpt, eng, {**info, "last_frame_meta": m})
+                if snap is not None:
+                    writer.append(snap)
+
+            run_path(
+                eng,
+                full,
+                criterion=crit,
+                start=start,
+                metadata=meta,
+                on_state=on_state,
+                progress=progress,
+            )
+        os.replace(staged, out)
+        ckpt.unlink(missing_ok=True)
+        return {"frames": count[0], "out": str(out), "complete": False, "resumed_at": start}
+
+
+def _json_roundtrip(obj):
+    """``obj`` as it reads back from JSON (so a stored key compares equal)."""
+    import json
+
+    return json.loads(json.dumps(obj))
+
+
+def _resume(eng, ckpt: Path, staged: Path, key: dict, threads: int) -> tuple[int, int]:
+    """Load the checkpoint into ``eng``; (next state index, frames in the partial file).
+
+    The checkpoint is saved before its frame is written: a run killed in between holds
+    one frame less than the checkpoint records, and that frame is written here.
+    """
+    st, info = _read_checkpoint(ckpt)
+    if info.get("run_key") != key:
+        raise InputError(
+            f"checkpoint {display(ckpt)} belongs to a different run (source, frame, path or "
+            "--set differ); use --force to start over"
+        )
+    eng.load_state_dict(st)
+    eng.threads = threads
+    frames = int(info["frames"])
+    have = 0
+    if staged.exists():
+        with forcenet.open(staged) as t:
+            have = len(t)
+    if have == frames - 1:
+        with TrajectoryWriter(staged, mode="a" if have else "w") as w:
+            w.append(annotate(eng.snapshot(), **info["last_frame_meta"]))
+    elif have != frames:
+        raise FileFormatError(
+            f"{display(staged)} holds {have} frames but its checkpoint expects {frames}; "
+            "cannot resume (use --force to start over)"
+        )
+    return int(info["next_state"]), frames

@@ -5,6 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import forcenet
 from forcenet.cli import main
 from forcenet.errors import InputError
 from forcenet.io.gsd import read_snapshot, write_trajectory
@@ -161,3 +162,52 @@ def test_simulate_from_cli(tmp_path, capsys):
     assert "already exists" in capsys.readouterr().err
     assert main(["simulate", "--from", str(src), "--out", str(tmp_path / "y.gsd")]) == 2
     assert "--path" in capsys.readouterr().err
+
+
+def _simulate_from(src, out, *extra, env=None):
+    import os
+    import subprocess
+    import sys
+
+    argv = [sys.executable, "-m", "forcenet", "simulate", "--from", f"{src}:0"]
+    argv += ["--path", "increment:5,5:3", "--out", str(out), "--no-progress"]
+    argv += ["--set", "unbalanced_ratio=1e-5", *extra]
+    return subprocess.run(argv, capture_output=True, text=True, env=dict(os.environ, **(env or {})))
+
+
+def _frames_bytes(path):
+    with forcenet.open(path) as t:
+        return [
+            (s.positions.tobytes(), s.contacts.fn.tobytes(), s.contacts.ft.tobytes(), s.step)
+            for s in t
+        ]
+
+
+def test_simulate_from_killed_mid_path_resumes_bitwise(tmp_path):
+    """`simulate --from` checkpoints after every state: SIGKILLed after the second
+    checkpoint (state 1 saved, its frame not yet written), `--resume` writes the
+    missing frame and the rest, and the file equals an uninterrupted run's bit for bit;
+    until then OUT does not exist (the frames sit in .OUT.partial.gsd)."""
+    import signal
+
+    src = tmp_path / "yade.gsd"
+    write_trajectory(src, [yade_start()])
+    ref = tmp_path / "ref.gsd"
+    r = _simulate_from(src, ref)
+    assert r.returncode == 0, r.stderr
+    out = tmp_path / "cont.gsd"
+    r = _simulate_from(src, out, env={"FORCENET_FAULT_KILL_AFTER": "2"})
+    assert r.returncode == -signal.SIGKILL
+    partial = tmp_path / ".cont.gsd.partial.gsd"
+    assert not out.exists() and partial.exists()
+    r = _simulate_from(src, out)  # without --resume: refused, nothing touched
+    assert r.returncode == 2 and "--resume to continue it" in r.stderr
+    r = _simulate_from(src, out, "--set", "mu=0.3", "--resume")  # another run's checkpoint
+    assert r.returncode == 2 and "belongs to a different run" in r.stderr
+    r = _simulate_from(src, out, "--resume")
+    assert r.returncode == 0, r.stderr
+    assert "resumed at state 2" in r.stdout
+    assert _frames_bytes(out) == _frames_bytes(ref)
+    assert not partial.exists() and not (tmp_path / ".cont.gsd.partial.gsd.ckpt.npz").exists()
+    r = _simulate_from(src, out, "--resume")
+    assert r.returncode == 0 and "is complete (4 frames); nothing to resume" in r.stdout

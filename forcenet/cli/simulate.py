@@ -147,18 +147,16 @@ def register(subparsers) -> None:
 
 def _run_from(args) -> int:
     """``--from FILE[:FRAME] --path SPEC``: relax the packing at its stress, run the path."""
-    from forcenet.io.gsd import read_snapshot, write_trajectory
+    from forcenet.io.gsd import read_snapshot
     from sims.base import Equilibrium
-    from sims.continuation import continue_packing, parse_path
+    from sims.continuation import continue_into, parse_path
 
     if args.preset:
         raise InputError("--from and --preset exclude each other")
     if not args.path or not args.out:
         raise InputError("--from needs --path SPEC and --out OUT.gsd")
-    if os.path.exists(args.out) and not args.force:
-        from forcenet.errors import OutputExistsError
-
-        raise OutputExistsError(f"{args.out}: already exists (use --force to overwrite)")
+    if args.resume and args.force:
+        raise InputError("give either --resume (continue OUT) or --force (replace OUT), not both")
     src, frame = args.from_, -1
     head, sep, tail = src.rpartition(":")
     if sep and head and tail.lstrip("-").isdigit():
@@ -180,21 +178,35 @@ def _run_from(args) -> int:
             bar.n = k
             bar.set_postfix(unbalanced=f"{d['unbalanced_ratio']:.2e}", refresh=True)
 
-    frames = continue_packing(
+    key = {
+        "from": os.path.abspath(src),
+        "frame": frame,
+        "path": args.path,
+        "shear": args.shear,
+        "set": sets,
+    }
+    res = continue_into(
+        args.out,
         snap,
         states,
+        run_key=key,
         params=params or None,
         criterion=Equilibrium(**crit),
         threads=args.threads,
         shear=args.shear,
         metadata={"path": args.path, "continued_file": src, "continued_frame": frame},
         progress=progress,
+        resume=args.resume,
+        force=args.force,
     )
     if bar is not None:
         bar.n = len(states) + 1
         bar.close()
-    write_trajectory(args.out, frames)
-    print(f"wrote {len(frames)} frames to {args.out} (start + {len(states)} state(s))")
+    if res["complete"]:
+        print(f"{args.out} is complete ({res['frames']} frames); nothing to resume")
+    else:
+        again = f", resumed at state {res['resumed_at']}" if res["resumed_at"] else ""
+        print(f"wrote {res['frames']} frames to {args.out} (start + {len(states)} state(s){again})")
     if args.json:
-        print(json.dumps({"frames": len(frames), "out": args.out}))
+        print(json.dumps({"frames": res["frames"], "out": args.out}))
     return 0
