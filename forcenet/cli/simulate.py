@@ -98,7 +98,8 @@ def register(subparsers) -> None:
     p.add_argument(
         "--resume",
         action="store_true",
-        help="continue OUT from OUT.ckpt.npz (a complete OUT: say so and exit 0)",
+        help="continue an interrupted OUT from its checkpoint (OUT.ckpt.npz; with --from "
+        ".OUT.partial.gsd.ckpt.npz); a complete OUT: say so and exit 0",
     )
     p.add_argument(
         "--force",
