@@ -101,6 +101,8 @@ def study_metric(rows, factors, *, title: str = "", ax=None):
         pred = rows[0].get("prediction")
         if pred is not None and math.isfinite(pred):
             ax.axhline(pred, color="k", ls="--", lw=0.8)
+        # plain tick values: shares near 1 (persisting fraction) otherwise read "+1"
+        ax.ticklabel_format(axis="y", useOffset=False)
     if log:
         ax.set_xscale("log")
     if labels is not None:
