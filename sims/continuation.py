@@ -39,10 +39,15 @@ import numpy as np
 import forcenet
 from forcenet._safeio import OutputLock, display
 from forcenet.core.snapshot import Snapshot
-from forcenet.errors import FileFormatError, InputError, OutputExistsError
+from forcenet.errors import InputError, OutputExistsError
 from forcenet.io.gsd import TrajectoryWriter
 from sims.base import Equilibrium, StressTarget
-from sims.presets._checkpoint import _read_checkpoint, _save_checkpoint, checkpoint_path
+from sims.presets._checkpoint import (
+    _read_checkpoint,
+    _restore_checkpointed_frames,
+    _save_checkpoint,
+    checkpoint_path,
+)
 from sims.protocols import State, annotate, run_path
 
 __all__ = ["parse_path", "continue_packing", "continue_into", "PATH_KINDS"]
@@ -333,11 +338,7 @@ def _json_roundtrip(obj):
 
 
 def _resume(eng, ckpt: Path, staged: Path, key: dict, threads: int) -> tuple[int, int]:
-    """Load the checkpoint into ``eng``; (next state index, frames in the partial file).
-
-    The checkpoint is saved before its frame is written: a run killed in between holds
-    one frame less than the checkpoint records, and that frame is written here.
-    """
+    """Load the checkpoint into ``eng``; (next state index, frames in the partial file)."""
     st, info = _read_checkpoint(ckpt)
     if info.get("run_key") != key:
         raise InputError(
@@ -347,16 +348,10 @@ def _resume(eng, ckpt: Path, staged: Path, key: dict, threads: int) -> tuple[int
     eng.load_state_dict(st)
     eng.threads = threads
     frames = int(info["frames"])
-    have = 0
-    if staged.exists():
-        with forcenet.open(staged) as t:
-            have = len(t)
-    if have == frames - 1:
-        with TrajectoryWriter(staged, mode="a" if have else "w") as w:
-            w.append(annotate(eng.snapshot(), **info["last_frame_meta"]))
-    elif have != frames:
-        raise FileFormatError(
-            f"{display(staged)} holds {have} frames but its checkpoint expects {frames}; "
-            "cannot resume (use --force to start over)"
-        )
+    _restore_checkpointed_frames(
+        staged,
+        frames,
+        lambda: annotate(eng.snapshot(), **info["last_frame_meta"]),
+        hint=" (use --force to start over)",
+    )
     return int(info["next_state"]), frames

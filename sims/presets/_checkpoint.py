@@ -14,8 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
+import forcenet
 from forcenet._safeio import atomic_path, display
 from forcenet.errors import FileFormatError
+from forcenet.io.gsd import TrajectoryWriter
 
 __all__ = ["checkpoint_path"]
 
@@ -64,3 +66,24 @@ def _read_checkpoint(path: Path) -> tuple[dict, dict]:
     st = _load_checkpoint(path)
     info = json.loads(str(st.pop("runner_json")))
     return st, info
+
+
+def _restore_checkpointed_frames(out: Path, frames: int, last_frame, hint: str = "") -> None:
+    """Bring the trajectory ``out`` to the ``frames`` its checkpoint records.
+
+    A checkpoint is saved before its frame is written: a run killed in between holds one
+    frame less, and that frame (``last_frame()``, the engine's restored state) is written
+    here; any other count is a FileFormatError (``hint`` appended to its message).
+    """
+    have = 0
+    if out.exists():
+        with forcenet.open(out) as t:
+            have = len(t)
+    if have == frames - 1:
+        with TrajectoryWriter(out, mode="a" if have else "w") as w:
+            w.append(last_frame())
+    elif have != frames:
+        raise FileFormatError(
+            f"{display(out)} holds {have} frames but the checkpoint expects {frames}; "
+            f"cannot resume{hint}"
+        )

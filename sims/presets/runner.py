@@ -25,7 +25,12 @@ from forcenet.errors import FileFormatError, InputError, OutputExistsError
 from forcenet.io.gsd import TrajectoryWriter
 from sims.base import Equilibrium
 from sims.grading import radii_uniform_by_mass
-from sims.presets._checkpoint import _read_checkpoint, _save_checkpoint, checkpoint_path
+from sims.presets._checkpoint import (
+    _read_checkpoint,
+    _restore_checkpointed_frames,
+    _save_checkpoint,
+    checkpoint_path,
+)
 from sims.presets._preparation import _prepared_packing
 from sims.presets.loading import build_path, expected_frames
 from sims.presets.table import get_preset
@@ -302,20 +307,10 @@ def _resume_loading_path(engine, st: dict, info: dict, *, out: Path, threads: in
     engine.load_state_dict(st)
     engine.threads = threads
     prep = PrepareResult(**info["preparation"])
-    start = int(info["next_state"])
-    frames_done = int(info["frames"])
-    have = 0
-    if out.exists():
-        with forcenet.open(out) as tr:
-            have = len(tr)
-    if have == frames_done - 1:  # killed between checkpoint and frame write
-        with TrajectoryWriter(out, mode="a" if have else "w") as w:
-            w.append(_frame(engine, info["last_frame_meta"]))
-    elif have != frames_done:
-        raise FileFormatError(
-            f"{out} holds {have} frames but the checkpoint expects {frames_done}; cannot resume"
-        )
-    return prep, start
+    _restore_checkpointed_frames(
+        out, int(info["frames"]), lambda: _frame(engine, info["last_frame_meta"])
+    )
+    return prep, int(info["next_state"])
 
 
 def _runner_record(cfg: dict, seed: int, prep, next_state: int, frames: int, meta: dict):
