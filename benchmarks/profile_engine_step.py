@@ -41,21 +41,19 @@ def _loops():
     from sims.dem.kernels import _run_steps as k
 
     @njit
-    def loop_pair(n, pos, vel, omega, radii, mass, h, L, pk, pb, spring, dt, prm, cbi, cbj, part):
+    def loop_pair(n, ps, h, L, pk, pb, spring, dt, prm, cb, part, buf):
         for _ in range(n):
-            k._pair_step_serial(
-                pos, vel, omega, radii, mass, h, L, pk, pb, spring, dt, prm, cbi, cbj, part, False
-            )
+            k._pair_step_serial(ps, h, L, pk, pb, spring, dt, prm, cb, part, False, buf)
 
     @njit
     def loop_integrate(
         n, pos, vel, omega, force, torque, inv_m, inv_i, L, dt, alpha, pos0, M, part, walls,
-        iptr, jptr, cbi, cbj, wf,
+        rptr, cb, wf, ps,
     ):  # fmt: skip
         for _ in range(n):
             k._step_integrate_serial(
                 pos, vel, omega, force, torque, inv_m, inv_i, L, dt, alpha, 0.0, 0.0, 0.0,
-                pos0, M, part, True, walls, iptr, jptr, cbi, cbj, wf,
+                pos0, M, part, True, walls, rptr, cb, wf, ps,
             )  # fmt: skip
 
     return loop_pair, loop_integrate
@@ -99,16 +97,16 @@ def main(argv=None):
 
     def pair():
         e = eng
-        loop_pair(args.steps, e.pos, e.vel, e.omega, e.radii, e.mass, e.h, e.L,
-                  e._pk, e._pb, e.spring, dt, e.prm, e._cbi, e._cbj, e._part8)  # fmt: skip
+        loop_pair(args.steps, e._ps, e.h, e.L, e._pk, e._pb, e.spring, dt, e.prm, e._cb,
+                  e._part8, e._wbuf)  # fmt: skip
 
     def integrate():
         # positions are restored afterwards: the loop integrates with frozen forces
-        saved = eng.pos.copy(), eng.vel.copy(), eng.omega.copy()
+        saved = eng.pos.copy(), eng.vel.copy(), eng.omega.copy(), eng._ps.copy()
         loop_integrate(args.steps, eng.pos, eng.vel, eng.omega, eng.force, eng.torque,
                        eng.inv_m, eng.inv_i, eng.L, dt, alpha, eng.pos0, M, eng._part2,
-                       False, eng.iptr, eng.jptr, eng._cbi, eng._cbj, eng.wf)  # fmt: skip
-        eng.pos[:], eng.vel[:], eng.omega[:] = saved
+                       False, eng._rptr, eng._cb, eng.wf, eng._ps)  # fmt: skip
+        eng.pos[:], eng.vel[:], eng.omega[:], eng._ps[:] = saved
 
     parts = {
         "whole_step": whole,

@@ -288,12 +288,13 @@ class DEMEngine(_SnapshotExport, _SnapshotImport, Engine):
         return out
 
     def _after_pairs(self):
+        import numba
+
         k = _kernels()
         m = self.pi.shape[0]
         self.iptr, self.jptr, self.jpair = k.build_incidence(self.n, self.pi, self.pj)
         self._pair_tables()
-        self._cbi = np.zeros((m, 3))
-        self._cbj = np.zeros((m, 3))
+        self._cb = np.zeros((2 * m, 3))
         self._after_pairs_masses()
         self.pos0 = self.pos.copy()
         h = self.h
@@ -310,6 +311,8 @@ class DEMEngine(_SnapshotExport, _SnapshotImport, Engine):
         self._part8 = np.zeros((k.NCHUNK, 8))
         self._part5 = np.zeros((k.NCHUNK, 5))
         self._part2 = np.zeros((k.NCHUNK, 2))
+        self._ps = np.zeros((self.n, k.N_PS))
+        self._wbuf = np.zeros((numba.config.NUMBA_NUM_THREADS, k.NW, k.B))
 
     def _after_pairs_masses(self):
         mi = self.mass[self.pi]
@@ -317,10 +320,10 @@ class DEMEngine(_SnapshotExport, _SnapshotImport, Engine):
         self.meff = mi * mj / (mi + mj)  # the diagnostic kernel's (the step computes it)
 
     def _pair_tables(self):
-        """Per-pair tables of the time-step kernel (pair ends, row of j, image)."""
+        """Per-pair tables of the time-step kernel (pair ends, force rows, image)."""
         k = _kernels()
-        self._pk, self._pb, ok = k.build_pair_tables(
-            self.pi, self.pj, self.img, self.jptr, self.jpair
+        self._pk, self._pb, self._rptr, ok = k.build_pair_tables(
+            self.pi, self.pj, self.img, self.iptr, self.jptr, self.jpair
         )
         if not ok:
             raise SimulationError(
@@ -386,20 +389,20 @@ class DEMEngine(_SnapshotExport, _SnapshotImport, Engine):
                 self.pos, self.vel, self.omega, self.radii, self.inv_m, self.inv_i, self.mass
             ),
             k.Cell(self.h, self.L, self.h0inv),
-            k.PairList(
-                self.iptr,
-                self.jptr,
-                self._pk,
-                self._pb,
-                self._cbi,
-                self._cbj,
-                self.spring,
-                self.pos0,
-            ),
+            k.PairList(self._rptr, self._pk, self._pb, self._cb, self.spring, self.pos0),
             k.Walls(self.per, self.sw, self.wfn, self.wft, self.wf),
             k.Control(self.prm, self.mode, self.target, self.rate, self.fire),
             self.stats,
-            k.Scratch(self.force, self.torque, self._part8, self._part5, self._part2, self._partw),
+            k.Scratch(
+                self.force,
+                self.torque,
+                self._part8,
+                self._part5,
+                self._part2,
+                self._partw,
+                self._ps,
+                self._wbuf,
+            ),
         )
 
     def _advance(self, nsteps: int) -> None:

@@ -58,6 +58,7 @@ from sims.dem.kernels._layout import (
     LAW_LINEAR,
     N_FIRE,
     N_PRM,
+    N_PS,
     N_STATS,
     NCHUNK,
     OK,
@@ -88,7 +89,7 @@ from sims.dem.kernels._layout import (
     S_SYY,
     S_TIME,
 )
-from sims.dem.kernels._linear_law import pair_forces, pair_step
+from sims.dem.kernels._linear_law import NW, B, pair_forces, pair_step
 from sims.dem.kernels._pair_list import (
     build_incidence,
     build_pair_tables,
@@ -132,6 +133,9 @@ __all__ = [
     "CW_SYY",
     "F_A",
     "F_A0",
+    "N_PS",
+    "NW",
+    "B",
     "F_DT",
     "F_DTMAX",
     "F_FA",

@@ -103,9 +103,7 @@ def _contact_law_hm(
 
 
 @njit(cache=True, inline="always")
-def _pair_step_chunk_hm(
-    c, pos, vel, omega, radii, mass, h, L, pk, pb, spring, dt, prm, cbi, cbj, part
-):
+def _pair_step_chunk_hm(c, pos, vel, omega, radii, mass, h, L, pk, pb, spring, dt, prm, cb, part):
     # :func:`_pair_step_chunk` with the Hertz-Mindlin law (same tables, rows, partials)
     estar, gstar, mu, zeta = prm[P_ESTAR], prm[P_GSTAR], prm[P_MU], prm[P_ZETA]
     h00, h01, h11 = h[0, 0], h[0, 1], h[1, 1]
@@ -130,18 +128,19 @@ def _pair_step_chunk_hm(
         rj = radii[j]
         rs = ri + rj
         d2 = dx * dx + dy * dy
-        qj = pk[p, 2]
+        qi = pk[p, 2]
+        qj = pk[p, 3]
         if d2 >= rs * rs:
             if pb[p, 2] == 1:
                 continue
             pb[p, 2] = 1
             spring[p] = 0.0
-            cbi[p, 0] = 0.0
-            cbi[p, 1] = 0.0
-            cbi[p, 2] = 0.0
-            cbj[qj, 0] = 0.0
-            cbj[qj, 1] = 0.0
-            cbj[qj, 2] = 0.0
+            cb[qi, 0] = 0.0
+            cb[qi, 1] = 0.0
+            cb[qi, 2] = 0.0
+            cb[qj, 0] = 0.0
+            cb[qj, 1] = 0.0
+            cb[qj, 2] = 0.0
             continue
         if pb[p, 2] == 1:
             pb[p, 2] = 0
@@ -175,12 +174,12 @@ def _pair_step_chunk_hm(
         spring[p] = ft
         fx = fn * nx + ft * tx
         fy = fn * ny + ft * ty
-        cbi[p, 0] = -fx
-        cbi[p, 1] = -fy
-        cbi[p, 2] = -ai * ft
-        cbj[qj, 0] = fx
-        cbj[qj, 1] = fy
-        cbj[qj, 2] = -aj * ft
+        cb[qi, 0] = -fx
+        cb[qi, 1] = -fy
+        cb[qi, 2] = -ai * ft
+        cb[qj, 0] = fx
+        cb[qj, 1] = fy
+        cb[qj, 2] = -aj * ft
         sxx += fx * dx
         syy += fy * dy
         sxy += 0.5 * (fx * dy + fy * dx)
@@ -202,11 +201,11 @@ def _pair_step_chunk_hm(
 
 
 @njit(cache=True, parallel=True)
-def pair_step_hm(pos, vel, omega, radii, mass, h, L, pk, pb, spring, dt, prm, cbi, cbj, part):
+def pair_step_hm(pos, vel, omega, radii, mass, h, L, pk, pb, spring, dt, prm, cb, part):
     """:func:`pair_step` with the Hertz-Mindlin law (``spring`` holds ft, N)."""
     for c in prange(NCHUNK):
         _pair_step_chunk_hm(
-            c, pos, vel, omega, radii, mass, h, L, pk, pb, spring, dt, prm, cbi, cbj, part
+            c, pos, vel, omega, radii, mass, h, L, pk, pb, spring, dt, prm, cb, part
         )
 
 

@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from sims.dem.kernels._layout import NCHUNK, _chunk
+from sims.dem.kernels._layout import NCHUNK, PS_VX, PS_VY, PS_W, PS_X, PS_Y, _chunk
 
 
 @njit(cache=True, inline="always")
@@ -25,28 +25,24 @@ def _sign(x):
 
 
 @njit(cache=True, inline="always")
-def _net_rows(k, iptr, jptr, cbi, cbj, fx, fy, tq):
-    # the net force on k: its i-side rows, then its j-side rows (one fixed order)
-    for p in range(iptr[k], iptr[k + 1]):
-        fx += cbi[p, 0]
-        fy += cbi[p, 1]
-        tq += cbi[p, 2]
-    for q in range(jptr[k], jptr[k + 1]):
-        fx += cbj[q, 0]
-        fy += cbj[q, 1]
-        tq += cbj[q, 2]
+def _net_rows(k, rptr, cb, fx, fy, tq):
+    # the net force on k: its rows of ``cb``, i-side pairs first (one fixed order)
+    for q in range(rptr[k], rptr[k + 1]):
+        fx += cb[q, 0]
+        fy += cb[q, 1]
+        tq += cb[q, 2]
     return fx, fy, tq
 
 
 @njit(cache=True, parallel=True)
-def gather_rows(iptr, jptr, cbi, cbj, wf, force, torque):
+def gather_rows(rptr, cb, wf, force, torque):
     """Net force and torque per particle from the rows written by :func:`pair_step`
     (same sums, in the same order, as :func:`gather` and the integration)."""
     n = force.shape[0]
     for c in prange(NCHUNK):
         lo, hi = _chunk(n, c)
         for k in range(lo, hi):
-            fx, fy, tq = _net_rows(k, iptr, jptr, cbi, cbj, wf[k, 0], wf[k, 1], wf[k, 2])
+            fx, fy, tq = _net_rows(k, rptr, cb, wf[k, 0], wf[k, 1], wf[k, 2])
             force[k, 0] = fx
             force[k, 1] = fy
             torque[k] = tq
@@ -125,11 +121,10 @@ def _step_integrate_chunk(
     part,
     do_gather,
     walls,
-    iptr,
-    jptr,
-    cbi,
-    cbj,
+    rptr,
+    cb,
     wf,
+    ps,
 ):
     n = pos.shape[0]
     L00, L01, L11 = L[0, 0], L[0, 1], L[1, 1]
@@ -148,7 +143,7 @@ def _step_integrate_chunk(
                 fx = 0.0
                 fy = 0.0
                 tq = 0.0
-            fx, fy, tq = _net_rows(k, iptr, jptr, cbi, cbj, fx, fy, tq)
+            fx, fy, tq = _net_rows(k, rptr, cb, fx, fy, tq)
             # ``force``/``torque`` are not written here: only FIRE (gather_rows) reads them
         else:
             fx = force[k, 0]
@@ -173,6 +168,9 @@ def _step_integrate_chunk(
         vel[k, 0] = vx
         vel[k, 1] = vy
         omega[k] = wz
+        ps[k, PS_VX] = vx
+        ps[k, PS_VY] = vy
+        ps[k, PS_W] = wz
         x = pos[k, 0]
         y = pos[k, 1]
         # affine remap (I + L dt) x plus the fluctuating displacement
@@ -180,6 +178,8 @@ def _step_integrate_chunk(
         nyp = y + dt * (L11 * y + vy)
         pos[k, 0] = nxp
         pos[k, 1] = nyp
+        ps[k, PS_X] = nxp
+        ps[k, PS_Y] = nyp
         ex = nxp - (M00 * pos0[k, 0] + M01 * pos0[k, 1])
         ey = nyp - (M10 * pos0[k, 0] + M11 * pos0[k, 1])
         d2 = ex * ex + ey * ey
@@ -212,18 +212,20 @@ def step_integrate(
     part,
     do_gather,
     walls,
-    iptr,
-    jptr,
-    cbi,
-    cbj,
+    rptr,
+    cb,
     wf,
+    ps,
 ):
     """Leapfrog update of velocities (local damping or FIRE mixing) and positions.
 
     With ``do_gather`` the net force and torque of each particle are first summed
-    from its rows of ``cbi`` and ``cbj`` (written by :func:`pair_step`),
+    from its rows of ``cb`` (``rptr[k]:rptr[k + 1]``, written by :func:`pair_step`),
     starting from the wall force ``wf`` when ``walls``; otherwise they are read
     from ``force``/``torque`` (FIRE, after :func:`gather_rows`).
+
+    The new centres, velocities and spins are also written to the packed state ``ps``
+    (columns ``PS_*``) the pair kernel reads.
 
     ``part[c, 0]`` receives the chunk max of |x - M x0|^2 (displacement since the
     last pair-list build, in the current affine frame), ``part[c, 1]`` the max |v|.
@@ -249,11 +251,10 @@ def step_integrate(
             part,
             do_gather,
             walls,
-            iptr,
-            jptr,
-            cbi,
-            cbj,
+            rptr,
+            cb,
             wf,
+            ps,
         )
 
 
@@ -277,11 +278,10 @@ def _step_integrate_serial(
     part,
     do_gather,
     walls,
-    iptr,
-    jptr,
-    cbi,
-    cbj,
+    rptr,
+    cb,
     wf,
+    ps,
 ):
     # :func:`step_integrate` on one thread without an OpenMP region (bitwise the same)
     for c in range(NCHUNK):
@@ -305,11 +305,10 @@ def _step_integrate_serial(
             part,
             do_gather,
             walls,
-            iptr,
-            jptr,
-            cbi,
-            cbj,
+            rptr,
+            cb,
             wf,
+            ps,
         )
 
 

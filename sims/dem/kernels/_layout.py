@@ -37,6 +37,12 @@ C_SXX, C_SYY, C_SXY, C_KXX, C_KYY, C_KXY, C_OVMAX, C_NCONTACT = range(8)
 # of the stress (times area, N m), the max overlap ratio
 CW_SXX, CW_SYY, CW_SXY, CW_OVMAX = range(4)
 
+# columns of the packed particle state ``ps`` (N, 8) that the linear law's time-step
+# kernel reads (one cache line per particle): centre, velocity, spin, radius, mass;
+# run_steps fills it, the integration keeps it up to date
+PS_X, PS_Y, PS_VX, PS_VY, PS_W, PS_R, PS_M = range(7)
+N_PS = 8
+
 # status codes returned by run_steps
 OK, REBUILD, BLOW_NAN, BLOW_OVERLAP, BLOW_VELOCITY = 0, 1, 2, 3, 4
 # run_steps status: a Hertz-Mindlin overlap approaches the one the time step was set for

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit, prange
+from numba import get_thread_id, njit, prange
 
 from sims.dem.kernels._layout import (
     C_KXX,
@@ -26,6 +26,13 @@ from sims.dem.kernels._layout import (
     P_KTR,
     P_MU,
     P_ZETA,
+    PS_M,
+    PS_R,
+    PS_VX,
+    PS_VY,
+    PS_W,
+    PS_X,
+    PS_Y,
     _chunk,
 )
 
@@ -217,16 +224,144 @@ def pair_forces(
         part[c, C_NCONTACT] = ncont
 
 
-@njit(cache=True, inline="always")
-def _pair_step_chunk(
-    c, pos, vel, omega, radii, mass, h, L, pk, pb, spring, dt, prm, cbi, cbj, part, ksum
-):
-    # The contact law is ``_contact_law``, as in ``pair_forces`` (bitwise identical
-    # results); the force on i goes to row p of ``cbi``, the force on j to row qj of ``cbj``.
-    # ``ksum``: accumulate the affine-stiffness sums (only the stress servo reads them).
-    E, ktr, mu, zeta = prm[P_E], prm[P_KTR], prm[P_MU], prm[P_ZETA]
+# The time step's pair kernel works on blocks of B pairs in three passes: gather the
+# pair's particle data into short work vectors, evaluate the contact law on them (a
+# loop without calls or stores through indices, which the compiler vectorises), then
+# write the force rows and add the partial sums in pair order. The arithmetic is that
+# of ``_contact_law``, operation for operation, so the results are bitwise those of
+# ``pair_forces``.
+B = 128
+# rows of the work vectors ``buf[t]`` (one (NW, B) block per thread)
+(W_DX, W_DY, W_RI, W_RJ, W_DVX, W_DVY, W_WI, W_WJ, W_S, W_MEFF,
+ W_FX, W_FY, W_TI, W_TJ, W_REL, W_TOUCH, W_KXX, W_KYY, W_KXY) = range(19)  # fmt: skip
+NW = 19
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _gather_block(b0, nb, ps, h, pk, pb, spring, zeta, w):
     h00, h01, h11 = h[0, 0], h[0, 1], h[1, 1]
+    for t in range(nb):
+        p = b0 + t
+        i = pk[p, 0]
+        j = pk[p, 1]
+        imx = float(pb[p, 0])
+        imy = float(pb[p, 1])
+        w[W_DX, t] = ps[j, PS_X] + h00 * imx + h01 * imy - ps[i, PS_X]
+        w[W_DY, t] = ps[j, PS_Y] + h11 * imy - ps[i, PS_Y]
+        w[W_RI, t] = ps[i, PS_R]
+        w[W_RJ, t] = ps[j, PS_R]
+        w[W_DVX, t] = ps[j, PS_VX] - ps[i, PS_VX]
+        w[W_DVY, t] = ps[j, PS_VY] - ps[i, PS_VY]
+        w[W_WI, t] = ps[i, PS_W]
+        w[W_WJ, t] = ps[j, PS_W]
+        w[W_S, t] = spring[p]
+        if zeta > 0.0:
+            mi = ps[i, PS_M]
+            mj = ps[j, PS_M]
+            w[W_MEFF, t] = mi * mj / (mi + mj)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _law_block(nb, prm, L, dt, w):
+    # ``_contact_law`` on the work vectors (the Coulomb cap written with min/max); the
+    # outputs of pairs that do not touch are not used
+    E, ktr, mu, zeta = prm[P_E], prm[P_KTR], prm[P_MU], prm[P_ZETA]
     L00, L01, L11 = L[0, 0], L[0, 1], L[1, 1]
+    w_dx = w[W_DX]
+    w_dy = w[W_DY]
+    w_ri = w[W_RI]
+    w_rj = w[W_RJ]
+    w_dvx = w[W_DVX]
+    w_dvy = w[W_DVY]
+    w_wi = w[W_WI]
+    w_wj = w[W_WJ]
+    w_s = w[W_S]
+    w_meff = w[W_MEFF]
+    w_fx = w[W_FX]
+    w_fy = w[W_FY]
+    w_ti = w[W_TI]
+    w_tj = w[W_TJ]
+    w_rel = w[W_REL]
+    w_touch = w[W_TOUCH]
+    for t in range(nb):
+        dx = w_dx[t]
+        dy = w_dy[t]
+        ri = w_ri[t]
+        rj = w_rj[t]
+        rs = ri + rj
+        d2 = dx * dx + dy * dy
+        kn = E * 2.0 * ri * rj / rs
+        dist = math.sqrt(d2)
+        nx = dx / dist
+        ny = dy / dist
+        tx = -ny
+        ty = nx
+        ov = rs - dist
+        kt = ktr * kn
+        ai = ri - 0.5 * ov
+        aj = rj - 0.5 * ov
+        dvx = w_dvx[t] + L00 * dx + L01 * dy
+        dvy = w_dvy[t] + L11 * dy
+        vt = dvx * tx + dvy * ty - w_wi[t] * ai - w_wj[t] * aj
+        s = w_s[t] + vt * dt
+        fel = kn * ov
+        ft = -kt * s
+        fmax = mu * fel
+        # the cap of _contact_law (ft > fmax: fmax; ft < -fmax: -fmax) as min/max
+        ftc = min(max(ft, -fmax), fmax)
+        s = -ftc / kt if ftc != ft else s
+        ft = ftc
+        # viscous normal damping as in _contact_law, evaluated for every pair (no
+        # branch in the loop): with zeta = 0 the term is a signed zero, fel - 0 = fel
+        vn = dvx * nx + dvy * ny
+        fn = fel - 2.0 * zeta * math.sqrt(kn * w_meff[t]) * vn
+        # never attractive (with zeta = 0, fn = fel > 0 for pairs that touch)
+        fn = max(fn, 0.0)
+        w_s[t] = s
+        w_fx[t] = fn * nx + ft * tx
+        w_fy[t] = fn * ny + ft * ty
+        w_ti[t] = -ai * ft
+        w_tj[t] = -aj * ft
+        w_rel[t] = ov / min(ri, rj)
+        w_touch[t] = 1.0 if d2 < rs * rs else 0.0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _stiffness_block(nb, prm, w):
+    # the affine-stiffness terms of ``pair_forces`` (kn, n and t recomputed as in
+    # _law_block: one more loop, because one loop with all these outputs is not
+    # vectorised)
+    E, ktr = prm[P_E], prm[P_KTR]
+    w_dx = w[W_DX]
+    w_dy = w[W_DY]
+    w_ri = w[W_RI]
+    w_rj = w[W_RJ]
+    w_kxx = w[W_KXX]
+    w_kyy = w[W_KYY]
+    w_kxy = w[W_KXY]
+    for t in range(nb):
+        dx = w_dx[t]
+        dy = w_dy[t]
+        ri = w_ri[t]
+        rj = w_rj[t]
+        rs = ri + rj
+        kn = E * 2.0 * ri * rj / rs
+        dist = math.sqrt(dx * dx + dy * dy)
+        nx = dx / dist
+        ny = dy / dist
+        tx = -ny
+        ty = nx
+        kt = ktr * kn
+        w_kxx[t] = (kn * nx * nx + kt * tx * tx) * dx * dx
+        w_kyy[t] = (kn * ny * ny + kt * ty * ty) * dy * dy
+        w_kxy[t] = (kn * nx * nx + kt * tx * tx) * dy * dy
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _pair_step_chunk(c, ps, h, L, pk, pb, spring, dt, prm, cb, part, ksum, w):
+    # the force on i goes to row pk[p, 2] of ``cb``, the force on j to row pk[p, 3];
+    # ``ksum``: accumulate the affine-stiffness sums (only the stress servo reads them)
+    zeta = prm[P_ZETA]
     lo, hi = _chunk(pk.shape[0], c)
     sxx = 0.0
     syy = 0.0
@@ -236,83 +371,52 @@ def _pair_step_chunk(
     kxy = 0.0
     ovmax = 0.0
     ncont = 0.0
-    for p in range(lo, hi):
-        i = pk[p, 0]
-        j = pk[p, 1]
-        imx = float(pb[p, 0])
-        imy = float(pb[p, 1])
-        dx = pos[j, 0] + h00 * imx + h01 * imy - pos[i, 0]
-        dy = pos[j, 1] + h11 * imy - pos[i, 1]
-        ri = radii[i]
-        rj = radii[j]
-        rs = ri + rj
-        d2 = dx * dx + dy * dy
-        qj = pk[p, 2]
-        if d2 >= rs * rs:
-            if pb[p, 2] == 1:  # apart at the previous step too: nothing changes
-                continue
-            pb[p, 2] = 1
-            spring[p] = 0.0
-            cbi[p, 0] = 0.0
-            cbi[p, 1] = 0.0
-            cbi[p, 2] = 0.0
-            cbj[qj, 0] = 0.0
-            cbj[qj, 1] = 0.0
-            cbj[qj, 2] = 0.0
-            continue
-        if pb[p, 2] == 1:
-            pb[p, 2] = 0
-        kn = E * 2.0 * ri * rj / rs
-        meff = 0.0
-        if zeta > 0.0:
-            meff = mass[i] * mass[j] / (mass[i] + mass[j])
-        nx, ny, tx, ty, ov, kt, ai, aj, fn, ft, s = _contact_law(
-            dx,
-            dy,
-            d2,
-            rs,
-            ri,
-            rj,
-            kn,
-            ktr,
-            mu,
-            zeta,
-            meff,
-            vel[i, 0],
-            vel[i, 1],
-            vel[j, 0],
-            vel[j, 1],
-            omega[i],
-            omega[j],
-            L00,
-            L01,
-            L11,
-            spring[p],
-            dt,
-        )
-        spring[p] = s
-        fx = fn * nx + ft * tx
-        fy = fn * ny + ft * ty
-        cbi[p, 0] = -fx
-        cbi[p, 1] = -fy
-        cbi[p, 2] = -ai * ft
-        cbj[qj, 0] = fx
-        cbj[qj, 1] = fy
-        cbj[qj, 2] = -aj * ft
-        sxx += fx * dx
-        syy += fy * dy
-        sxy += 0.5 * (fx * dy + fy * dx)
+    for b0 in range(lo, hi, B):
+        nb = min(B, hi - b0)
+        _gather_block(b0, nb, ps, h, pk, pb, spring, zeta, w)
+        _law_block(nb, prm, L, dt, w)
         if ksum:
-            kxx += (kn * nx * nx + kt * tx * tx) * dx * dx
-            kyy += (kn * ny * ny + kt * ty * ty) * dy * dy
-            kxy += (kn * nx * nx + kt * tx * tx) * dy * dy
-        mr = min(ri, rj)
-        # ov / mr > ovmax implies ov > ovmax mr: skip the division when it cannot win
-        if ov > 0.9999999 * ovmax * mr:
-            rel = ov / mr
+            _stiffness_block(nb, prm, w)
+        for t in range(nb):
+            p = b0 + t
+            qi = pk[p, 2]
+            qj = pk[p, 3]
+            if w[W_TOUCH, t] == 0.0:
+                if pb[p, 2] == 1:  # apart at the previous step too: nothing changes
+                    continue
+                pb[p, 2] = 1
+                spring[p] = 0.0
+                cb[qi, 0] = 0.0
+                cb[qi, 1] = 0.0
+                cb[qi, 2] = 0.0
+                cb[qj, 0] = 0.0
+                cb[qj, 1] = 0.0
+                cb[qj, 2] = 0.0
+                continue
+            if pb[p, 2] == 1:
+                pb[p, 2] = 0
+            spring[p] = w[W_S, t]
+            fx = w[W_FX, t]
+            fy = w[W_FY, t]
+            cb[qi, 0] = -fx
+            cb[qi, 1] = -fy
+            cb[qi, 2] = w[W_TI, t]
+            cb[qj, 0] = fx
+            cb[qj, 1] = fy
+            cb[qj, 2] = w[W_TJ, t]
+            dx = w[W_DX, t]
+            dy = w[W_DY, t]
+            sxx += fx * dx
+            syy += fy * dy
+            sxy += 0.5 * (fx * dy + fy * dx)
+            if ksum:
+                kxx += w[W_KXX, t]
+                kyy += w[W_KYY, t]
+                kxy += w[W_KXY, t]
+            rel = w[W_REL, t]
             if rel > ovmax:
                 ovmax = rel
-        ncont += 1.0
+            ncont += 1.0
     part[c, C_SXX] = sxx
     part[c, C_SYY] = syy
     part[c, C_SXY] = sxy
@@ -323,25 +427,23 @@ def _pair_step_chunk(
     part[c, C_NCONTACT] = ncont
 
 
-@njit(cache=True, parallel=True)
-def pair_step(pos, vel, omega, radii, mass, h, L, pk, pb, spring, dt, prm, cbi, cbj, part, ksum):
+@njit(cache=True, parallel=True, error_model="numpy")
+def pair_step(ps, h, L, pk, pb, spring, dt, prm, cb, part, ksum, buf):
     """Time-step form of :func:`pair_forces` (threaded): updates ``spring`` in place and
-    writes each pair's force and torque on i to row ``p`` of ``cbi`` (M, 3) and on j
-    to row ``pk[p, 2]`` of ``cbj`` (M, 3); ``part`` as in :func:`pair_forces`, except
-    that the affine-stiffness sums ``part[:, 3:6]`` are zero unless ``ksum``."""
+    writes each pair's force and torque on i to row ``pk[p, 2]`` of ``cb`` (2M, 3) and
+    on j to row ``pk[p, 3]``; ``part`` as in :func:`pair_forces`, except that the
+    affine-stiffness sums ``part[:, 3:6]`` are zero unless ``ksum``. ``ps`` is the
+    packed particle state (columns ``PS_*``), ``buf`` (threads, NW, B) the work
+    vectors of each thread."""
     for c in prange(NCHUNK):
-        _pair_step_chunk(
-            c, pos, vel, omega, radii, mass, h, L, pk, pb, spring, dt, prm, cbi, cbj, part, ksum
-        )
+        w = buf[get_thread_id()]
+        _pair_step_chunk(c, ps, h, L, pk, pb, spring, dt, prm, cb, part, ksum, w)
 
 
-@njit(cache=True)
-def _pair_step_serial(
-    pos, vel, omega, radii, mass, h, L, pk, pb, spring, dt, prm, cbi, cbj, part, ksum
-):
+@njit(cache=True, error_model="numpy")
+def _pair_step_serial(ps, h, L, pk, pb, spring, dt, prm, cb, part, ksum, buf):
     # :func:`pair_step` on one thread without an OpenMP region: the same chunks in the
     # same order, hence bitwise the same forces and partial sums
+    w = buf[0]
     for c in range(NCHUNK):
-        _pair_step_chunk(
-            c, pos, vel, omega, radii, mass, h, L, pk, pb, spring, dt, prm, cbi, cbj, part, ksum
-        )
+        _pair_step_chunk(c, ps, h, L, pk, pb, spring, dt, prm, cb, part, ksum, w)

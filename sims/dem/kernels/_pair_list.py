@@ -211,21 +211,27 @@ def build_incidence(n, pi, pj):
 
 
 @njit(cache=True)
-def build_pair_tables(pi, pj, img, jptr, jpair):
+def build_pair_tables(pi, pj, img, iptr, jptr, jpair):
     """Compact per-pair tables of the time-step kernel (rebuilt with the pair list).
 
-    ``pk`` (M, 3) int32: i, j and the row ``qj`` of ``cbj`` that receives the
-    pair's force and torque on j (its force on i goes to row ``p`` of ``cbi``);
-    ``pb`` (M, 4) int8: the integer image (2 columns), a flag set by the time step
-    while the pair is apart and its rows and spring already hold the apart values
-    (0 here: not yet written), and padding. 20 bytes per pair: the tables stream
-    through the cache at every step. Returns ``(pk, pb, ok)``; ``ok`` is False if an
-    image does not fit in int8 (the caller then keeps to very small cells' images).
+    ``pk`` (M, 4) int32: i, j and the rows of ``cb`` (2M, 3) that receive the pair's
+    force and torque on i and on j. Particle k owns the rows ``rptr[k]:rptr[k + 1]``:
+    its i-side pairs in pair order, then its j-side pairs in the order of ``jpair``
+    (:func:`build_incidence`), so one pass over them sums its net force in the fixed
+    order of :func:`sims.dem.kernels.gather`. ``pb`` (M, 4) int8: the integer image
+    (2 columns), a flag set by the time step while the pair is apart and its rows and
+    spring already hold the apart values (0 here: not yet written), and padding.
+    Returns ``(pk, pb, rptr, ok)``; ``ok`` is False if an image does not fit in int8
+    (the caller then keeps to very small cells' images).
     """
     m = pi.shape[0]
-    pk = np.empty((m, 3), np.int32)
+    n = iptr.shape[0] - 1
+    pk = np.empty((m, 4), np.int32)
     pb = np.zeros((m, 4), np.int8)
+    rptr = np.zeros(n + 1, np.int64)
     ok = True
+    for k in range(n):
+        rptr[k + 1] = rptr[k] + (iptr[k + 1] - iptr[k]) + (jptr[k + 1] - jptr[k])
     for p in range(m):
         pk[p, 0] = pi[p]
         pk[p, 1] = pj[p]
@@ -233,7 +239,12 @@ def build_pair_tables(pi, pj, img, jptr, jpair):
             ok = False
         pb[p, 0] = img[p, 0]
         pb[p, 1] = img[p, 1]
-    for k in range(jptr.shape[0] - 1):
+    for k in range(n):
+        r = rptr[k]
+        for p in range(iptr[k], iptr[k + 1]):
+            pk[p, 2] = r
+            r += 1
         for q in range(jptr[k], jptr[k + 1]):
-            pk[jpair[q], 2] = q
-    return pk, pb, ok
+            pk[jpair[q], 3] = r
+            r += 1
+    return pk, pb, rptr, ok

@@ -63,6 +63,13 @@ from sims.dem.kernels._layout import (
     P_RMAX,
     P_SKIN,
     P_VMAX,
+    PS_M,
+    PS_R,
+    PS_VX,
+    PS_VY,
+    PS_W,
+    PS_X,
+    PS_Y,
     REBUILD,
     RETIME,
     S_MAXMOVE,
@@ -127,13 +134,14 @@ class PairList(NamedTuple):
 
     Parameters
     ----------
-    iptr, jptr : (N + 1,) ndarray of int64
-        Incidence offsets (:func:`sims.dem.kernels.build_incidence`).
-    pk : (M, 3) ndarray of int32
-        Pair ends and the row of j (:func:`sims.dem.kernels.build_pair_tables`).
+    rptr : (N + 1,) ndarray of int64
+        Particle k's force rows are ``cb[rptr[k]:rptr[k + 1]]``
+        (:func:`sims.dem.kernels.build_pair_tables`).
+    pk : (M, 4) ndarray of int32
+        Pair ends and their rows of ``cb`` (:func:`sims.dem.kernels.build_pair_tables`).
     pb : (M, 4) ndarray of int8
         Pair images and apart flags (updated).
-    cbi, cbj : (M, 3) ndarray of float64, N and N m
+    cb : (2M, 3) ndarray of float64, N and N m
         Force and torque rows of the pairs on i and on j (updated).
     spring : (M,) ndarray of float64, m (linear law) or N (Hertz-Mindlin)
         Tangential history (updated).
@@ -141,12 +149,10 @@ class PairList(NamedTuple):
         Centres at the last pair-list build.
     """
 
-    iptr: np.ndarray
-    jptr: np.ndarray
+    rptr: np.ndarray
     pk: np.ndarray
     pb: np.ndarray
-    cbi: np.ndarray
-    cbj: np.ndarray
+    cb: np.ndarray
     spring: np.ndarray
     pos0: np.ndarray
 
@@ -214,6 +220,10 @@ class Scratch(NamedTuple):
         Chunk maxima of the leapfrog update (displacement^2, speed).
     partw : (NCHUNK, 4) ndarray of float64
         Chunk partial sums of the wall kernel.
+    ps : (N, N_PS) ndarray of float64
+        Packed particle state of the linear law's pair kernel (filled at entry).
+    buf : (threads, NW, B) ndarray of float64
+        Work vectors of the linear law's pair kernel, one block per thread.
     """
 
     force: np.ndarray
@@ -222,6 +232,21 @@ class Scratch(NamedTuple):
     part5: np.ndarray
     part2: np.ndarray
     partw: np.ndarray
+    ps: np.ndarray
+    buf: np.ndarray
+
+
+@njit(cache=True, inline="always")
+def _pack_state(pos, vel, omega, radii, mass, ps):
+    """Copy the particle state into the packed array ``ps`` (columns ``PS_*``)."""
+    for k in range(pos.shape[0]):
+        ps[k, PS_X] = pos[k, 0]
+        ps[k, PS_Y] = pos[k, 1]
+        ps[k, PS_VX] = vel[k, 0]
+        ps[k, PS_VY] = vel[k, 1]
+        ps[k, PS_W] = omega[k]
+        ps[k, PS_R] = radii[k]
+        ps[k, PS_M] = mass[k]
 
 
 @njit(cache=True, inline="always")
@@ -365,10 +390,10 @@ def run_steps(nsteps, particles, cell, pairs, walls, control, stats, scratch, se
     """
     pos, vel, omega, radii, inv_m, inv_i, mass = particles
     h, L, h0inv = cell
-    iptr, jptr, pk, pb, cbi, cbj, spring, pos0 = pairs
+    rptr, pk, pb, cb, spring, pos0 = pairs
     per, sw, wfn, wft, wf = walls
     prm, mode, target, rate, fire = control
-    force, torque, part8, part5, part2, partw = scratch
+    force, torque, part8, part5, part2, partw, ps, buf = scratch
     skin = prm[P_SKIN]
     has_walls = per[0] == 0 or per[1] == 0
     hertz = prm[P_LAW] == LAW_HERTZ_MINDLIN
@@ -381,20 +406,18 @@ def run_steps(nsteps, particles, cell, pairs, walls, control, stats, scratch, se
     # speed only, never results: the affine stiffness only for a stress-controlled
     # component (the servo reads nothing else of it)
     ksum = mode[0] == 1 or mode[1] == 1 or mode[2] == 1
+    if not hertz:
+        _pack_state(pos, vel, omega, radii, mass, ps)
     done = 0
     while done < nsteps:
         dt = fire[F_DT]
         area = h[0, 0] * h[1, 1]
         if hertz:
-            pair_step_hm(
-                pos, vel, omega, radii, mass, h, L, pk, pb, spring, dt, prm, cbi, cbj, part8
-            )
+            pair_step_hm(pos, vel, omega, radii, mass, h, L, pk, pb, spring, dt, prm, cb, part8)
+        elif serial:
+            _pair_step_serial(ps, h, L, pk, pb, spring, dt, prm, cb, part8, ksum, buf)
         else:
-            args = (pos, vel, omega, radii, mass, h, L, pk, pb, spring, dt, prm, cbi, cbj, part8)
-            if serial:
-                _pair_step_serial(*args, ksum)
-            else:
-                pair_step(*args, ksum)
+            pair_step(ps, h, L, pk, pb, spring, dt, prm, cb, part8, ksum, buf)
         for a in range(3):
             sig[a] = 0.0
             kaff[a] = 0.0
@@ -419,14 +442,14 @@ def run_steps(nsteps, particles, cell, pairs, walls, control, stats, scratch, se
         cw = 0.0
         fire_on = fire[F_ON] > 0.0
         if fire_on:
-            gather_rows(iptr, jptr, cbi, cbj, wf, force, torque)
+            gather_rows(rptr, cb, wf, force, torque)
             mix_a, cv, cw = _fire_update(fire, vel, omega, force, torque, part5)
             dt = fire[F_DT]
         servo(h, L, sig, kaff, mode, target, rate, prm[P_BETA], prm[P_MAXSTRAIN], dt)
         _advance_cell(h, L, dt, h0inv, M)
         alpha = prm[P_ALPHA]
         iargs = (pos, vel, omega, force, torque, inv_m, inv_i, L, dt, alpha, mix_a, cv, cw)
-        iargs2 = (pos0, M, part2, not fire_on, has_walls, iptr, jptr, cbi, cbj, wf)
+        iargs2 = (pos0, M, part2, not fire_on, has_walls, rptr, cb, wf, ps)
         if serial:
             _step_integrate_serial(*iargs, *iargs2)
         else:
