@@ -16,12 +16,73 @@ threads only when at least ``margin`` faster), and measures again after
 ``reprobe_seconds`` of integration, an interval that doubles (up to 16 times) while
 the choice stays the same, so it follows the machine's load as it changes at a cost
 of a few per cent at most.
+
+A probe costs about ``probe_seconds`` at the slow count's rate, which is a large
+share of a short run. So before each probe the policy looks at how many cores the
+other processes' running threads leave free right now (:func:`cores_free`, from
+``/proc/stat`` on Linux): when not even two are free, the probe is skipped
+and the next block runs on one thread, until the next probe is due.
 With ``threads=1`` it does nothing (one block of all the steps, one thread).
 """
 
 from __future__ import annotations
 
-__all__ = ["ThreadPolicy"]
+import os
+
+__all__ = ["ThreadPolicy", "cores_free"]
+
+
+def _own_running_threads() -> int:
+    # threads of this process in state R (an OpenMP worker spinning after a parallel
+    # region counts as running, but holds no core another process needs)
+    own = 0
+    for tid in os.listdir("/proc/self/task"):
+        try:
+            with open(f"/proc/self/task/{tid}/stat") as f:
+                stat = f.read()
+        except OSError:  # the thread ended meanwhile
+            continue
+        if stat[stat.rindex(")") + 2] == "R":
+            own += 1
+    return own
+
+
+def cores_free(samples: int = 3) -> int | None:
+    """Cores of this process's CPU set not taken by other processes' running threads.
+
+    The most free cores in ``samples`` readings of ``procs_running`` in
+    ``/proc/stat`` (all running threads of the machine, at that instant) minus this
+    process's own running threads. A reading, not a forecast: the 1-minute load
+    average lags by a minute, this does not.
+
+    Parameters
+    ----------
+    samples : int
+        Readings; the largest number of free cores is returned (a process that runs
+        for a moment only makes some of them busy).
+
+    Returns
+    -------
+    int or None
+        Free cores (may be 0), or None where ``/proc`` is not available.
+
+    Examples
+    --------
+    >>> n = cores_free()
+    >>> n is None or 0 <= n <= len(os.sched_getaffinity(0))
+    True
+    """
+    try:
+        ncpu = len(os.sched_getaffinity(0))
+        best = 0
+        for _ in range(max(1, int(samples))):
+            with open("/proc/stat") as f:
+                running = next(int(ln.split()[1]) for ln in f if ln.startswith("procs_running"))
+            others = max(0, running - _own_running_threads())
+            best = max(best, ncpu - min(ncpu, others))
+    except (AttributeError, OSError, StopIteration, ValueError, IndexError):
+        return None
+    return best
 
 
 class ThreadPolicy:
@@ -42,6 +103,10 @@ class ThreadPolicy:
         the one-thread rate.
     sub_blocks : int
         Sub-blocks per thread count and probe (steps sized from the best rate seen).
+    free_cores : callable or None
+        Returns the number of free cores, or None when unknown (then every probe
+        runs); default :func:`cores_free`. A probe is skipped when it returns less
+        than 2 (no core for a second thread).
 
     Examples
     --------
@@ -58,12 +123,15 @@ class ThreadPolicy:
         reprobe_seconds: float = 2.0,
         margin: float = 1.1,
         sub_blocks: int = 8,
+        free_cores=None,
     ):
         self.threads = int(threads)
         self.probe_seconds = float(probe_seconds)
         self.reprobe_seconds = float(reprobe_seconds)
         self.margin = float(margin)
         self.sub_blocks = int(sub_blocks)
+        self.free_cores = cores_free if free_cores is None else free_cores
+        self.skipped_probes = 0
         self.current = self.threads
         self._seconds_per_step = {}
         self._acc: dict[int, list] = {}  # thread count -> [steps, seconds] while probing
@@ -94,7 +162,15 @@ class ThreadPolicy:
         if self.threads == 1:
             return 1, left
         if not self._acc and self._since_probe >= self._interval:
-            self._acc = {1: [0, 0.0], self.threads: [0, 0.0]}
+            free = self.free_cores()
+            if free is not None and free < 2:
+                # another process holds a core: one thread until the next probe is due
+                self.skipped_probes += 1
+                self.current = 1
+                self._interval = self.reprobe_seconds
+                self._since_probe = 0.0
+            else:
+                self._acc = {1: [0, 0.0], self.threads: [0, 0.0]}
         if self._acc:
             # interleaved sub-blocks, the less-measured count first: each count is
             # timed for about ``probe_seconds`` in all, however slow it turns out to be
@@ -170,4 +246,5 @@ class ThreadPolicy:
             "probe_seconds": self.probe_seconds,
             "reprobe_seconds": self.reprobe_seconds,
             "margin": self.margin,
+            "skipped_probes": self.skipped_probes,
         }
