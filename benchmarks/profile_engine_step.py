@@ -41,9 +41,9 @@ def _loops():
     from sims.dem.kernels import _run_steps as k
 
     @njit
-    def loop_pair(n, ps, h, L, pk, pb, spring, dt, prm, cb, part, buf):
+    def loop_pair(n, ps, mass, h, L, pk, pb, spring, dt, prm, cb, part, buf):
         for _ in range(n):
-            k._pair_step_serial(ps, h, L, pk, pb, spring, dt, prm, cb, part, False, buf)
+            k._pair_step_serial(ps, mass, h, L, pk, pb, spring, dt, prm, cb, part, False, buf)
 
     @njit
     def loop_integrate(
@@ -53,7 +53,7 @@ def _loops():
         for _ in range(n):
             k._step_integrate_serial(
                 pos, vel, omega, force, torque, inv_m, inv_i, L, dt, alpha, 0.0, 0.0, 0.0,
-                pos0, M, part, True, walls, rptr, cb, wf, ps,
+                pos0, M, part, True, walls, rptr, cb, wf, ps, False,
             )  # fmt: skip
 
     return loop_pair, loop_integrate
@@ -97,7 +97,7 @@ def main(argv=None):
 
     def pair():
         e = eng
-        loop_pair(args.steps, e._ps, e.h, e.L, e._pk, e._pb, e.spring, dt, e.prm, e._cb,
+        loop_pair(args.steps, e._ps, e.mass, e.h, e.L, e._pk, e._pb, e.spring, dt, e.prm, e._cb,
                   e._part8, e._wbuf)  # fmt: skip
 
     def integrate():

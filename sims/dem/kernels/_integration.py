@@ -13,7 +13,17 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from sims.dem.kernels._layout import NCHUNK, PS_VX, PS_VY, PS_W, PS_X, PS_Y, _chunk
+from sims.dem.kernels._layout import (
+    NCHUNK,
+    PS_II,
+    PS_IM,
+    PS_VX,
+    PS_VY,
+    PS_W,
+    PS_X,
+    PS_Y,
+    _chunk,
+)
 
 
 @njit(cache=True, inline="always")
@@ -125,6 +135,7 @@ def _step_integrate_chunk(
     cb,
     wf,
     ps,
+    arrays,
 ):
     n = pos.shape[0]
     L00, L01, L11 = L[0, 0], L[0, 1], L[1, 1]
@@ -133,7 +144,15 @@ def _step_integrate_chunk(
     dmax = 0.0
     vmax = 0.0
     for k in range(lo, hi):
-        im = inv_m[k]
+        # the state from the packed array (one cache line; the same values as pos,
+        # vel, omega, inv_m, inv_i)
+        x = ps[k, PS_X]
+        y = ps[k, PS_Y]
+        vx0 = ps[k, PS_VX]
+        vy0 = ps[k, PS_VY]
+        wz0 = ps[k, PS_W]
+        im = ps[k, PS_IM]
+        ii = ps[k, PS_II]
         if do_gather:
             if walls:
                 fx = wf[k, 0]
@@ -151,35 +170,34 @@ def _step_integrate_chunk(
             tq = torque[k]
         if alpha > 0.0:
             # Cundall local non-viscous damping (YADE NewtonIntegrator form)
-            vx = vel[k, 0] + 0.5 * dt * fx * im
-            vy = vel[k, 1] + 0.5 * dt * fy * im
-            wz = omega[k] + 0.5 * dt * tq * inv_i[k]
+            vx = vx0 + 0.5 * dt * fx * im
+            vy = vy0 + 0.5 * dt * fy * im
+            wz = wz0 + 0.5 * dt * tq * ii
             fx *= 1.0 - alpha * _sign(fx * vx)
             fy *= 1.0 - alpha * _sign(fy * vy)
             tq *= 1.0 - alpha * _sign(tq * wz)
-        vx = vel[k, 0] + dt * fx * im
-        vy = vel[k, 1] + dt * fy * im
-        wz = omega[k] + dt * tq * inv_i[k]
+        vx = vx0 + dt * fx * im
+        vy = vy0 + dt * fy * im
+        wz = wz0 + dt * tq * ii
         if mix_a > 0.0:
             # FIRE mixing towards the force direction (cv = |v|/|F|, cw = |w|/|T|)
             vx = (1.0 - mix_a) * vx + mix_a * cv * force[k, 0]
             vy = (1.0 - mix_a) * vy + mix_a * cv * force[k, 1]
             wz = (1.0 - mix_a) * wz + mix_a * cw * torque[k]
-        vel[k, 0] = vx
-        vel[k, 1] = vy
-        omega[k] = wz
-        ps[k, PS_VX] = vx
-        ps[k, PS_VY] = vy
-        ps[k, PS_W] = wz
-        x = pos[k, 0]
-        y = pos[k, 1]
         # affine remap (I + L dt) x plus the fluctuating displacement
         nxp = x + dt * (L00 * x + L01 * y + vx)
         nyp = y + dt * (L11 * y + vy)
-        pos[k, 0] = nxp
-        pos[k, 1] = nyp
         ps[k, PS_X] = nxp
         ps[k, PS_Y] = nyp
+        ps[k, PS_VX] = vx
+        ps[k, PS_VY] = vy
+        ps[k, PS_W] = wz
+        if arrays:
+            vel[k, 0] = vx
+            vel[k, 1] = vy
+            omega[k] = wz
+            pos[k, 0] = nxp
+            pos[k, 1] = nyp
         ex = nxp - (M00 * pos0[k, 0] + M01 * pos0[k, 1])
         ey = nyp - (M10 * pos0[k, 0] + M11 * pos0[k, 1])
         d2 = ex * ex + ey * ey
@@ -216,6 +234,7 @@ def step_integrate(
     cb,
     wf,
     ps,
+    arrays,
 ):
     """Leapfrog update of velocities (local damping or FIRE mixing) and positions.
 
@@ -224,8 +243,11 @@ def step_integrate(
     starting from the wall force ``wf`` when ``walls``; otherwise they are read
     from ``force``/``torque`` (FIRE, after :func:`gather_rows`).
 
-    The new centres, velocities and spins are also written to the packed state ``ps``
-    (columns ``PS_*``) the pair kernel reads.
+    The state is read from and written to the packed array ``ps`` (columns ``PS_*``,
+    what the pair kernel reads); with ``arrays`` it is also written to ``pos``,
+    ``vel``, ``omega`` (the other kernels of the step read those: walls, FIRE,
+    Hertz-Mindlin). Without ``arrays``, the caller copies ``ps`` back into the arrays
+    when it is done (:func:`sims.dem.kernels.run_steps`).
 
     ``part[c, 0]`` receives the chunk max of |x - M x0|^2 (displacement since the
     last pair-list build, in the current affine frame), ``part[c, 1]`` the max |v|.
@@ -255,6 +277,7 @@ def step_integrate(
             cb,
             wf,
             ps,
+            arrays,
         )
 
 
@@ -282,6 +305,7 @@ def _step_integrate_serial(
     cb,
     wf,
     ps,
+    arrays,
 ):
     # :func:`step_integrate` on one thread without an OpenMP region (bitwise the same)
     for c in range(NCHUNK):
@@ -309,6 +333,7 @@ def _step_integrate_serial(
             cb,
             wf,
             ps,
+            arrays,
         )
 
 

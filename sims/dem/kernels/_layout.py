@@ -38,9 +38,9 @@ C_SXX, C_SYY, C_SXY, C_KXX, C_KYY, C_KXY, C_OVMAX, C_NCONTACT = range(8)
 CW_SXX, CW_SYY, CW_SXY, CW_OVMAX = range(4)
 
 # columns of the packed particle state ``ps`` (N, 8) that the linear law's time-step
-# kernel reads (one cache line per particle): centre, velocity, spin, radius, mass;
-# run_steps fills it, the integration keeps it up to date
-PS_X, PS_Y, PS_VX, PS_VY, PS_W, PS_R, PS_M = range(7)
+# kernels read (one cache line per particle): centre, velocity, spin, radius, inverse
+# mass and moment of inertia; run_steps fills it, the integration keeps it up to date
+PS_X, PS_Y, PS_VX, PS_VY, PS_W, PS_R, PS_IM, PS_II = range(8)
 N_PS = 8
 
 # status codes returned by run_steps

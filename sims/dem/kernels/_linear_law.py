@@ -26,7 +26,6 @@ from sims.dem.kernels._layout import (
     P_KTR,
     P_MU,
     P_ZETA,
-    PS_M,
     PS_R,
     PS_VX,
     PS_VY,
@@ -238,7 +237,7 @@ NW = 19
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _gather_block(b0, nb, ps, h, pk, pb, spring, zeta, w):
+def _gather_block(b0, nb, ps, mass, h, pk, pb, spring, zeta, w):
     h00, h01, h11 = h[0, 0], h[0, 1], h[1, 1]
     for t in range(nb):
         p = b0 + t
@@ -256,8 +255,8 @@ def _gather_block(b0, nb, ps, h, pk, pb, spring, zeta, w):
         w[W_WJ, t] = ps[j, PS_W]
         w[W_S, t] = spring[p]
         if zeta > 0.0:
-            mi = ps[i, PS_M]
-            mj = ps[j, PS_M]
+            mi = mass[i]
+            mj = mass[j]
             w[W_MEFF, t] = mi * mj / (mi + mj)
 
 
@@ -358,7 +357,7 @@ def _stiffness_block(nb, prm, w):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _pair_step_chunk(c, ps, h, L, pk, pb, spring, dt, prm, cb, part, ksum, w):
+def _pair_step_chunk(c, ps, mass, h, L, pk, pb, spring, dt, prm, cb, part, ksum, w):
     # the force on i goes to row pk[p, 2] of ``cb``, the force on j to row pk[p, 3];
     # ``ksum``: accumulate the affine-stiffness sums (only the stress servo reads them)
     zeta = prm[P_ZETA]
@@ -373,7 +372,7 @@ def _pair_step_chunk(c, ps, h, L, pk, pb, spring, dt, prm, cb, part, ksum, w):
     ncont = 0.0
     for b0 in range(lo, hi, B):
         nb = min(B, hi - b0)
-        _gather_block(b0, nb, ps, h, pk, pb, spring, zeta, w)
+        _gather_block(b0, nb, ps, mass, h, pk, pb, spring, zeta, w)
         _law_block(nb, prm, L, dt, w)
         if ksum:
             _stiffness_block(nb, prm, w)
@@ -428,22 +427,23 @@ def _pair_step_chunk(c, ps, h, L, pk, pb, spring, dt, prm, cb, part, ksum, w):
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def pair_step(ps, h, L, pk, pb, spring, dt, prm, cb, part, ksum, buf):
+def pair_step(ps, mass, h, L, pk, pb, spring, dt, prm, cb, part, ksum, buf):
     """Time-step form of :func:`pair_forces` (threaded): updates ``spring`` in place and
     writes each pair's force and torque on i to row ``pk[p, 2]`` of ``cb`` (2M, 3) and
     on j to row ``pk[p, 3]``; ``part`` as in :func:`pair_forces`, except that the
     affine-stiffness sums ``part[:, 3:6]`` are zero unless ``ksum``. ``ps`` is the
-    packed particle state (columns ``PS_*``), ``buf`` (threads, NW, B) the work
+    packed particle state (columns ``PS_*``; ``mass`` is read for viscous damping only),
+    ``buf`` (threads, NW, B) the work
     vectors of each thread."""
     for c in prange(NCHUNK):
         w = buf[get_thread_id()]
-        _pair_step_chunk(c, ps, h, L, pk, pb, spring, dt, prm, cb, part, ksum, w)
+        _pair_step_chunk(c, ps, mass, h, L, pk, pb, spring, dt, prm, cb, part, ksum, w)
 
 
 @njit(cache=True, error_model="numpy")
-def _pair_step_serial(ps, h, L, pk, pb, spring, dt, prm, cb, part, ksum, buf):
+def _pair_step_serial(ps, mass, h, L, pk, pb, spring, dt, prm, cb, part, ksum, buf):
     # :func:`pair_step` on one thread without an OpenMP region: the same chunks in the
     # same order, hence bitwise the same forces and partial sums
     w = buf[0]
     for c in range(NCHUNK):
-        _pair_step_chunk(c, ps, h, L, pk, pb, spring, dt, prm, cb, part, ksum, w)
+        _pair_step_chunk(c, ps, mass, h, L, pk, pb, spring, dt, prm, cb, part, ksum, w)

@@ -63,7 +63,8 @@ from sims.dem.kernels._layout import (
     P_RMAX,
     P_SKIN,
     P_VMAX,
-    PS_M,
+    PS_II,
+    PS_IM,
     PS_R,
     PS_VX,
     PS_VY,
@@ -237,7 +238,7 @@ class Scratch(NamedTuple):
 
 
 @njit(cache=True, inline="always")
-def _pack_state(pos, vel, omega, radii, mass, ps):
+def _pack_state(pos, vel, omega, radii, inv_m, inv_i, ps):
     """Copy the particle state into the packed array ``ps`` (columns ``PS_*``)."""
     for k in range(pos.shape[0]):
         ps[k, PS_X] = pos[k, 0]
@@ -246,7 +247,19 @@ def _pack_state(pos, vel, omega, radii, mass, ps):
         ps[k, PS_VY] = vel[k, 1]
         ps[k, PS_W] = omega[k]
         ps[k, PS_R] = radii[k]
-        ps[k, PS_M] = mass[k]
+        ps[k, PS_IM] = inv_m[k]
+        ps[k, PS_II] = inv_i[k]
+
+
+@njit(cache=True, inline="always")
+def _unpack_state(ps, pos, vel, omega):
+    """Copy centres, velocities and spins back from the packed array ``ps``."""
+    for k in range(pos.shape[0]):
+        pos[k, 0] = ps[k, PS_X]
+        pos[k, 1] = ps[k, PS_Y]
+        vel[k, 0] = ps[k, PS_VX]
+        vel[k, 1] = ps[k, PS_VY]
+        omega[k] = ps[k, PS_W]
 
 
 @njit(cache=True, inline="always")
@@ -282,10 +295,10 @@ def _add_wall_partials(partw, sig, ovmax):
 
 
 @njit(cache=True, inline="always")
-def _fire_update(fire, vel, omega, force, torque, part5):
+def _fire_update(fire, vel, omega, force, torque, part5, ps):
     """FIRE's adaptation from the power of the net forces (``force``, ``torque``):
     time step and mixing grow while the power is positive; otherwise they reset and the
-    velocities are zeroed. Returns the mixing ``(a, |v|/|F|, |w|/|T|)`` of this step."""
+    velocities are zeroed (in the arrays and in the packed state ``ps``). Returns the mixing ``(a, |v|/|F|, |w|/|T|)`` of this step."""
     mix_a = 0.0
     cv = 0.0
     cw = 0.0
@@ -317,6 +330,9 @@ def _fire_update(fire, vel, omega, force, torque, part5):
             vel[k, 0] = 0.0
             vel[k, 1] = 0.0
             omega[k] = 0.0
+            ps[k, PS_VX] = 0.0
+            ps[k, PS_VY] = 0.0
+            ps[k, PS_W] = 0.0
     return mix_a, cv, cw
 
 
@@ -358,6 +374,90 @@ def _needs_rebuild(M, dmax, rmax, skin):
 
 
 @njit(cache=True)
+def _run_loop(nsteps, particles, cell, pairs, walls, control, stats, scratch, serial, arrays):
+    # the steps of run_steps; ``arrays``: keep pos, vel, omega up to date at every step
+    # (else only the packed state ``ps``)
+    pos, vel, omega, radii, inv_m, inv_i, mass = particles
+    h, L, h0inv = cell
+    rptr, pk, pb, cb, spring, pos0 = pairs
+    per, sw, wfn, wft, wf = walls
+    prm, mode, target, rate, fire = control
+    force, torque, part8, part5, part2, partw, ps, buf = scratch
+    skin = prm[P_SKIN]
+    has_walls = per[0] == 0 or per[1] == 0
+    hertz = prm[P_LAW] == LAW_HERTZ_MINDLIN
+    rmax = prm[P_RMAX]
+    ovlim = prm[P_OVMAX]
+    vlim = prm[P_VMAX]
+    sig = np.zeros(3)
+    kaff = np.zeros(3)
+    M = np.empty((2, 2))
+    # speed only, never results: the affine stiffness only for a stress-controlled
+    # component (the servo reads nothing else of it)
+    ksum = mode[0] == 1 or mode[1] == 1 or mode[2] == 1
+    done = 0
+    while done < nsteps:
+        dt = fire[F_DT]
+        area = h[0, 0] * h[1, 1]
+        if hertz:
+            pair_step_hm(pos, vel, omega, radii, mass, h, L, pk, pb, spring, dt, prm, cb, part8)
+        elif serial:
+            _pair_step_serial(ps, mass, h, L, pk, pb, spring, dt, prm, cb, part8, ksum, buf)
+        else:
+            pair_step(ps, mass, h, L, pk, pb, spring, dt, prm, cb, part8, ksum, buf)
+        for a in range(3):
+            sig[a] = 0.0
+            kaff[a] = 0.0
+        ovmax, ncont = _pair_partials(part8, sig, kaff)
+        if has_walls:
+            wall_forces(pos, vel, omega, radii, h, L, per, sw, sw, dt, prm, wfn, wft, wf, partw)
+            ovmax = _add_wall_partials(partw, sig, ovmax)
+        for a in range(3):
+            sig[a] /= area
+            kaff[a] /= area
+        stats[S_SXX] = sig[0]
+        stats[S_SYY] = sig[1]
+        stats[S_SXY] = sig[2]
+        stats[S_OVMAX] = ovmax
+        stats[S_NCONTACT] = ncont
+        if ovmax > ovlim:
+            return done, BLOW_OVERLAP
+        if not (math.isfinite(sig[0]) and math.isfinite(sig[1]) and math.isfinite(sig[2])):
+            return done, BLOW_NAN
+        mix_a = 0.0
+        cv = 0.0
+        cw = 0.0
+        fire_on = fire[F_ON] > 0.0
+        if fire_on:
+            gather_rows(rptr, cb, wf, force, torque)
+            mix_a, cv, cw = _fire_update(fire, vel, omega, force, torque, part5, ps)
+            dt = fire[F_DT]
+        servo(h, L, sig, kaff, mode, target, rate, prm[P_BETA], prm[P_MAXSTRAIN], dt)
+        _advance_cell(h, L, dt, h0inv, M)
+        alpha = prm[P_ALPHA]
+        iargs = (pos, vel, omega, force, torque, inv_m, inv_i, L, dt, alpha, mix_a, cv, cw)
+        iargs2 = (pos0, M, part2, not fire_on, has_walls, rptr, cb, wf, ps, arrays)
+        if serial:
+            _step_integrate_serial(*iargs, *iargs2)
+        else:
+            step_integrate(*iargs, *iargs2)
+        dmax, vmax = _move_maxima(part2)
+        stats[S_TIME] += dt
+        stats[S_STEPS] += 1.0
+        stats[S_MAXMOVE] = vmax * dt
+        done += 1
+        if not math.isfinite(vmax):
+            return done, BLOW_NAN
+        if vmax * dt > vlim:
+            return done, BLOW_VELOCITY
+        if _needs_rebuild(M, dmax, rmax, skin):
+            return done, REBUILD
+        if hertz and ovmax > 0.8 * prm[P_OVDT]:
+            return done, RETIME
+    return done, OK
+
+
+@njit(cache=True)
 def run_steps(nsteps, particles, cell, pairs, walls, control, stats, scratch, serial=False):
     """Advance up to ``nsteps`` leapfrog steps (``serial``: one thread, no OpenMP regions).
 
@@ -389,82 +489,14 @@ def run_steps(nsteps, particles, cell, pairs, walls, control, stats, scratch, se
         taken).
     """
     pos, vel, omega, radii, inv_m, inv_i, mass = particles
-    h, L, h0inv = cell
-    rptr, pk, pb, cb, spring, pos0 = pairs
-    per, sw, wfn, wft, wf = walls
-    prm, mode, target, rate, fire = control
-    force, torque, part8, part5, part2, partw, ps, buf = scratch
-    skin = prm[P_SKIN]
-    has_walls = per[0] == 0 or per[1] == 0
-    hertz = prm[P_LAW] == LAW_HERTZ_MINDLIN
-    rmax = prm[P_RMAX]
-    ovlim = prm[P_OVMAX]
-    vlim = prm[P_VMAX]
-    sig = np.zeros(3)
-    kaff = np.zeros(3)
-    M = np.empty((2, 2))
-    # speed only, never results: the affine stiffness only for a stress-controlled
-    # component (the servo reads nothing else of it)
-    ksum = mode[0] == 1 or mode[1] == 1 or mode[2] == 1
-    if not hertz:
-        _pack_state(pos, vel, omega, radii, mass, ps)
-    done = 0
-    while done < nsteps:
-        dt = fire[F_DT]
-        area = h[0, 0] * h[1, 1]
-        if hertz:
-            pair_step_hm(pos, vel, omega, radii, mass, h, L, pk, pb, spring, dt, prm, cb, part8)
-        elif serial:
-            _pair_step_serial(ps, h, L, pk, pb, spring, dt, prm, cb, part8, ksum, buf)
-        else:
-            pair_step(ps, h, L, pk, pb, spring, dt, prm, cb, part8, ksum, buf)
-        for a in range(3):
-            sig[a] = 0.0
-            kaff[a] = 0.0
-        ovmax, ncont = _pair_partials(part8, sig, kaff)
-        if has_walls:
-            wall_forces(pos, vel, omega, radii, h, L, per, sw, sw, dt, prm, wfn, wft, wf, partw)
-            ovmax = _add_wall_partials(partw, sig, ovmax)
-        for a in range(3):
-            sig[a] /= area
-            kaff[a] /= area
-        stats[S_SXX] = sig[0]
-        stats[S_SYY] = sig[1]
-        stats[S_SXY] = sig[2]
-        stats[S_OVMAX] = ovmax
-        stats[S_NCONTACT] = ncont
-        if ovmax > ovlim:
-            return done, BLOW_OVERLAP
-        if not (math.isfinite(sig[0]) and math.isfinite(sig[1]) and math.isfinite(sig[2])):
-            return done, BLOW_NAN
-        mix_a = 0.0
-        cv = 0.0
-        cw = 0.0
-        fire_on = fire[F_ON] > 0.0
-        if fire_on:
-            gather_rows(rptr, cb, wf, force, torque)
-            mix_a, cv, cw = _fire_update(fire, vel, omega, force, torque, part5)
-            dt = fire[F_DT]
-        servo(h, L, sig, kaff, mode, target, rate, prm[P_BETA], prm[P_MAXSTRAIN], dt)
-        _advance_cell(h, L, dt, h0inv, M)
-        alpha = prm[P_ALPHA]
-        iargs = (pos, vel, omega, force, torque, inv_m, inv_i, L, dt, alpha, mix_a, cv, cw)
-        iargs2 = (pos0, M, part2, not fire_on, has_walls, rptr, cb, wf, ps)
-        if serial:
-            _step_integrate_serial(*iargs, *iargs2)
-        else:
-            step_integrate(*iargs, *iargs2)
-        dmax, vmax = _move_maxima(part2)
-        stats[S_TIME] += dt
-        stats[S_STEPS] += 1.0
-        stats[S_MAXMOVE] = vmax * dt
-        done += 1
-        if not math.isfinite(vmax):
-            return done, BLOW_NAN
-        if vmax * dt > vlim:
-            return done, BLOW_VELOCITY
-        if _needs_rebuild(M, dmax, rmax, skin):
-            return done, REBUILD
-        if hertz and ovmax > 0.8 * prm[P_OVDT]:
-            return done, RETIME
-    return done, OK
+    per, prm, fire, ps = walls.per, control.prm, control.fire, scratch.ps
+    # the linear law without walls and FIRE reads only the packed state: the arrays are
+    # written once, at the end (bitwise the same values)
+    arrays = prm[P_LAW] == LAW_HERTZ_MINDLIN or per[0] == 0 or per[1] == 0 or fire[F_ON] > 0.0
+    _pack_state(pos, vel, omega, radii, inv_m, inv_i, ps)
+    done, status = _run_loop(
+        nsteps, particles, cell, pairs, walls, control, stats, scratch, serial, arrays
+    )
+    if not arrays:
+        _unpack_state(ps, pos, vel, omega)
+    return done, status
