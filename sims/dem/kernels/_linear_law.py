@@ -232,8 +232,8 @@ def pair_forces(
 B = 128
 # rows of the work vectors ``buf[t]`` (one (NW, B) block per thread)
 (W_DX, W_DY, W_RI, W_RJ, W_DVX, W_DVY, W_WI, W_WJ, W_S, W_MEFF,
- W_FX, W_FY, W_TI, W_TJ, W_REL, W_TOUCH, W_KXX, W_KYY, W_KXY) = range(19)  # fmt: skip
-NW = 19
+ W_FX, W_FY, W_TI, W_TJ, W_REL, W_KXX, W_KYY, W_KXY) = range(18)  # fmt: skip
+NW = 18
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -261,7 +261,7 @@ def _gather_block(b0, nb, ps, mass, h, pk, pb, spring, zeta, w):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _law_block(nb, prm, L, dt, w):
+def _law_block(b0, nb, prm, L, dt, spring, w):
     # ``_contact_law`` on the work vectors (the Coulomb cap written with min/max); the
     # outputs of pairs that do not touch are not used
     E, ktr, mu, zeta = prm[P_E], prm[P_KTR], prm[P_MU], prm[P_ZETA]
@@ -281,7 +281,6 @@ def _law_block(nb, prm, L, dt, w):
     w_ti = w[W_TI]
     w_tj = w[W_TJ]
     w_rel = w[W_REL]
-    w_touch = w[W_TOUCH]
     for t in range(nb):
         dx = w_dx[t]
         dy = w_dy[t]
@@ -316,13 +315,14 @@ def _law_block(nb, prm, L, dt, w):
         fn = fel - 2.0 * zeta * math.sqrt(kn * w_meff[t]) * vn
         # never attractive (with zeta = 0, fn = fel > 0 for pairs that touch)
         fn = max(fn, 0.0)
-        w_s[t] = s
+        touch = d2 < rs * rs
+        spring[b0 + t] = s if touch else 0.0
         w_fx[t] = fn * nx + ft * tx
         w_fy[t] = fn * ny + ft * ty
         w_ti[t] = -ai * ft
         w_tj[t] = -aj * ft
-        w_rel[t] = ov / min(ri, rj)
-        w_touch[t] = 1.0 if d2 < rs * rs else 0.0
+        # the overlap ratio, or -1 for a pair that does not touch
+        w_rel[t] = ov / min(ri, rj) if touch else -1.0
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -373,18 +373,18 @@ def _pair_step_chunk(c, ps, mass, h, L, pk, pb, spring, dt, prm, cb, part, ksum,
     for b0 in range(lo, hi, B):
         nb = min(B, hi - b0)
         _gather_block(b0, nb, ps, mass, h, pk, pb, spring, zeta, w)
-        _law_block(nb, prm, L, dt, w)
+        _law_block(b0, nb, prm, L, dt, spring, w)
         if ksum:
             _stiffness_block(nb, prm, w)
         for t in range(nb):
             p = b0 + t
             qi = pk[p, 2]
             qj = pk[p, 3]
-            if w[W_TOUCH, t] == 0.0:
+            rel = w[W_REL, t]
+            if rel < 0.0:  # apart (the law block has zeroed its spring)
                 if pb[p, 2] == 1:  # apart at the previous step too: nothing changes
                     continue
                 pb[p, 2] = 1
-                spring[p] = 0.0
                 cb[qi, 0] = 0.0
                 cb[qi, 1] = 0.0
                 cb[qi, 2] = 0.0
@@ -394,7 +394,6 @@ def _pair_step_chunk(c, ps, mass, h, L, pk, pb, spring, dt, prm, cb, part, ksum,
                 continue
             if pb[p, 2] == 1:
                 pb[p, 2] = 0
-            spring[p] = w[W_S, t]
             fx = w[W_FX, t]
             fy = w[W_FY, t]
             cb[qi, 0] = -fx
@@ -412,7 +411,6 @@ def _pair_step_chunk(c, ps, mass, h, L, pk, pb, spring, dt, prm, cb, part, ksum,
                 kxx += w[W_KXX, t]
                 kyy += w[W_KYY, t]
                 kxy += w[W_KXY, t]
-            rel = w[W_REL, t]
             if rel > ovmax:
                 ovmax = rel
             ncont += 1.0
