@@ -114,6 +114,7 @@ def test_engine_on_two_threads_is_bitwise_the_one_thread_run():
         pol = eng.thread_policy
         if switch_often:  # probe every millisecond: both thread counts, block by block
             pol.probe_seconds, pol.reprobe_seconds = 1e-4, 1e-3
+            pol.free_cores = _free(None)  # probe even when the machine is busy
         eng.run(600)
         if switch_often:
             assert {th for th, _, _ in pol.history} == {1, 2}
