@@ -226,9 +226,10 @@ def pair_forces(
 # The time step's pair kernel works on blocks of B pairs in three passes: gather the
 # pair's particle data into short work vectors, evaluate the contact law on them (a
 # loop without calls or stores through indices, which the compiler vectorises), then
-# write the force rows and add the partial sums in pair order. The arithmetic is that
-# of ``_contact_law``, operation for operation, so the results are bitwise those of
-# ``pair_forces``.
+# write the force rows and add the partial sums in pair order, with no branch on
+# whether a pair touches (a pair apart has zero rows and adds zeros). The arithmetic
+# is that of ``_contact_law``, operation for operation, so the results are bitwise
+# those of ``pair_forces``.
 B = 128
 # rows of the work vectors ``buf[t]`` (one (NW, B) block per thread)
 (W_DX, W_DY, W_RI, W_RJ, W_DVX, W_DVY, W_WI, W_WJ, W_S, W_MEFF,
@@ -317,19 +318,19 @@ def _law_block(b0, nb, prm, L, dt, spring, w):
         fn = max(fn, 0.0)
         touch = d2 < rs * rs
         spring[b0 + t] = s if touch else 0.0
-        w_fx[t] = fn * nx + ft * tx
-        w_fy[t] = fn * ny + ft * ty
-        w_ti[t] = -ai * ft
-        w_tj[t] = -aj * ft
+        w_fx[t] = fn * nx + ft * tx if touch else 0.0
+        w_fy[t] = fn * ny + ft * ty if touch else 0.0
+        w_ti[t] = -ai * ft if touch else 0.0
+        w_tj[t] = -aj * ft if touch else 0.0
         # the overlap ratio, or -1 for a pair that does not touch
         w_rel[t] = ov / min(ri, rj) if touch else -1.0
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _stiffness_block(nb, prm, w):
-    # the affine-stiffness terms of ``pair_forces`` (kn, n and t recomputed as in
-    # _law_block: one more loop, because one loop with all these outputs is not
-    # vectorised)
+    # the affine-stiffness terms of ``pair_forces``, zero for pairs apart (kn, n and t
+    # recomputed as in _law_block: one more loop, because one loop with all these
+    # outputs is not vectorised)
     E, ktr = prm[P_E], prm[P_KTR]
     w_dx = w[W_DX]
     w_dy = w[W_DY]
@@ -351,9 +352,10 @@ def _stiffness_block(nb, prm, w):
         tx = -ny
         ty = nx
         kt = ktr * kn
-        w_kxx[t] = (kn * nx * nx + kt * tx * tx) * dx * dx
-        w_kyy[t] = (kn * ny * ny + kt * ty * ty) * dy * dy
-        w_kxy[t] = (kn * nx * nx + kt * tx * tx) * dy * dy
+        touch = dx * dx + dy * dy < rs * rs
+        w_kxx[t] = (kn * nx * nx + kt * tx * tx) * dx * dx if touch else 0.0
+        w_kyy[t] = (kn * ny * ny + kt * ty * ty) * dy * dy if touch else 0.0
+        w_kxy[t] = (kn * nx * nx + kt * tx * tx) * dy * dy if touch else 0.0
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -377,23 +379,12 @@ def _pair_step_chunk(c, ps, mass, h, L, pk, pb, spring, dt, prm, cb, part, ksum,
         if ksum:
             _stiffness_block(nb, prm, w)
         for t in range(nb):
+            # no branch on contact: a pair apart has zero force and torque (law
+            # block) and a negative overlap ratio; its zero terms leave the sums as
+            # they are (they start at +0.0)
             p = b0 + t
             qi = pk[p, 2]
             qj = pk[p, 3]
-            rel = w[W_REL, t]
-            if rel < 0.0:  # apart (the law block has zeroed its spring)
-                if pb[p, 2] == 1:  # apart at the previous step too: nothing changes
-                    continue
-                pb[p, 2] = 1
-                cb[qi, 0] = 0.0
-                cb[qi, 1] = 0.0
-                cb[qi, 2] = 0.0
-                cb[qj, 0] = 0.0
-                cb[qj, 1] = 0.0
-                cb[qj, 2] = 0.0
-                continue
-            if pb[p, 2] == 1:
-                pb[p, 2] = 0
             fx = w[W_FX, t]
             fy = w[W_FY, t]
             cb[qi, 0] = -fx
@@ -411,9 +402,10 @@ def _pair_step_chunk(c, ps, mass, h, L, pk, pb, spring, dt, prm, cb, part, ksum,
                 kxx += w[W_KXX, t]
                 kyy += w[W_KYY, t]
                 kxy += w[W_KXY, t]
+            rel = w[W_REL, t]
             if rel > ovmax:
                 ovmax = rel
-            ncont += 1.0
+            ncont += 1.0 if rel >= 0.0 else 0.0
     part[c, C_SXX] = sxx
     part[c, C_SYY] = syy
     part[c, C_SXY] = sxy

@@ -219,8 +219,9 @@ def build_pair_tables(pi, pj, img, iptr, jptr, jpair):
     its i-side pairs in pair order, then its j-side pairs in the order of ``jpair``
     (:func:`build_incidence`), so one pass over them sums its net force in the fixed
     order of :func:`sims.dem.kernels.gather`. ``pb`` (M, 4) int8: the integer image
-    (2 columns), a flag set by the time step while the pair is apart and its rows and
-    spring already hold the apart values (0 here: not yet written), and padding.
+    (2 columns), a flag set by the Hertz-Mindlin time step while the pair is apart and
+    its rows and spring already hold the apart values (0 here: not yet written), and
+    padding.
     Returns ``(pk, pb, rptr, ok)``; ``ok`` is False if an image does not fit in int8
     (the caller then keeps to very small cells' images).
     """

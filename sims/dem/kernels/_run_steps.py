@@ -298,7 +298,8 @@ def _add_wall_partials(partw, sig, ovmax):
 def _fire_update(fire, vel, omega, force, torque, part5, ps):
     """FIRE's adaptation from the power of the net forces (``force``, ``torque``):
     time step and mixing grow while the power is positive; otherwise they reset and the
-    velocities are zeroed (in the arrays and in the packed state ``ps``). Returns the mixing ``(a, |v|/|F|, |w|/|T|)`` of this step."""
+    velocities are zeroed (in the arrays and in the packed state ``ps``). Returns the
+    mixing ``(a, |v|/|F|, |w|/|T|)`` of this step."""
     mix_a = 0.0
     cv = 0.0
     cw = 0.0
