@@ -411,8 +411,8 @@ DIFFERENCES = {
     ),
     "forcenet": (
         "fixed cell: the affine-stiffness sums of the servo are skipped (as for any "
-        "strain-controlled run since commit 243f7a9), the stress sums are still taken "
-        "every step; forcenet-t2 lets the thread policy pick 1 or 2 threads per block, "
+        "strain-controlled run), the stress sums are still taken every step; "
+        "forcenet-t2 lets the thread policy pick 1 or 2 threads per block, "
         "forcenet-t2-fixed keeps 2 threads throughout"
     ),
 }
@@ -490,6 +490,7 @@ def main(argv=None):
         ],
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         "note": args.note,
+        "forcenet_source": _forcenet_source(),
     }
     path = Path(args.json)
     old = json.loads(path.read_text()) if path.exists() else {}
@@ -521,6 +522,24 @@ def main(argv=None):
     path.write_text(json.dumps(out, indent=2))
     for key, v in ratios.items():
         print(key, round(v.get("per_cpu_second_ratio_of_medians", v.get("ratio_of_medians")), 3))
+
+
+def _forcenet_source() -> dict:
+    """Which forcenet engine was measured: the git commit (if any) and a hash of the
+    sources of ``sims/dem`` (the code that runs in the timed window)."""
+    import hashlib
+
+    h = hashlib.sha256()
+    for f in sorted((ROOT / "sims" / "dem").rglob("*.py")):
+        h.update(f.relative_to(ROOT).as_posix().encode())
+        h.update(f.read_bytes())
+    try:
+        commit = subprocess.run(
+            ["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True
+        ).stdout.strip()
+    except OSError:
+        commit = ""
+    return {"commit": commit or None, "sims_dem_sha256": h.hexdigest()[:16]}
 
 
 def _versions():
