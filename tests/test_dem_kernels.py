@@ -232,3 +232,26 @@ def test_build_pairs_tilted_cell_matches_brute_force():
     # images reproduce the minimum-image branch vectors
     br = pos[oj[:m]] + box.shift(oimg[:m]) - pos[oi[:m]]
     assert_allclose(br, box.min_image(pos[oj[:m]] - pos[oi[:m]]), rtol=0, atol=1e-15)
+
+
+def test_stale_kernel_cache_is_dropped_when_any_source_changes(tmp_path):
+    # numba validates a cached kernel against its own file only; the loader drops the
+    # whole package's cache when any of its sources changed
+    from sims.dem._kernel_loader import _drop_stale_cache
+
+    pkg = tmp_path / "kernels"
+    (pkg / "__pycache__").mkdir(parents=True)
+    (pkg / "_a.py").write_text("x = 1\n")
+    (pkg / "_b.py").write_text("y = 2\n")
+    cached = [pkg / "__pycache__" / n for n in ("_a.run-1.py311.nbi", "_a.run-1.py311.1.nbc")]
+    for f in cached:
+        f.write_bytes(b"old machine code")
+    assert _drop_stale_cache(pkg)  # no stamp yet: cache of unknown origin dropped
+    assert not any(f.exists() for f in cached)
+    for f in cached:
+        f.write_bytes(b"new machine code")
+    assert not _drop_stale_cache(pkg)  # sources unchanged: cache kept
+    assert all(f.exists() for f in cached)
+    (pkg / "_b.py").write_text("y = 3\n")  # a callee's module changed, not _a.py
+    assert _drop_stale_cache(pkg)
+    assert not any(f.exists() for f in cached)

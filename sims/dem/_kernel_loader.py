@@ -1,8 +1,57 @@
-"""Loading the numba kernels: the OpenMP threading layer and wait policy, chosen once."""
+"""Loading the numba kernels: the OpenMP threading layer and wait policy, chosen once,
+and numba's on-disk cache of the kernels kept consistent with their sources."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 _THREADING_SET = False
+_STAMP = "forcenet-kernels.sha256"
+
+
+def _drop_stale_cache(package: Path) -> bool:
+    """Delete numba's cached machine code of ``package`` when any of its sources changed.
+
+    numba checks a cached function against its own file only: a kernel that calls
+    (and compiles in) functions of another module of the package keeps its old machine
+    code when only that module changed, e.g. after ``git pull`` in an editable install.
+    A hash of all ``*.py`` of the package is kept in ``__pycache__``; when it differs,
+    every ``*.nbi`` / ``*.nbc`` there is removed (the kernels compile again once).
+
+    Parameters
+    ----------
+    package : Path
+        Directory of the kernel package.
+
+    Returns
+    -------
+    bool
+        True if a stale cache was removed.
+    """
+    import hashlib
+
+    h = hashlib.sha256()
+    for f in sorted(package.glob("*.py")):
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    digest = h.hexdigest()
+    cache = package / "__pycache__"
+    stamp = cache / _STAMP
+    try:
+        if stamp.read_text() == digest:
+            return False
+    except OSError:
+        pass
+    removed = False
+    try:
+        for f in list(cache.glob("*.nbi")) + list(cache.glob("*.nbc")):
+            f.unlink(missing_ok=True)
+            removed = True
+        cache.mkdir(exist_ok=True)
+        stamp.write_text(digest)
+    except OSError:  # a read-only installation: numba caches elsewhere
+        pass
+    return removed
 
 
 def _machine_busy() -> bool:
@@ -40,6 +89,7 @@ def _kernels():
             numba.config.THREADING_LAYER = "omp"
         except ImportError:
             pass
+        _drop_stale_cache(Path(__file__).resolve().parent / "kernels")
         _THREADING_SET = True
     from sims.dem import kernels
 
