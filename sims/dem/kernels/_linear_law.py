@@ -227,9 +227,8 @@ def pair_forces(
 # pair's particle data into short work vectors, evaluate the contact law on them (a
 # loop without calls or stores through indices, which the compiler vectorises), then
 # write the force rows and add the partial sums in pair order, with no branch on
-# whether a pair touches (a pair apart has zero rows and adds zeros). The arithmetic
-# is that of ``_contact_law``, operation for operation, so the results are bitwise
-# those of ``pair_forces``.
+# whether a pair touches (a pair apart has zero rows and adds zeros). The law is
+# ``_contact_law`` itself, so the results are bitwise those of ``pair_forces``.
 B = 128
 # rows of the work vectors ``buf[t]`` (one (NW, B) block per thread)
 (W_DX, W_DY, W_RI, W_RJ, W_DVX, W_DVY, W_WI, W_WJ, W_S, W_MEFF,
@@ -263,8 +262,9 @@ def _gather_block(b0, nb, ps, mass, h, pk, pb, spring, zeta, w):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _law_block(b0, nb, prm, L, dt, spring, w):
-    # ``_contact_law`` on the work vectors (the Coulomb cap written with min/max); the
-    # outputs of pairs that do not touch are not used
+    # ``_contact_law`` on the work vectors (inlined: the loop has no calls, and its
+    # branches become selects); pairs apart get zero force rows, a zero spring and an
+    # overlap ratio of -1. The velocities enter as (0, v_j - v_i): v - 0 = v exactly.
     E, ktr, mu, zeta = prm[P_E], prm[P_KTR], prm[P_MU], prm[P_ZETA]
     L00, L01, L11 = L[0, 0], L[0, 1], L[1, 1]
     w_dx = w[W_DX]
@@ -290,32 +290,30 @@ def _law_block(b0, nb, prm, L, dt, spring, w):
         rs = ri + rj
         d2 = dx * dx + dy * dy
         kn = E * 2.0 * ri * rj / rs
-        dist = math.sqrt(d2)
-        nx = dx / dist
-        ny = dy / dist
-        tx = -ny
-        ty = nx
-        ov = rs - dist
-        kt = ktr * kn
-        ai = ri - 0.5 * ov
-        aj = rj - 0.5 * ov
-        dvx = w_dvx[t] + L00 * dx + L01 * dy
-        dvy = w_dvy[t] + L11 * dy
-        vt = dvx * tx + dvy * ty - w_wi[t] * ai - w_wj[t] * aj
-        s = w_s[t] + vt * dt
-        fel = kn * ov
-        ft = -kt * s
-        fmax = mu * fel
-        # the cap of _contact_law (ft > fmax: fmax; ft < -fmax: -fmax) as min/max
-        ftc = min(max(ft, -fmax), fmax)
-        s = -ftc / kt if ftc != ft else s
-        ft = ftc
-        # viscous normal damping as in _contact_law, evaluated for every pair (no
-        # branch in the loop): with zeta = 0 the term is a signed zero, fel - 0 = fel
-        vn = dvx * nx + dvy * ny
-        fn = fel - 2.0 * zeta * math.sqrt(kn * w_meff[t]) * vn
-        # never attractive (with zeta = 0, fn = fel > 0 for pairs that touch)
-        fn = max(fn, 0.0)
+        nx, ny, tx, ty, ov, kt, ai, aj, fn, ft, s = _contact_law(
+            dx,
+            dy,
+            d2,
+            rs,
+            ri,
+            rj,
+            kn,
+            ktr,
+            mu,
+            zeta,
+            w_meff[t],
+            0.0,
+            0.0,
+            w_dvx[t],
+            w_dvy[t],
+            w_wi[t],
+            w_wj[t],
+            L00,
+            L01,
+            L11,
+            w_s[t],
+            dt,
+        )
         touch = d2 < rs * rs
         spring[b0 + t] = s if touch else 0.0
         w_fx[t] = fn * nx + ft * tx if touch else 0.0
@@ -329,7 +327,7 @@ def _law_block(b0, nb, prm, L, dt, spring, w):
 @njit(cache=True, inline="always", error_model="numpy")
 def _stiffness_block(nb, prm, w):
     # the affine-stiffness terms of ``pair_forces``, zero for pairs apart (kn, n and t
-    # recomputed as in _law_block: one more loop, because one loop with all these
+    # computed again as in _law_block: a second loop, because one loop with all these
     # outputs is not vectorised)
     E, ktr = prm[P_E], prm[P_KTR]
     w_dx = w[W_DX]
