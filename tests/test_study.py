@@ -162,6 +162,21 @@ def test_dask_local_cluster_gives_the_same_table(local_run, tmp_path):
     assert _rows(tmp_path / "dask") == _rows(d / "local")
 
 
+def _group_running(pgid):
+    """Whether a process of process group ``pgid`` is still there (zombies excepted)."""
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_text()
+        except OSError:
+            continue
+        state, _ppid, pgrp = stat[stat.rindex(")") + 2 :].split()[:3]
+        if int(pgrp) == pgid and state != "Z":
+            return True
+    return False
+
+
 def test_killed_study_completes_only_missing_members(local_run, tmp_path):
     d, spec, _ = local_run
     f = _write(tmp_path, TINY)
@@ -194,6 +209,11 @@ def test_killed_study_completes_only_missing_members(local_run, tmp_path):
             break
         time.sleep(0.02)
     proc.wait()
+    # the members' processes of the killed group may still be exiting (their lock is then
+    # rightly held): wait until none of the group is left
+    end = time.time() + 60
+    while _group_running(proc.pid) and time.time() < end:
+        time.sleep(0.05)
     if not killed:
         pytest.skip("the study finished before it could be killed")
     before = {p.name.replace(".done.json", "") for p in (out / "members").glob("*.done.json")}
