@@ -200,11 +200,11 @@ def main(argv=None):
     for n in args.sizes:
         s = _packing("tiled", n)
         systems = _iteration_systems(s)
-        a0, b0, perm, nb = systems[0]
-        a0 = _regularised(a0, nb)
-        changes = [
-            int(np.unique((_regularised(a, nb) - a0).tocoo().row).size) for a, *_ in systems[1:]
-        ]
+        _, b0, perm, nb = systems[0]
+        # the matrices as the library factorises them, each regularised once
+        mats = [_regularised(a, nb) for a, *_ in systems]
+        a0 = mats[0]
+        changes = [int(np.unique((a - a0).tocoo().row).size) for a in mats[1:]]
         rows = {"superlu": [], "umfpack": []}
         factor = None
         for _ in range(args.repeat):
@@ -224,7 +224,7 @@ def main(argv=None):
         if cvx:
             entry["cholmod"] = _time_cholmod(a0, perm)
         entry["factor_reuse"] = [
-            _reuse(factor, _regularised(a, nb), b, perm) for a, b, _, _ in systems[1:]
+            _reuse(factor, a, b, perm) for a, (_, b, _, _) in zip(mats[1:], systems[1:])
         ]
         print(n, json.dumps({k: entry[k] for k in ("cholmod", "factor_reuse") if k in entry}))
         results[f"tiled_N{s.n_particles}"] = entry
