@@ -255,3 +255,38 @@ def test_stale_kernel_cache_is_dropped_when_any_source_changes(tmp_path):
     (pkg / "_b.py").write_text("y = 3\n")  # a callee's module changed, not _a.py
     assert _drop_stale_cache(pkg)
     assert not any(f.exists() for f in cached)
+
+
+@pytest.mark.parametrize("zeta", [0.0, 0.3])
+def test_time_step_pair_kernel_is_bitwise_the_per_pair_kernel(packing, zeta):
+    # the blocked, branch-free kernel of the time step (pair_step: gather, law, rows) must
+    # give bitwise the forces, springs and stress sums of the plain per-pair loop of the
+    # diagnostics (pair_forces + gather): same operations in the same order
+    eng = DEMEngine.from_state_dict(packing.state_dict())
+    if zeta:
+        eng.set_params(viscous=zeta)
+    eng.vel[:] = np.random.default_rng(1).normal(0.0, 1e-3, eng.vel.shape)
+    eng.omega[:] = np.random.default_rng(2).normal(0.0, 1.0, eng.omega.shape)
+    eng.L[:] = [[1e-3, 2e-4], [0.0, -5e-4]]
+    spring_ref, force_ref, torque_ref = eng._evaluate()
+    part_ref = eng._part8.copy()
+    ps = np.zeros((eng.n, K.N_PS))
+    K._run_steps._pack_state(eng.pos, eng.vel, eng.omega, eng.radii, eng.inv_m, eng.inv_i, ps)
+    spring = eng.spring.copy()
+    part = np.zeros_like(part_ref)
+    for serial in (True, False):
+        cb = np.full_like(eng._cb, np.nan)
+        spring[:] = eng.spring
+        step = K._linear_law._pair_step_serial if serial else K.pair_step
+        step(
+            ps, eng.mass, eng.h, eng.L, eng._pk, eng._pb, spring, eng.fire[K.F_DT],
+            eng.prm, cb, part, True, eng._wbuf,
+        )  # fmt: skip
+        force = np.empty_like(force_ref)
+        torque = np.empty_like(torque_ref)
+        K.gather_rows(eng._rptr, cb, np.zeros((eng.n, 3)), force, torque)
+        assert np.array_equal(force, force_ref) and np.array_equal(torque, torque_ref)
+        assert np.array_equal(spring, spring_ref)
+        # stress and affine-stiffness sums, max overlap, contact count (chunk by chunk)
+        assert np.array_equal(part, part_ref)
+    assert np.count_nonzero(spring_ref) > 0 and np.abs(force_ref).max() > 0

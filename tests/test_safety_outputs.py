@@ -119,6 +119,27 @@ def test_item08_outputs_follow_the_umask(tmp_path, umask027, capsys):
     capsys.readouterr()
 
 
+def test_export_to_a_directory_named_with_a_trailing_slash(tmp_path, capsys):
+    # "--csv out/": the lock goes beside the directory (out.lock), not inside it, so a
+    # missing out/ is created and an existing empty one is filled
+    traj = tmp_path / "t.gsd"
+    write_trajectory(traj, make_scaled_trajectory([100.0, 200.0], n=30, seed=1))
+    for name in ("new", "empty"):
+        out = tmp_path / name
+        if name == "empty":
+            out.mkdir()
+        assert main(["export", str(traj), "--csv", str(out) + os.sep]) == 0
+        assert sorted(p.name for p in out.iterdir()) == [
+            "contacts.csv",
+            "frame.json",
+            "particles.csv",
+        ]
+        assert not (out / ".lock").exists()
+    assert f"to {tmp_path / 'empty'}{os.sep}\n" in capsys.readouterr().out
+    back = tmp_path / "back.gsd"
+    assert main(["convert", str(back), "--csv", str(tmp_path / "new") + os.sep]) == 0
+
+
 # -- item 9: frames of different packings ----------------------------------------------------
 def test_item09_mixed_packings_refused_by_growth_cli(mixed, capsys):
     p, _, _ = mixed

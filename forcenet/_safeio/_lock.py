@@ -28,16 +28,24 @@ def lock_path(output, kind: str = "file") -> str:
         The output file or directory.
     kind : {"file", "dir"}
         ``"dir"`` puts the lock file inside the directory; anything else appends
-        ``.lock`` to the name.
+        ``.lock`` to the name (after dropping trailing separators: the lock of
+        ``out/`` is ``out.lock``, beside the directory, not inside it).
 
     Returns
     -------
     str
         The lock file's path.
+
+    Examples
+    --------
+    >>> lock_path("runs/out/"), lock_path("runs/out", "dir")
+    ('runs/out.lock', 'runs/out/.forcenet.lock')
     """
     p = os.fspath(output)
     if isinstance(p, bytes):
         p = os.fsdecode(p)
+    if kind != "dir":
+        p = p.rstrip(os.sep) or p
     return os.path.join(p, ".forcenet.lock") if kind == "dir" else p + ".lock"
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
@@ -45,6 +47,6 @@ def run(args) -> int:
     k = args.frame % n
     print(
         f"wrote frame {k} (step {snap.step}, N={snap.n_particles}, "
-        f"contacts={len(snap.contacts)}) to {args.csv}/"
+        f"contacts={len(snap.contacts)}) to {os.path.join(args.csv.rstrip(os.sep), '')}"
     )
     return 0
