@@ -10,11 +10,16 @@ on k - 1 degrees of freedom, which keeps its coverage close to nominal for the
 handful of members an ensemble usually has (measured in ``tests/test_ensemble_stats``:
 0.93-0.95 for k = 4-12; the normal-theory random-effects interval falls to 0.84-0.89
 there, and the "modified" HKSJ, never narrower than it, rises to 0.98-1.0).
+DerSimonian-Laird (``method_re="chi2"``) is computed here with tau^2 truncated at 0
+(statsmodels keeps a negative value). :func:`pool_tests` pools the members'
+full-precision numbers (the ``exact`` entry of a report test), not the rounded ones.
 """
 
 from __future__ import annotations
 
 import math
+import numbers
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -36,7 +41,9 @@ class PooledResult:
     estimate : float
         Random-effects pooled estimate.
     ci : tuple of float
-        ``(1 - alpha)`` confidence interval (modified HKSJ, t with k - 1 dof).
+        ``(1 - alpha)`` confidence interval: by default HKSJ, t with k - 1 dof (the
+        ``ci`` argument of :func:`pool` also gives the modified HKSJ or the normal
+        random-effects interval; ``method`` says which).
     se : float
         Standard error behind ``ci``.
     fixed_estimate, fixed_ci
@@ -143,6 +150,38 @@ def se_from_ci(ci, alpha: float = 0.05, dof: float | None = None) -> float:
     return (hi - lo) / (2.0 * crit)
 
 
+def _dersimonian_laird(y: np.ndarray, v: np.ndarray) -> tuple:
+    """DerSimonian-Laird random effects with tau^2 truncated at 0.
+
+    Returns ``(estimate, normal RE se, HKSJ se, fixed estimate, its se, Q, tau^2,
+    raw I^2, relative RE weights)``; the HKSJ variance is statsmodels'
+    ``sum w_i (y_i - mu)^2 / ((k - 1) sum w_i)``.
+    """
+    k = y.size
+    w = 1.0 / v
+    sw = float(w.sum())
+    fe = float(w @ y) / sw
+    q = float(w @ (y - fe) ** 2)
+    c = sw - float(w @ w) / sw
+    tau2 = max(0.0, (q - (k - 1)) / c) if c > 0 else 0.0
+    wr = 1.0 / (v + tau2)
+    swr = float(wr.sum())
+    est = float(wr @ y) / swr
+    var_hksj = float(wr @ (y - est) ** 2) / ((k - 1) * swr)
+    i2 = 1.0 - (k - 1) / q if q > 0 else 0.0
+    return (
+        est,
+        math.sqrt(1.0 / swr),
+        math.sqrt(var_hksj),
+        fe,
+        math.sqrt(1.0 / sw),
+        q,
+        float(tau2),
+        i2,
+        wr / swr,
+    )
+
+
 def pool(
     estimates,
     ses,
@@ -171,7 +210,9 @@ def pool(
     alpha : float
         1 - confidence level.
     method_re : {"iterated", "chi2"}
-        tau^2 estimator: Paule-Mandel ("iterated") or DerSimonian-Laird ("chi2").
+        tau^2 estimator: Paule-Mandel ("iterated", statsmodels ``combine_effects``) or
+        DerSimonian-Laird ("chi2", truncated at 0; estimate, weights and interval all
+        use the truncated value).
     ci : {"hksj", "modified-hksj", "normal"}
         Interval for the pooled estimate: HKSJ with t(k - 1) (default), HKSJ never
         narrower than the normal random-effects interval (conservative), or the
@@ -218,26 +259,33 @@ def pool(
     names = [f"member {m}" for m in range(k)] if names is None else [str(n) for n in names]
     if len(names) != k:
         raise InputError(f"got {k} estimates but {len(names)} names")
-    res = combine_effects(y, s * s, method_re=method_re, row_names=names, alpha=alpha)
-    est = float(res.mean_effect_re)
+    if method_re == "iterated":
+        res = combine_effects(y, s * s, method_re=method_re, row_names=names, alpha=alpha)
+        est = float(res.mean_effect_re)
+        sd_re = float(res.sd_eff_w_re)
+        sd_hksj = float(res.sd_eff_w_re_hksj)
+        fe, sd_fe = float(res.mean_effect_fe), float(res.sd_eff_w_fe)
+        q, tau2 = float(res.q), float(max(res.tau2, 0.0))
+        i2_raw = float(res.i2)
+        w = np.asarray(res.weights_rel_re, dtype=float)
+    else:
+        # statsmodels' DerSimonian-Laird keeps a negative tau^2 (weights, estimate and
+        # CI then come from it); the estimator truncates it at 0
+        est, sd_re, sd_hksj, fe, sd_fe, q, tau2, i2_raw, w = _dersimonian_laird(y, s * s)
     if ci == "normal":
-        se = float(res.sd_eff_w_re)
+        se = sd_re
         crit = stats.norm.ppf(1 - alpha / 2)
     else:
-        se = float(res.sd_eff_w_re_hksj)
+        se = sd_hksj
         if ci == "modified-hksj":
-            se = max(se, float(res.sd_eff_w_re))
+            se = max(se, sd_re)
         crit = stats.t.ppf(1 - alpha / 2, k - 1)
     ci_kind = ci
     ci = (est - crit * se, est + crit * se)
-    fe = float(res.mean_effect_fe)
     zc = stats.norm.ppf(1 - alpha / 2)
-    fci = (fe - zc * float(res.sd_eff_w_fe), fe + zc * float(res.sd_eff_w_fe))
-    q = float(res.q)
+    fci = (fe - zc * sd_fe, fe + zc * sd_fe)
     qp = float(stats.chi2.sf(q, k - 1))
-    tau2 = float(max(res.tau2, 0.0))
-    i2 = float(min(max(res.i2, 0.0), 1.0)) if np.isfinite(res.i2) else 0.0
-    w = np.asarray(res.weights_rel_re, dtype=float)
+    i2 = float(min(max(i2_raw, 0.0), 1.0)) if np.isfinite(i2_raw) else 0.0
     members = [
         {"name": n, "estimate": float(a), "se": float(b), "weight": float(c)}
         for n, a, b, c in zip(names, y, s, w)
@@ -278,15 +326,53 @@ def pool(
     )
 
 
+def _member_numbers(t) -> dict:
+    """Name, run, status, prediction and the unrounded estimate, ci, se of one test.
+
+    ``t`` is a :class:`~forcenet.report.HypothesisTest` (its attributes are read, not
+    the rounded :meth:`~forcenet.report.HypothesisTest.to_dict`) or a ``report.json``
+    test dict; the full-precision ``exact`` entry is used where present, else (older
+    reports) the rounded ``estimate`` and ``ci``.
+    """
+    if not isinstance(t, Mapping) and not hasattr(t, "estimate"):
+        t = t.to_dict() if hasattr(t, "to_dict") else dict(t)
+    if isinstance(t, Mapping):
+        get = t.get
+    else:
+
+        def get(key, default=None):
+            return getattr(t, key, default)
+
+    exact = get("exact")
+    src = exact if isinstance(exact, Mapping) and exact.get("estimate") is not None else None
+    return {
+        "name": get("name"),
+        "run": get("run"),
+        "status": get("status", "ok"),
+        "prediction": get("prediction"),
+        "estimate": src["estimate"] if src else get("estimate"),
+        "ci": src.get("ci") if src else get("ci"),
+        "se": src.get("se") if src else None,
+    }
+
+
+def _finite(v) -> bool:
+    return isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
+
+
 def pool_tests(tests, *, alpha: float = 0.05, min_members: int = 2) -> list[PooledResult]:
     """Pool every test that several ensemble members share.
 
     Parameters
     ----------
-    tests : iterable of mapping or objects with ``to_dict()``
-        Per-member test results as in ``report.json`` (keys ``name``, ``run``,
-        ``status``, ``estimate``, ``ci``, ``prediction``); e.g. the ``tests`` of a
-        :func:`forcenet.report.build_report` over an ensemble directory.
+    tests : iterable of mapping or HypothesisTest
+        Per-member test results: :class:`~forcenet.report.HypothesisTest` objects
+        (e.g. the ``tests`` of a :func:`forcenet.report.build_report` over an ensemble
+        directory) or their ``report.json`` dicts (keys ``name``, ``run``, ``status``,
+        ``estimate``, ``ci``, ``prediction``, ``exact``). The unrounded numbers of
+        ``exact`` are pooled (the member's own standard error ``se`` where it gives
+        one, else the one implied by its ``ci`` as a normal interval); a dict without
+        ``exact`` (older reports) pools its rounded ``estimate`` and ``ci``.
     alpha : float
         1 - confidence level of the members' intervals and of the pooled one.
     min_members : int
@@ -299,29 +385,28 @@ def pool_tests(tests, *, alpha: float = 0.05, min_members: int = 2) -> list[Pool
     """
     groups: dict[str, list[dict]] = {}
     for t in tests:
-        d = t.to_dict() if hasattr(t, "to_dict") else dict(t)
-        ci = d.get("ci")
-        est = d.get("estimate")
-        if d.get("status", "ok") != "ok" or ci is None or est is None:
+        d = _member_numbers(t)
+        ci, est = d["ci"], d["estimate"]
+        if d["status"] != "ok" or ci is None or est is None:
             continue
-        if not all(isinstance(v, int | float) and math.isfinite(v) for v in (*ci, est)):
+        if not all(_finite(v) for v in (*ci, est)):
             continue
         if not ci[1] > ci[0]:
             continue
+        se = d["se"]
+        d["se"] = float(se) if _finite(se) and se > 0 else se_from_ci(ci, alpha)
         groups.setdefault(d["name"], []).append(d)
     out = []
     for name, rows in groups.items():
         if len(rows) < min_members:
             continue
-        ests = [r["estimate"] for r in rows]
-        ses = [se_from_ci(r["ci"], alpha) for r in rows]
         out.append(
             pool(
-                ests,
-                ses,
-                names=[r.get("run", f"member {m}") for m, r in enumerate(rows)],
+                [float(r["estimate"]) for r in rows],
+                [r["se"] for r in rows],
+                names=[r["run"] or f"member {m}" for m, r in enumerate(rows)],
                 name=name,
-                prediction=rows[0].get("prediction"),
+                prediction=rows[0]["prediction"],
                 alpha=alpha,
             )
         )

@@ -89,8 +89,13 @@ def test_report_on_a_directory_pools_shared_tests(tmp_path):
     by_name = {p["name"]: p for p in doc["pooled"]}
     hg = by_name["hydrostatic_growth"]
     assert hg["k"] == 3
-    # the members' own estimates, as written in report.json, are what was pooled
+    # the members' own full-precision numbers, as written in report.json, were pooled
     rep = json.loads((out / "report.json").read_text())
-    ests = sorted(t["estimate"] for t in rep["tests"] if t["name"] == "hydrostatic_growth")
+    mine = [t for t in rep["tests"] if t["name"] == "hydrostatic_growth"]
+    ests = sorted(t["exact"]["estimate"] for t in mine)
     assert sorted(m["estimate"] for m in hg["members"]) == ests
+    assert sorted(m["se"] for m in hg["members"]) == sorted(t["exact"]["se"] for t in mine)
+    for t in mine:  # the display fields are the exact ones rounded
+        assert t["estimate"] == float(f"{t['exact']['estimate']:.4g}")
+        assert t["ci"] == [float(f"{v:.4g}") for v in t["exact"]["ci"]]
     assert min(ests) <= hg["estimate"] <= max(ests)

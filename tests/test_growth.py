@@ -553,6 +553,142 @@ def test_dyadic_interval_calibrated_when_contacts_of_a_particle_share_noise():
     assert hit / trials < 0.9, hit / trials
 
 
+def _hc3_scores(x, y):
+    sxx = x @ x
+    b = (x @ y) / sxx
+    return x * (y - b * x) / (1 - x * x / sxx) / sxx
+
+
+def _dyadic_brute(sc, pairs):
+    """O(n^2) dyadic variance: sum of s_a s_b over all point pairs (a, b), a = b
+    included, whose particle sets share at least one particle (each pair once)."""
+    P = np.asarray(pairs)
+    share = np.zeros((len(sc), len(sc)), dtype=bool)
+    for u in range(2):
+        for v in range(2):
+            share |= P[:, None, u] == P[None, :, v]
+    return float(sc @ share @ sc)
+
+
+def test_dyadic_variance_counts_points_sharing_both_particles_once():
+    # repeated particle pairs (both force components of a contact, two contacts of one
+    # pair, pairs given as (j, i)) and a point with i == j: against the brute force
+    from forcenet.growth.regression import _dyadic_variance
+
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        n_part, n = 40, 150
+        base = np.array([rng.choice(n_part, 2, replace=False) for _ in range(n)])
+        rep = base[rng.integers(0, n, 60)]
+        pairs = np.vstack([base, rep[:, ::-1], base[:30], [[3, 3], [3, 7]]])
+        sc = rng.standard_normal(len(pairs)) * rng.exponential(1.0, len(pairs))
+        v, n_cl = _dyadic_variance(sc, pairs)
+        assert n_cl == np.unique(pairs).size
+        vb = _dyadic_brute(sc, pairs)
+        assert_allclose(v, vb, rtol=1e-12, atol=1e-12 * float(np.abs(sc).sum()) ** 2)
+    # through fit_proportional: the stacked components of the audit's correlated case
+    x = rng.exponential(1.0, 2 * n)
+    z1 = rng.standard_normal(n)
+    z2 = 0.9 * z1 + math.sqrt(1 - 0.81) * rng.standard_normal(n)
+    y = x + 0.3 * np.r_[z1, z2] * x
+    P = np.vstack([base, base])
+    r = fit_proportional(x, y, pairs=P)
+    sc = _hc3_scores(x, y)
+    assert_allclose(r.se_dyadic, math.sqrt(max(_dyadic_brute(sc, P), sc @ sc)), rtol=1e-12)
+
+
+def test_dyadic_variance_unchanged_with_one_point_per_pair(packing):
+    # one point per particle pair: exactly the former sum_p S_p^2 - sum_c s_c^2
+    from forcenet.growth.regression import _dyadic_variance
+
+    rng = np.random.default_rng(6)
+    c = packing.contacts
+    pairs = np.column_stack([c.i, c.j])
+    assert np.unique(np.sort(pairs, axis=1), axis=0).shape[0] == len(pairs)
+    for _ in range(5):
+        sc = rng.standard_normal(len(pairs))
+        ids, inv = np.unique(pairs, return_inverse=True)
+        inv = inv.reshape(-1, 2)
+        S = np.bincount(inv[:, 0], sc, ids.size) + np.bincount(inv[:, 1], sc, ids.size)
+        old = float(S @ S) - float(sc @ sc)
+        assert _dyadic_variance(sc, pairs) == (old, ids.size)
+        assert_allclose(old, _dyadic_brute(sc, pairs), rtol=1e-12)
+    x = 0.05 * c.magnitude()
+    y = x * (1 + 0.1 * rng.standard_normal(x.size))
+    r = fit_proportional(x, y, pairs=pairs)
+    sc = _hc3_scores(x, y)
+    S = np.bincount(inv[:, 0], sc, ids.size) + np.bincount(inv[:, 1], sc, ids.size)
+    old = max(float(S @ S) - float(sc @ sc), float(sc @ sc))
+    assert r.n_clusters == ids.size
+    assert_allclose(r.se_dyadic, math.sqrt(old), rtol=1e-13)
+
+
+def _eq6_null_rejections(trials, seed):
+    """Seeded Eq. 6 increments with true slope 1 (400 particles, q/p = 0.1, per-contact
+    noise 1%): rejection rates of x, y, of 'either outside its own 95% CI' (the former
+    verdict) and of the joint verdict."""
+    s = make_packing(400, seed=2).with_(stress=np.diag([900.0, 1100.0]))
+    rng = np.random.default_rng(seed)
+    rx = ry = either = joint = 0
+    for _ in range(trials):
+        a, b = scaled_sequence(s, [(900.0, 1100.0), (930.0, 1070.0)], noise=0.01, rng=rng)
+        r = deviatoric_growth(a, b)
+        cx, cy = (d.fit.consistent for d in r.directions)
+        rx += not cx
+        ry += not cy
+        either += not (cx and cy)
+        rej = r.verdict.startswith("slope 1 on both principal directions rejected")
+        assert rej == (r.joint_p_value < 0.05)
+        joint += rej
+    return rx / trials, ry / trials, either / trials, joint / trials
+
+
+def test_deviatoric_joint_verdict_has_nominal_size():
+    # the former verdict (both separate 95% CIs hold 1) rejects 12.3% here; the joint
+    # Wald test 7.3% (4.75% in 2000 trials, see the slow test below)
+    trials = 300
+    rx, ry, either, joint = _eq6_null_rejections(trials, seed=1)
+    lo, hi = _binomial_band(0.05, trials)
+    assert lo <= joint <= hi, joint
+    assert either > hi, either  # the old rule fails the same band
+    assert lo <= rx <= hi and lo <= ry <= hi, (rx, ry)
+
+
+@pytest.mark.slow
+def test_deviatoric_joint_verdict_has_nominal_size_2000_trials():
+    trials = 2000
+    rx, ry, either, joint = _eq6_null_rejections(trials, seed=7)
+    lo, hi = _binomial_band(0.05, trials)
+    assert lo <= joint <= hi, joint  # 0.0475
+    assert either > 0.08, either  # 0.097: about twice the nominal 5%
+
+
+def test_deviatoric_joint_wald_matches_a_direct_computation(packing):
+    import statsmodels.api as sm
+
+    from forcenet.growth.twostate import _joint_wald
+
+    ref = packing.with_(stress=np.diag([180.0, 220.0]))
+    a, b = scaled_sequence(ref, [(180.0, 220.0), (176.0, 224.0)], noise=0.02, rng=3)
+    r = deviatoric_growth(a, b)
+    d = r.directions
+    S = np.array([_hc3_scores(q.x, q.df) for q in d])
+    V = S @ S.T
+    for k in range(2):  # diagonal: statsmodels HC3 of each direction
+        hc3 = sm.OLS(d[k].df, d[k].x[:, None]).fit().get_robustcov_results("HC3").bse[0]
+        assert_allclose(V[k, k], hc3**2, rtol=1e-10)
+    dev = np.array([q.fit.slope - 1.0 for q in d])
+    F = float(dev @ np.linalg.solve(V, dev)) / 2
+    assert_allclose(r.joint_statistic, F, rtol=1e-9)
+    assert_allclose(r.joint_p_value, stats.f.sf(F, 2, r.n - 1), rtol=1e-9)
+    assert_allclose(r.slope_correlation, V[0, 1] / math.sqrt(V[0, 0] * V[1, 1]), rtol=1e-9)
+    assert "joint HC3 Wald test" in r.verdict
+    # one direction alone: F is the square of its t statistic, p its two-sided p-value
+    f1, p1, _ = _joint_wald([d[0].fit], [d[0].x], [d[0].df], 1.0)
+    assert_allclose(f1, ((d[0].fit.slope - 1) / d[0].fit.se) ** 2, rtol=1e-12)
+    assert_allclose(p1, d[0].fit.p_value, rtol=1e-9)
+
+
 @pytest.mark.skipif(
     not (DATA / "quick-isobaric.gsd").exists(), reason="data/quick-isobaric.gsd not generated yet"
 )

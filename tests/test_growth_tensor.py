@@ -139,3 +139,34 @@ def test_cycle_path_is_closed_and_unloads():
     unload = [s for s in path if s.stage == "cycle-unload"]
     assert len(unload) == 5
     assert all(b < a for a, b in zip(p[4:-1], p[5:]))
+
+
+def test_pooled_dyadic_se_counts_the_two_components_of_a_contact_once():
+    """The pooled fit stacks both components of each contact with the same particle
+    pair: its dyadic variance is the sum of s_a s_b over the point pairs sharing at
+    least one particle, each pair once (brute force)."""
+    rng = np.random.default_rng(2)
+    base = make_packing(150, seed=1).with_(stress=np.diag([900.0, 1100.0]))
+    R = _rot(10.0)
+    exact = map_forces(base, R @ base.stress @ R.T)
+    c = exact.contacts
+    g = 1.0 + 0.02 * rng.standard_normal(len(c.fn))
+    noisy = exact.with_(contacts=type(c)(**{**c.__dict__, "fn": c.fn * g, "ft": c.ft * g}))
+    r = tensor_growth(base, noisy)
+    f0, f1 = base.contacts.forces(), noisy.contacts.forces()
+    from forcenet.growth._common import principal_frame
+    from forcenet.growth.tensor import stress_map
+
+    M = stress_map(base.stress, noisy.stress)
+    e, _ = principal_frame(0.5 * (base.stress + noisy.stress), noisy.stress - base.stress)
+    x = (f0 @ (M - np.eye(2)).T @ e).T.ravel()
+    y = ((f1 - f0) @ e).T.ravel()
+    assert_allclose(r.pooled.slope, (x @ y) / (x @ x), rtol=1e-12)
+    sxx = x @ x
+    sc = x * (y - (x @ y) / sxx * x) / (1 - x * x / sxx) / sxx
+    P = np.vstack([np.column_stack([c.i, c.j])] * 2)
+    share = np.zeros((x.size, x.size), dtype=bool)
+    for u in range(2):
+        for v in range(2):
+            share |= P[:, None, u] == P[None, :, v]
+    assert_allclose(r.pooled.se_dyadic, np.sqrt(max(sc @ share @ sc, sc @ sc)), rtol=1e-10)

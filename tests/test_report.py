@@ -38,6 +38,7 @@ TEST_KEYS = {
     "paper",
     "details",
     "figures",
+    "exact",
 }
 RUN_KEYS = {
     "label",

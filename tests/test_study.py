@@ -310,3 +310,27 @@ def test_study_table_pools_exactly_as_pool_level(tmp_path):
         # eq6_y was never measured: the row says so instead of inventing a number
         y = [r for r in tab.select("eq6_y") if r["level_index"] == lev][0]
         assert y["k"] == 0 and y["estimate"] is None
+
+
+def test_study_table_pools_the_exact_values_not_the_rounded_display(tmp_path):
+    """Members whose intervals are narrower than the 4-digit display: the table pools the
+    full-precision ``exact`` fields (the rounded ones would collapse to a point)."""
+    spec = parse_study(TINY.replace("seeds = [1, 2]", "seeds = [1, 2, 3]"))
+    out = tmp_path / "narrow"
+    (out / "members").mkdir(parents=True)
+    (out / "study.json").write_text(json.dumps({**spec.to_dict(), "source": spec.source}))
+    per = {0: [], 1: []}
+    for m in spec.members():
+        est = 1.0 + 1e-5 * (m.seed - 2) + 0.1 * m.level
+        ci = [est - 5e-5, est + 5e-5]
+        per[m.level].append((est, ci))
+        shown = [float(f"{v:.4g}") for v in (est, *ci)]
+        test = {"name": "deviatoric_growth_x", "status": "ok", "estimate": shown[0]}
+        test.update(ci=shown[1:], exact={"estimate": est, "ci": ci, "se": None})
+        (out / "members" / f"{m.name}.tests.json").write_text(json.dumps({"tests": [test]}))
+    tab = study_table(out)
+    for lev in (0, 1):
+        row = [r for r in tab.select("eq6_x") if r["level_index"] == lev][0]
+        ref = pool_level([e for e, _ in per[lev]], [c for _, c in per[lev]])
+        assert "random effects" in row["method"] and row["ci_hi"] > row["ci_lo"]
+        assert_allclose([row["ci_lo"], row["ci_hi"]], [ref["ci_lo"], ref["ci_hi"]], rtol=1e-12)

@@ -158,14 +158,44 @@ def _clean_xy(x, y, name_x="x", name_y="y"):
     return x, y
 
 
+def _dyadic_variance(sc, pairs) -> tuple[float, int]:
+    """Dyadic-robust variance ``sum_{c, d sharing >= 1 particle} s_c s_d`` of a sum of
+    scores, and the number of distinct particles.
+
+    ``sum_p S_p^2`` counts a pair of points once per particle they share, so the
+    points with the same particle pair ``{i, j}`` (``i != j``) are counted twice;
+    ``sum_{pairs} T_ij^2`` removes the excess. A point whose two ids are equal enters
+    its particle once. With one point per pair the excess is ``sum_c s_c^2`` and is
+    computed as such, so that case is the plain ``sum_p S_p^2 - sum_c s_c^2``.
+    """
+    n = sc.size
+    ids, inv = np.unique(pairs, return_inverse=True)
+    inv = inv.reshape(n, 2)
+    two = inv[:, 0] != inv[:, 1]
+    S = np.bincount(inv[:, 0], sc, ids.size) + np.bincount(inv[two, 1], sc[two], ids.size)
+    key = np.sort(inv[two], axis=1)
+    _, grp = np.unique(key[:, 0] * ids.size + key[:, 1], return_inverse=True)
+    if grp.size == n and grp.max(initial=-1) == n - 1:
+        excess = float(sc @ sc)
+    else:
+        T = np.bincount(grp.ravel(), sc[two])
+        excess = float(T @ T)
+    return float(S @ S) - excess, int(ids.size)
+
+
 def fit_proportional(x, y, *, prediction: float = 1.0, alpha: float = 0.05, pairs=None) -> SlopeFit:
     """OLS slope of y on x through the origin (and with an intercept), HC3 and classical.
 
     With ``pairs`` (the two particle ids of each contact) the through-origin slope
     also gets a dyadic-robust standard error (Fafchamps & Gubert 2007; Aronow,
-    Samii & Assenova 2015): the residual scores ``s_c = x_c e_c / (1 - h_c) / Sxx`` of
-    contacts sharing a particle are allowed to be correlated,
-    ``V = sum_p (sum_{c at p} s_c)^2 - sum_c s_c^2``. It is floored at the HC3
+    Samii & Assenova 2015; Cameron, Gelbach & Miller 2011): the residual scores
+    ``s_c = x_c e_c / (1 - h_c) / Sxx`` of points sharing at least one particle are
+    allowed to be correlated, ``V = sum_{c, d sharing a particle} s_c s_d``, computed
+    as ``V = sum_p S_p^2 - sum_{pairs {i, j}, i != j} T_ij^2`` with ``S_p`` the sum of
+    the scores of the points at particle p and ``T_ij`` that of the points with the
+    particle pair ``{i, j}`` (two points with the same pair, such as the two force
+    components of one contact, share both particles and are counted once). With one
+    point per pair this is ``sum_p S_p^2 - sum_c s_c^2``. It is floored at the HC3
     variance (``sum_c s_c^2``), since force balance can make the contacts of one
     particle anti-correlated, and uses a t interval on (particles - 1) dof.
 
@@ -239,16 +269,12 @@ def fit_proportional(x, y, *, prediction: float = 1.0, alpha: float = 0.05, pair
             raise InputError(f"pairs must be (n, 2) non-negative ints, got shape {pr.shape}")
         h = x * x / sxx
         sc = x * np.asarray(res0.resid) / (1.0 - h) / sxx
-        ids, inv = np.unique(pr, return_inverse=True)
-        inv = inv.reshape(n, 2)
-        S = np.bincount(inv[:, 0], sc, ids.size) + np.bincount(inv[:, 1], sc, ids.size)
         v_hc3 = float(sc @ sc)
-        v = max(float(S @ S) - v_hc3, v_hc3)
+        v, n_part = _dyadic_variance(sc, pr)
+        v = max(v, v_hc3)
         se_d = _floor(math.sqrt(v), b)
-        td = float(stats.t.ppf(1 - alpha / 2, max(ids.size - 1, 1)))
-        dyadic = dict(
-            se_dyadic=se_d, ci_dyadic=(b - td * se_d, b + td * se_d), n_clusters=int(ids.size)
-        )
+        td = float(stats.t.ppf(1 - alpha / 2, max(n_part - 1, 1)))
+        dyadic = dict(se_dyadic=se_d, ci_dyadic=(b - td * se_d, b + td * se_d), n_clusters=n_part)
 
     X1 = np.column_stack([np.ones(n), x])
     res1 = sm.OLS(y, X1).fit()

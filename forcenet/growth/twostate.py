@@ -16,9 +16,11 @@ positive), never the engine's targets. The statistics are described in
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import stats
 
 from forcenet.core.matching import ContactMatch, check_same_system, match_contacts
 from forcenet.core.snapshot import Snapshot
@@ -404,7 +406,18 @@ class DeviatoricResult(_Result):
     prediction : float
         Slope predicted by Eq. 6 (1.0).
     verdict : str
-        Both directions consistent with slope 1, or which are not.
+        The joint test: both slopes consistent with 1, or rejected, and which
+        directions' own HC3 intervals exclude 1. Each direction's own interval and
+        verdict are in ``directions[k].fit``; "slope 1 on both axes" is one
+        hypothesis, tested once (see :func:`deviatoric_growth`).
+    joint_statistic : float
+        Wald F statistic ``W / 2`` of both slopes = 1, ``W = d' V^-1 d`` with ``d``
+        the two slopes minus 1 and ``V`` their stacked HC3 sandwich covariance.
+    joint_p_value : float
+        ``P(F(2, n - 1) > joint_statistic)``.
+    slope_correlation : float
+        Correlation of the two slope estimates in ``V`` (the same contacts enter both
+        fits).
     """
 
     test: str
@@ -420,6 +433,9 @@ class DeviatoricResult(_Result):
     match: dict
     prediction: float
     verdict: str
+    joint_statistic: float
+    joint_p_value: float
+    slope_correlation: float
 
     def summary(self) -> str:
         """A short text summary (the numbers, the interval, the verdict).
@@ -467,6 +483,16 @@ def deviatoric_growth(
     and ``d sigma_i = e_i . (sigma_cur - sigma_ref) . e_i``; one regression of
     ``df_i`` on ``f_i d sigma_i / sigma_i`` per direction, slope 1 predicted. The
     increments may have opposite signs (isobaric loading).
+
+    Each direction gets its own HC3 interval and verdict (``directions[k].fit``).
+    The overall ``verdict`` is one test of the joint hypothesis "slope 1 on both
+    axes": a Wald test with the stacked HC3 sandwich covariance of the two slopes,
+    whose off-diagonal ``sum_c s_xc s_yc`` pairs the two scores of each contact (the
+    same contacts enter both fits, so the slopes are correlated; each contact is a
+    cluster of its two points, as each point is its own cluster in HC3), referred to
+    F(2, n - 1). Calling the claim consistent only when both separate 95% intervals
+    hold 1 would reject a true Eq. 6 about twice as often as 5% (9.7% in 2000 seeded
+    trials, ``tests/test_growth.py``); the joint test rejects 4.75%.
 
     Parameters
     ----------
@@ -544,13 +570,23 @@ def deviatoric_growth(
                 df=df,
             )
         )
+    fstat, pval, corr = _joint_wald(
+        [d.fit for d in dirs], [d.x for d in dirs], [d.df for d in dirs], 1.0
+    )
     bad = [d.label for d in dirs if not d.fit.consistent]
     pc = _pct(alpha)
-    verdict = (
-        f"consistent with slope 1 along both principal directions at {pc} (HC3)"
-        if not bad
-        else f"slope 1 rejected at {pc} (HC3) along {', '.join(bad)}"
+    how = f"joint HC3 Wald test of both slopes = 1, F(2, {m.n_persisting - 1}) p = {pval:.3g}"
+    alone = (
+        f"the direction's own {pc} HC3 CI excludes 1 along {', '.join(bad)}"
+        if bad
+        else f"neither direction's own {pc} HC3 CI excludes 1"
     )
+    if pval >= alpha:
+        verdict = f"consistent with slope 1 along both principal directions at {pc} ({how})"
+        if bad:
+            verdict += f"; {alone}"
+    else:
+        verdict = f"slope 1 on both principal directions rejected at {pc} ({how}); {alone}"
     return DeviatoricResult(
         test="Eq. 6 deviatoric growth df_i/f_i = d sigma_i/sigma_i",
         which_frame=frame if isinstance(frame, str) else "given",
@@ -565,7 +601,46 @@ def deviatoric_growth(
         match=m.to_dict(),
         prediction=1.0,
         verdict=verdict,
+        joint_statistic=fstat,
+        joint_p_value=pval,
+        slope_correlation=corr,
     )
+
+
+def _joint_wald(fits, xs, ys, prediction: float) -> tuple[float, float, float]:
+    """Wald test that the through-origin slopes of ``fits`` (of ``ys[k]`` on ``xs[k]``,
+    the same contacts in the same order) all equal ``prediction``.
+
+    The covariance is the stacked HC3 sandwich: with the HC3 score
+    ``s_kc = x_kc e_kc / (1 - h_kc) / Sxx_k`` of contact c in fit k,
+    ``V_kl = sum_c s_kc s_lc`` for ``k != l`` and ``V_kk = se_k^2``, each fit's own
+    (floored) HC3 variance, so one fit alone gives the square of its t statistic.
+    ``F = W / K`` on (K, n - 1) dof.
+
+    Returns
+    -------
+    (float, float, float)
+        F, its p-value and the correlation of the first two slopes.
+    """
+    scores = []
+    for ft, x, y in zip(fits, xs, ys):
+        sxx = float(x @ x)
+        h = x * x / sxx
+        scores.append(x * (y - ft.slope * x) / (1.0 - h) / sxx)
+    S = np.array(scores)
+    se = np.array([ft.se for ft in fits])
+    # |r| <= 1 (Cauchy-Schwarz; the floor of se only shrinks it): the clip removes
+    # rounding and keeps a perfectly collinear pair finite
+    R = np.clip((S @ S.T) / np.outer(se, se), -1 + 1e-9, 1 - 1e-9)
+    np.fill_diagonal(R, 1.0)
+    z = (np.array([ft.slope for ft in fits]) - prediction) / se
+    k, n = len(fits), fits[0].n
+    W = float(z @ np.linalg.solve(R, z))
+    F = W / k
+    corr = float(R[0, 1]) if k > 1 else 1.0
+    if not all(map(math.isfinite, (F, corr))):
+        raise DegenerateDataError("the joint Wald statistic of the Eq. 6 slopes is not finite")
+    return F, float(stats.f.sf(F, k, n - 1)), corr
 
 
 # ---------------------------------------------------------------------------------------

@@ -23,6 +23,26 @@ from forcenet.report.markdown import render_markdown
 SCHEMA = "forcenet-report/1"
 
 
+def _full(v):
+    """A float at full precision for JSON (None/non-finite -> None)."""
+    if v is None:
+        return None
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def _exact_dict(exact) -> dict | None:
+    """The ``exact`` field of a test as JSON: unrounded ``estimate``, ``ci``, ``se``."""
+    if exact is None:
+        return None
+    ci = exact.get("ci")
+    return {
+        "estimate": _full(exact.get("estimate")),
+        "ci": None if ci is None else [_full(ci[0]), _full(ci[1])],
+        "se": _full(exact.get("se")),
+    }
+
+
 # ---------------------------------------------------------------------------------------
 # the report data model
 # ---------------------------------------------------------------------------------------
@@ -68,6 +88,11 @@ class HypothesisTest:
         File names of the figures of this test.
     paper : str or None
         The paper's own number for this claim, when it gives one.
+    exact : dict or None
+        The unrounded ``estimate``, ``ci`` and standard error ``se`` (None where the
+        analysis gives none, e.g. a profile-likelihood CI), for pooling over ensemble
+        members (:func:`forcenet.pooling.pool_tests`); ``estimate`` and ``ci`` above
+        are rounded for display.
     """
 
     name: str
@@ -91,6 +116,7 @@ class HypothesisTest:
     details: Mapping[str, Any] = field(default_factory=dict)
     figures: tuple = ()
     paper: str | None = None
+    exact: Mapping[str, Any] | None = None
 
     def to_dict(self) -> dict:
         """JSON-ready dict under the keys documented in ``docs/report-json.md``.
@@ -124,6 +150,7 @@ class HypothesisTest:
             "paper": self.paper,
             "details": _clean(dict(self.details)),
             "figures": list(self.figures),
+            "exact": _exact_dict(self.exact),
         }
 
     def summary(self) -> str:

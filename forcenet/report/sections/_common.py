@@ -9,6 +9,7 @@ words the equilibrium quality of the frames a test used; :func:`_has_plot` and
 
 from __future__ import annotations
 
+import math
 import traceback
 import warnings
 from collections.abc import Callable, Sequence
@@ -79,8 +80,13 @@ def _skip(ctx: _Context, spec: _Spec, reason: str, status: str = "skipped") -> N
     )
 
 
-def _ok(ctx: _Context, spec: _Spec, **fields) -> HypothesisTest:
-    """Record a finished test of ``spec``; ``fields`` are HypothesisTest fields."""
+def _ok(ctx: _Context, spec: _Spec, *, se: float | None = None, **fields) -> HypothesisTest:
+    """Record a finished test of ``spec``; ``fields`` are HypothesisTest fields.
+
+    ``estimate`` and ``ci`` are rounded for display; their unrounded values and ``se``
+    (the standard error behind ``ci``, where the analysis gives one) go to ``exact``,
+    which ensemble pooling reads.
+    """
     base = dict(
         name=spec.name,
         title=spec.title,
@@ -94,6 +100,13 @@ def _ok(ctx: _Context, spec: _Spec, **fields) -> HypothesisTest:
         paper=spec.paper,
     )
     base.update(fields)
+    if base.get("estimate") is not None:
+        ci = base.get("ci")
+        base["exact"] = {
+            "estimate": float(base["estimate"]),
+            "ci": None if ci is None else tuple(math.nan if v is None else float(v) for v in ci),
+            "se": None if se is None else float(se),
+        }
     if base.get("ci") is not None:
         base["ci"] = (_num(base["ci"][0]), _num(base["ci"][1]))
     for k in ("estimate", "p_value", "prediction"):

@@ -57,8 +57,11 @@ class Metric:
 
 
 def _estimate(t: dict):
-    est = t.get("estimate")
-    ci = t.get("ci")
+    # the full-precision values when the member's file has them (the display fields
+    # are rounded to 4 significant digits, too coarse for narrow intervals)
+    exact = t.get("exact") or {}
+    est = exact.get("estimate", t.get("estimate"))
+    ci = exact.get("ci", t.get("ci"))
     if ci is not None and (None in ci or not ci[1] > ci[0]):
         ci = None
     return est, ci
