@@ -15,6 +15,7 @@ from numpy.testing import assert_allclose
 from forcenet.cli import main
 from forcenet.errors import InputError
 from forcenet.workflows.study import (
+    METRICS,
     load_study,
     parse_study,
     pool_level,
@@ -334,3 +335,18 @@ def test_study_table_pools_the_exact_values_not_the_rounded_display(tmp_path):
         ref = pool_level([e for e, _ in per[lev]], [c for _, c in per[lev]])
         assert "random effects" in row["method"] and row["ci_hi"] > row["ci_lo"]
         assert_allclose([row["ci_lo"], row["ci_hi"]], [ref["ci_lo"], ref["ci_hi"]], rtol=1e-12)
+
+
+def test_pooled_interval_of_a_share_stays_in_its_range():
+    # a fraction near 1 over 4 seeds: the t interval reaches past 1 and is clipped there
+    vals = [1.0, 0.9995, 1.0, 0.9990]
+    free = pool_level(vals)
+    assert free["ci_hi"] > 1.0
+    r = pool_level(vals, bounds=(0.0, 1.0))
+    assert r["ci_hi"] == 1.0 and r["ci_lo"] == free["ci_lo"] and r["estimate"] == free["estimate"]
+    assert r["method"].endswith("CI clipped to the range [0, 1]")
+    # inside the range: untouched
+    inside = pool_level([0.4, 0.5, 0.45, 0.55], bounds=(0.0, 1.0))
+    assert inside == pool_level([0.4, 0.5, 0.45, 0.55])
+    assert METRICS["persisting_fraction"].bounds == (0.0, 1.0)
+    assert METRICS["elastic_share"].bounds[1] == 1.0

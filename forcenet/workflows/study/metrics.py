@@ -46,6 +46,10 @@ class Metric:
     read : callable(test dict) -> (estimate, ci or None) or None
     categorical : bool
         A label (tail family), counted per level instead of pooled.
+    bounds : (float, float) or None
+        The range the quantity can take (a share: ``(0, 1)``; an elastic share, one
+        minus a ratio of squares: ``(-inf, 1)``); a pooled interval reaching past it is
+        clipped to it.
     """
 
     name: str
@@ -54,6 +58,7 @@ class Metric:
     prediction: float | None
     read: Callable
     categorical: bool = False
+    bounds: tuple | None = None
 
 
 def _estimate(t: dict):
@@ -114,6 +119,7 @@ METRICS: dict[str, Metric] = {
             "elastic share (hydrostatic)",
             None,
             _detail("elastic_share"),
+            bounds=(-math.inf, 1.0),
         ),
         Metric(
             "elastic_share_x",
@@ -121,6 +127,7 @@ METRICS: dict[str, Metric] = {
             "elastic share, x",
             None,
             _detail("elastic_share"),
+            bounds=(-math.inf, 1.0),
         ),
         Metric(
             "elastic_share_y",
@@ -128,6 +135,7 @@ METRICS: dict[str, Metric] = {
             "elastic share, y",
             None,
             _detail("elastic_share"),
+            bounds=(-math.inf, 1.0),
         ),
         Metric(
             "sliding_share",
@@ -135,6 +143,7 @@ METRICS: dict[str, Metric] = {
             "sliding share, last increment",
             None,
             _last_point("sliding_share"),
+            bounds=(0.0, 1.0),
         ),
         Metric(
             "contact_change_share",
@@ -142,9 +151,15 @@ METRICS: dict[str, Metric] = {
             "contact changes, last increment",
             None,
             _last_point("change_share"),
+            bounds=(0.0, 1.0),
         ),
         Metric(
-            "persisting_fraction", "persisting_fraction", "persisting fraction", None, _estimate
+            "persisting_fraction",
+            "persisting_fraction",
+            "persisting fraction",
+            None,
+            _estimate,
+            bounds=(0.0, 1.0),
         ),
         Metric("tail_vuong_z", "force_tail", "tail Vuong z (exp. vs power law)", None, _estimate),
         Metric("tail_family", "force_tail", "best tail family", None, _family, categorical=True),

@@ -53,7 +53,9 @@ COLUMNS = (
 )
 
 
-def pool_level(values, cis=None, *, alpha: float = 0.05, categorical: bool = False) -> dict:
+def pool_level(
+    values, cis=None, *, alpha: float = 0.05, categorical: bool = False, bounds=None
+) -> dict:
     """Pool one metric over the seeds of one level.
 
     Parameters
@@ -65,6 +67,9 @@ def pool_level(values, cis=None, *, alpha: float = 0.05, categorical: bool = Fal
         member without one.
     alpha : float
     categorical : bool
+    bounds : (float, float), optional
+        The range of the quantity (e.g. ``(0, 1)`` for a share): an interval reaching
+        past it is clipped to it, and ``method`` says so.
 
     Returns
     -------
@@ -78,6 +83,17 @@ def pool_level(values, cis=None, *, alpha: float = 0.05, categorical: bool = Fal
     >>> r["method"], round(r["estimate"], 3), r["k"]
     ('mean over seeds, t CI', 1.05, 4)
     """
+    out = _pool_unbounded(values, cis, alpha, categorical)
+    if bounds is not None and out["ci_lo"] is not None:
+        lo, hi = (float(b) for b in bounds)
+        if out["ci_lo"] < lo or out["ci_hi"] > hi:
+            out["ci_lo"] = max(out["ci_lo"], lo)
+            out["ci_hi"] = min(out["ci_hi"], hi)
+            out["method"] += f"; CI clipped to the range [{lo:g}, {hi:g}]"
+    return out
+
+
+def _pool_unbounded(values, cis, alpha, categorical) -> dict:
     vals = list(values)
     k = len(vals)
     out = {
@@ -265,6 +281,7 @@ def study_table(out, *, alpha: float = 0.05) -> StudyTable:
                 [g[1] for _, g in got],
                 alpha=alpha,
                 categorical=mt.categorical,
+                bounds=mt.bounds,
             )
             rows.append(
                 {
