@@ -28,10 +28,17 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from forcenet._safeio import OutputLock, atomic_open
+from forcenet._safeio import OutputLock, atomic_open, display, make_dirs
 from forcenet.errors import InputError
 
-__all__ = ["Member", "make_members", "run_member", "run_ensemble", "load_summary"]
+__all__ = [
+    "Member",
+    "make_members",
+    "check_out_dir",
+    "run_member",
+    "run_ensemble",
+    "load_summary",
+]
 
 #: Largest number of members one ``make_members`` call builds (seed ranges are bounded).
 MAX_MEMBERS = 10_000
@@ -137,6 +144,16 @@ def make_members(
 ) -> list[Member]:
     """The Cartesian product of parameter ``grid`` values and ``seeds``.
 
+    Every value is checked before anything runs: the preset must exist, ``n`` must be
+    valid, and each grid value (then each grid point) must be a valid override of the
+    preset (:func:`sims.presets.get_preset`); the message names the value, e.g.
+    ``--grid mu=abc: expected a number, got str 'abc'``.
+
+    Raises
+    ------
+    InputError
+        An unknown preset, bad seeds or ``n``, an unknown grid key or a bad value.
+
     Examples
     --------
     >>> ms = make_members("quick-hydrostatic", [1, 2], {"mu": [0.3, 0.5]})
@@ -161,12 +178,54 @@ def make_members(
         if not isinstance(vals, list | tuple) or not vals:
             raise InputError(f"grid values for {k!r} must be a non-empty list, got {vals!r}")
     keys = sorted(grid)
+    _check_grid(preset, n, grid, keys)
     out = []
     for combo in itertools.product(*(grid[k] for k in keys)):
         tag = "".join(f"_{k}{v}" for k, v in zip(keys, combo))
         for s in seeds:
             out.append(Member(f"{preset}{tag}_s{s}", preset, s, n, dict(zip(keys, combo)), threads))
     return out
+
+
+def _reason(exc: InputError) -> str:
+    """The text of an override error without its ``--set KEY=VALUE: `` prefix."""
+    msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    return re.sub(r"^--set [^:]*: ", "", msg)
+
+
+def _check_grid(preset: str, n, grid: dict, keys: list) -> None:
+    """Refuse an unknown preset, a bad ``n`` or a bad grid value before anything runs."""
+    from sims.presets import PRESETS, get_preset
+
+    if preset not in PRESETS:
+        raise InputError(f"--preset {preset!r} is not a preset; expected one of {sorted(PRESETS)}")
+    try:
+        get_preset(preset, n=n)
+    except InputError as exc:
+        raise InputError(f"--n {n!r}: {_reason(exc)}") from None
+    for combo in itertools.product(*(grid[k] for k in keys)):
+        point = dict(zip(keys, combo))
+        try:
+            get_preset(preset, n=n, overrides=point)
+        except InputError as exc:
+            raise InputError(_grid_error(preset, n, grid, point, exc)) from None
+
+
+def _grid_error(preset: str, n, grid: dict, point: dict, exc: InputError) -> str:
+    """The message of a refused grid point, naming the one value at fault if there is one."""
+    from sims.presets import get_preset
+
+    for k, v in point.items():
+        try:
+            get_preset(preset, n=n, overrides={k: v})
+        except InputError as alone:
+            why = _reason(alone)
+            if why.startswith("unknown override"):  # the key, not a value, is at fault
+                return f"--grid {k}={','.join(str(x) for x in grid[k])}: {why}"
+            if why == _reason(exc):  # this value alone is the fault, not the combination
+                return f"--grid {k}={v}: {why}"
+    tag = ", ".join(f"{k}={v}" for k, v in point.items())
+    return f"--grid point {tag}: {_reason(exc)}"
 
 
 def _done_path(out_dir: Path, name: str) -> Path:
@@ -201,8 +260,7 @@ def run_member(member: Member | dict, out_dir, timeout: float | None = None) -> 
     """
     if isinstance(member, dict):
         member = Member(**member)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = make_dirs(out_dir)
     traj = out_dir / f"{member.name}.gsd"
     base = {
         "name": member.name,
@@ -210,7 +268,7 @@ def run_member(member: Member | dict, out_dir, timeout: float | None = None) -> 
         "host": os.uname().nodename,
         "member": asdict(member),
     }
-    refused = _not_to_run(member, out_dir, traj, base)
+    refused = _not_to_run(member, out_dir, traj, base)  # (also checked up front: run_ensemble)
     if refused is not None:
         return refused
     t0 = time.perf_counter()
@@ -238,21 +296,76 @@ def _not_to_run(member: Member, out_dir: Path, traj: Path, base: dict) -> dict |
     if holder:  # a live member (an earlier invocation, or by hand) is writing it
         err = f"{traj} is locked by {holder}; not started twice"
         return {**base, "status": "busy", "frames": None, "seconds": 0.0, "error": err}
+    err = _other_configuration(member, out_dir)
+    if err is not None:
+        return {**base, "status": "failed", "frames": None, "seconds": 0.0, "error": err}
+    return None
+
+
+def _other_configuration(member: Member, out_dir: Path) -> str | None:
+    """Why ``out_dir`` holds a finished run of ``member``'s name with another configuration."""
     marker = _done_path(out_dir, member.name)
-    if marker.exists():
-        try:
-            other = config_of(json.loads(marker.read_text())["member"])
-        except (ValueError, KeyError, TypeError, OSError):
-            other = None
-        if other is not None and other != config_of(member):
-            mine = config_of(member)
-            diff = {k: (other[k], mine[k]) for k in other if other[k] != mine[k]}
-            err = (
-                f"{traj} holds a finished run of another configuration ("
-                + ", ".join(f"{k} {a!r} there, {b!r} asked" for k, (a, b) in diff.items())
-                + "); use another --out"
-            )
-            return {**base, "status": "failed", "frames": None, "seconds": 0.0, "error": err}
+    if not marker.exists():
+        return None
+    try:
+        other = config_of(json.loads(marker.read_text())["member"])
+    except (ValueError, KeyError, TypeError, OSError):
+        return None
+    mine = config_of(member)
+    if other == mine:
+        return None
+    diff = {k: (other[k], mine[k]) for k in other if other[k] != mine[k]}
+    return (
+        f"{display(out_dir / (member.name + '.gsd'))} holds a finished run of another "
+        "configuration ("
+        + ", ".join(f"{k} {a!r} there, {b!r} asked" for k, (a, b) in diff.items())
+        + "); use another --out"
+    )
+
+
+def check_out_dir(members, out_dir) -> None:
+    """Refuse an ``out_dir`` the ensemble may not write into; nothing is written.
+
+    Parameters
+    ----------
+    members : list of Member
+    out_dir : path
+        The ensemble directory (need not exist).
+
+    Raises
+    ------
+    InputError
+        ``out_dir`` holds a finished member of one of these names but another
+        configuration (e.g. another ``--n``), or ``out_dir/ensemble.json`` is not the
+        summary of an ensemble run (e.g. an ``ensemble report``'s pooled tests), which
+        the run would overwrite.
+    """
+    out_dir = Path(out_dir)
+    if not out_dir.is_dir():
+        return
+    problem = _summary_problem(out_dir / "ensemble.json")
+    if problem is not None:
+        raise InputError(f"--out {display(out_dir)}: {problem}; choose another --out")
+    for m in members:
+        err = _other_configuration(m, out_dir)
+        if err is not None:
+            raise InputError(err)
+
+
+def _summary_problem(path: Path) -> str | None:
+    """Why ``path`` (``<out>/ensemble.json``) is not a run summary the run may update."""
+    if not os.path.lexists(path):
+        return None
+    what = f"{display(path)} is not the summary of an ensemble run"
+    if path.is_symlink():  # the staged set of a report (forcenet report / ensemble report)
+        return f"{what} but part of a report"
+    try:
+        doc = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return f"{what} (not readable as JSON); it would be overwritten"
+    if not isinstance(doc, dict) or not isinstance(doc.get("members"), list) or "pooled" in doc:
+        kind = "the pooled tests of a report" if isinstance(doc, dict) and "pooled" in doc else ""
+        return f"{what}{' but ' + kind if kind else ''}; it would be overwritten"
     return None
 
 
@@ -343,6 +456,12 @@ def run_ensemble(
     dict
         ``{"members": [per-member dicts], "failed": [names], "done": n, "skipped": n}``,
         also written to ``out_dir/ensemble.json``.
+
+    Raises
+    ------
+    InputError
+        Bad arguments, or ``out_dir`` is refused by :func:`check_out_dir` (another
+        configuration's finished members, a pooled report); nothing is written then.
     """
     members = list(members)
     if not members:
@@ -355,8 +474,8 @@ def run_ensemble(
     finite = isinstance(timeout, int | float) and 0 < timeout < float("inf")
     if timeout is not None and not finite:
         raise InputError(f"timeout must be a number of seconds > 0, got {timeout!r}")
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    check_out_dir(members, out_dir)  # before anything is written
+    out_dir = make_dirs(out_dir)
     with OutputLock(out_dir, kind="dir"):
         return _run_locked(members, names, out_dir, scheduler, workers, progress, timeout)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from forcenet.errors import InputError
+from forcenet.errors import InputError, OutputIsInputError
 
 #: Largest number of seeds one --seeds value may give (sims.ensemble.MAX_MEMBERS).
 MAX_SEEDS = 10_000
@@ -47,15 +47,38 @@ def _grid(items) -> dict:
         if "=" not in item:
             raise InputError(f"--grid must be KEY=V1,V2,..., got {item!r}")
         k, v = item.split("=", 1)
-        vals = [x for x in v.split(",") if x]
+        k = k.strip()
+        vals = [x.strip() for x in v.split(",") if x.strip()]
         if not k or not vals:
             raise InputError(f"--grid must be KEY=V1,V2,..., got {item!r}")
+        if k in grid:
+            raise InputError(f"--grid {item!r}: key {k!r} is given twice; list its values once")
+        if len(set(vals)) != len(vals):
+            dup = sorted({x for x in vals if vals.count(x) > 1})
+            raise InputError(f"--grid {item!r} repeats value(s) {dup}")
         grid[k] = vals
     return grid
 
 
+def check_out_dir(path, *, inputs=(), option: str = "--out") -> Path:
+    """Refuse an output directory that cannot be written, before anything runs.
+
+    One line naming ``option`` and the problem: an existing file where a directory is
+    expected, a missing parent, a read-only directory or file system, an input.
+    """
+    from forcenet._safeio import check_output
+    from forcenet.errors import WriteError
+
+    try:
+        return Path(check_output(path, inputs=inputs, kind="dir", option=option))
+    except WriteError as exc:  # "<dir>: write failed: <reason>" -> name the option too
+        msg = str(exc).splitlines()[0]
+        raise WriteError(f"{option} {msg}" if not msg.startswith(option) else msg) from None
+
+
 def _run(args) -> int:
     from forcenet.cli._common import warn_threads
+    from sims.ensemble import check_out_dir as check_members
     from sims.ensemble import make_members, run_ensemble
 
     if args.timeout is not None and not (0 < args.timeout < float("inf")):
@@ -64,13 +87,17 @@ def _run(args) -> int:
         raise InputError(f"--workers must be >= 1, got {args.workers}")
     if args.threads < 1:
         raise InputError(f"--threads must be >= 1, got {args.threads}")
+    if args.n is not None and args.n < 2:
+        raise InputError(f"--n must be >= 2 particles, got {args.n}")
+    seeds, grid = _seeds(args.seeds), _grid(args.grid)
     warn_threads(args.threads * args.workers)
-    members = make_members(
-        args.preset, _seeds(args.seeds), _grid(args.grid), n=args.n, threads=args.threads
-    )
+    # every value, and the output directory, checked before anything is written
+    members = make_members(args.preset, seeds, grid, n=args.n, threads=args.threads)
+    out = check_out_dir(args.out)
+    check_members(members, out)  # another configuration's members, a report: refused
     summary = run_ensemble(
         members,
-        args.out,
+        out,
         scheduler=args.scheduler,
         workers=args.workers,
         progress=not args.no_progress,
@@ -119,8 +146,29 @@ def _describe(tag: str) -> str:
     return ", ".join(bits)
 
 
+def _refuse_run_dir(out: Path) -> None:
+    """Refuse a report directory that holds an ensemble run (its summary would be lost)."""
+    from forcenet._safeio import display
+
+    if not out.is_dir():
+        return
+    summary = out / "ensemble.json"
+    run = next(out.glob("*.done.json"), None) is not None
+    if not run and summary.is_file() and not summary.is_symlink():
+        try:
+            doc = json.loads(summary.read_text())
+            run = isinstance(doc, dict) and "members" in doc and "pooled" not in doc
+        except (OSError, ValueError):
+            run = False
+    if run:
+        raise OutputIsInputError(
+            f"--out {display(out)} is an ensemble run directory; the report's "
+            "ensemble.json would replace the run's summary of its members: choose "
+            f"another --out, e.g. {display(out.parent / (out.name + '-report'))}"
+        )
+
+
 def _report(args) -> int:
-    from forcenet._safeio import check_output
     from forcenet.errors import OutputExistsError
     from forcenet.pooling import pool_tests
     from forcenet.report import build_report, write_report
@@ -129,6 +177,10 @@ def _report(args) -> int:
     src = Path(args.directory)
     if not src.is_dir():
         raise InputError(f"{src} is not a directory of ensemble trajectories")
+    # the report never goes into an ensemble run directory: its ensemble.json (the run's
+    # record of every member) and the report's pooled ensemble.json would collide
+    _refuse_run_dir(Path(args.out))
+    out = check_out_dir(args.out, inputs=[src])
     done = sorted(
         p.with_name(p.name.replace(".done.json", ".gsd")) for p in src.glob("*.done.json")
     )
@@ -142,10 +194,10 @@ def _report(args) -> int:
             f"{src} holds {len(groups)} different configurations ({desc}); pooling mixes "
             "them: use --split to pool each configuration on its own"
         )
-    out = Path(check_output(args.out, kind="dir", option="--out"))
     jobs = []
     for k, (tag, group) in enumerate(sorted(groups.items())):
         dest = out if len(groups) == 1 else out / f"config-{k + 1}"
+        _refuse_run_dir(dest)
         if (dest / "report.json").exists() and not args.force:
             raise OutputExistsError(f"{dest}: already holds a report; use --force to replace it")
         jobs.append((tag, group, dest))
@@ -201,7 +253,12 @@ def register(subparsers) -> None:
     r.set_defaults(func=_run)
     q = sub.add_parser("report", help="per-member report plus random-effects pooled tests")
     q.add_argument("directory", help="an ensemble output directory")
-    q.add_argument("--out", required=True, help="report directory")
+    q.add_argument(
+        "--out",
+        required=True,
+        help="report directory; not an ensemble run directory (its ensemble.json is the "
+        "run's record of its members), e.g. DIRECTORY-report",
+    )
     q.add_argument("--json", action="store_true", help="print the written files as JSON")
     q.add_argument(
         "--split",

@@ -28,11 +28,18 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    from forcenet.cli.ensemble import check_out_dir
+    from forcenet.errors import InputError
     from forcenet.workflows.reproduce import reproduce
 
+    if args.seed < 0:
+        raise InputError(f"--seed must be >= 0, got {args.seed}")
+    if args.threads is not None and args.threads < 1:
+        raise InputError(f"--threads must be >= 1, got {args.threads}")
+    out = check_out_dir(args.out)  # a file, a read-only directory: refused up front
     reproduce(
         args.preset,
-        args.out,
+        out,
         seed=args.seed,
         html=args.html,
         progress=not args.no_progress,

@@ -6,12 +6,19 @@ from pathlib import Path
 
 
 def _run(args) -> int:
+    from forcenet.cli.ensemble import check_out_dir
+    from forcenet.errors import InputError
     from forcenet.workflows.study import load_study, run_study
 
+    if args.workers < 1:
+        raise InputError(f"--workers must be >= 1, got {args.workers}")
+    if args.threads < 1:
+        raise InputError(f"--threads must be >= 1, got {args.threads}")
     spec = load_study(args.file)  # every entry validated before anything starts
+    out = check_out_dir(args.out)  # a file, a read-only directory: refused up front
     res = run_study(
         spec,
-        args.out,
+        out,
         scheduler=args.scheduler,
         workers=args.workers,
         threads=args.threads,

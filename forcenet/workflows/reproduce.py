@@ -33,6 +33,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from forcenet._safeio import make_dirs
 from forcenet.errors import FileFormatError, InputError
 
 __all__ = ["PRESETS", "KINDS", "READINGS", "CLAIMS", "paper_claims", "reproduce", "claims_table"]
@@ -415,7 +416,7 @@ def reproduce(
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {str(out)!r} exists and is not a directory")
-    out.mkdir(parents=True, exist_ok=True)
+    make_dirs(out)  # one line naming it on a read-only file system, not [Errno 30]
     ledger = _start_ledger(out, preset, seed, force, say)
     paths = {kind: out / f"{preset}-{kind}.gsd" for kind in KINDS}
     done_now: dict[str, str] = {}

@@ -26,9 +26,9 @@ path cost one preparation per seed.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
+from forcenet._safeio import make_dirs
 from forcenet.errors import InputError
 from forcenet.workflows.study.spec import StudySpec
 
@@ -36,9 +36,10 @@ __all__ = ["run_study", "member_tests", "study_status"]
 
 
 def _write_json(path: Path, obj) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(obj, indent=2) + "\n")
-    os.replace(tmp, path)
+    from forcenet._safeio import atomic_open
+
+    with atomic_open(path) as fh:  # temporary file, fsync, rename: never half-written
+        fh.write(json.dumps(obj, indent=2) + "\n")
 
 
 def _override_text(v) -> str:
@@ -48,21 +49,28 @@ def _override_text(v) -> str:
 
 def _claim_dir(spec: StudySpec, out: Path, force: bool) -> None:
     """Write ``study.json``, refusing a directory that holds a different study."""
+    _check_claim(spec, out, force)
+    make_dirs(out / "members")
+    _write_json(out / "study.json", {**spec.to_dict(), "source": spec.source})
+
+
+def _check_claim(spec: StudySpec, out: Path, force: bool) -> None:
+    """Refuse (before any write) a directory that holds a different study."""
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {str(out)!r} exists and is not a directory")
     sj = out / "study.json"
     if sj.exists():
         try:
             old = json.loads(sj.read_text())
-        except ValueError:
+        except (OSError, ValueError):
             old = {}
+        old = old if isinstance(old, dict) else {}
         if old.get("fingerprint") != spec.fingerprint() and not force:
             raise InputError(
                 f"{out} holds the study {old.get('name')!r} with other members "
                 f"(fingerprint {old.get('fingerprint')} != {spec.fingerprint()}); use "
                 "another --out or --force"
             )
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "members").mkdir(exist_ok=True)
-    _write_json(sj, {**spec.to_dict(), "source": spec.source})
 
 
 def _ensemble_members(spec: StudySpec, out: Path, threads: int):
@@ -184,14 +192,17 @@ def run_study(
     InputError
         ``out`` holds a different study (without ``force``), bad ``workers``/``threads``.
     """
-    from sims.ensemble import run_ensemble
+    from sims.ensemble import check_out_dir, run_ensemble
 
     if int(workers) < 1 or int(threads) < 1:
         raise InputError(f"workers and threads must be >= 1, got {workers!r}, {threads!r}")
     out = Path(out)
-    _claim_dir(spec, out, force)
+    _check_claim(spec, out, force)
     members = _ensemble_members(spec, out, threads)
     mdir = out / "members"
+    if simulate:  # finished members of another configuration: refused before any write
+        check_out_dir(members, mdir)
+    _claim_dir(spec, out, force)
     if simulate:
         summary = run_ensemble(
             members,
