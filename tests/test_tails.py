@@ -188,7 +188,15 @@ def test_vuong_and_nested_p_values():
     assert cn.method == "wilks-boundary" and cn.nested == "power_law"
     lr = 2 * (ftp.loglik - fpl.loglik)
     assert lr >= 0
-    assert_allclose(cn.p, 0.5 * stats.chi2.sf(lr, 1) if lr > 0 else 1.0, rtol=1e-10, atol=0)
+    assert_allclose(cn.statistic, lr, rtol=1e-10, atol=1e-12)
+    # its p-value is the seeded parametric bootstrap (reproducible), chi2(1) without it
+    assert cn.n_sim > 0 and T.compare(y, fpl, ftp) == cn
+    assert T.compare(y, fpl, ftp, seed=1).p != cn.p
+    c0 = T.compare(y, fpl, ftp, n_boot=0)
+    assert c0.n_sim == 0
+    assert_allclose(c0.p, stats.chi2.sf(lr, 1) if lr > 0 else 1.0, rtol=1e-10, atol=0)
+    with pytest.raises(InputError, match="n_boot"):
+        T.compare(y, fpl, ftp, n_boot=-1)
     # nested, interior: exponential = stretched exponential with beta = 1
     fw = T.fit_family(x, "stretched_exponential", 1.0)
     ci = T.compare(x, fe, fw)
@@ -389,15 +397,18 @@ def test_cross_check_with_powerlaw_package():
             elif (a, b) == ("exponential", "stretched_exponential"):
                 # interior nesting: both use chi2(1) on 2R
                 assert_allclose(c.p, stats.chi2.sf(2 * abs(R), 1), rtol=1e-3, atol=1e-300)
-    # By design, not by accident, the nested p-values differ where the smaller model
-    # sits on the boundary of the larger one (lam = 0; sigma -> inf): powerlaw uses
-    # chi2(1), which is conservative by a factor 2 there; we use the chi-bar-square
-    # mixture 0.5 chi2(0) + 0.5 chi2(1). powerlaw also treats power law vs lognormal
-    # as non-nested (Vuong), but the power law is the sigma -> inf limit of the
-    # truncated lognormal, where Vuong's variance degenerates.
+    # Where the smaller model sits on the boundary of the larger one (lam = 0;
+    # sigma -> inf) powerlaw uses chi2(1). So do we, on 2R, far in the tail (here the
+    # truncation is obvious, chi2(1) p < 1e-5); nearer the decision threshold we use a
+    # parametric bootstrap instead (test_boundary_lr_size_under_null). The textbook
+    # chi-bar-square 0.5 chi2(0) + 0.5 chi2(1) is anti-conservative in finite samples
+    # there, and chi2(1) is not "conservative by a factor 2" (measured sizes in
+    # docs/tails.md). powerlaw also treats power law vs lognormal as non-nested
+    # (Vuong), but the power law is the sigma -> inf limit of the truncated lognormal,
+    # where Vuong's variance degenerates.
     c = res.comparison("power_law", "truncated_power_law")
-    assert c.method == "wilks-boundary"
-    assert_allclose(c.p, 0.5 * stats.chi2.sf(c.statistic, 1), rtol=1e-12, atol=0)
+    assert c.method == "wilks-boundary" and c.n_sim == 0
+    assert_allclose(c.p, stats.chi2.sf(c.statistic, 1), rtol=1e-12, atol=0)
 
 
 def test_powerlaw_package_differences_are_documented():

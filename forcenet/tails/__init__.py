@@ -25,11 +25,12 @@ shape. This module tests that on data, following Clauset, Shalizi & Newman (2009
   distance, exact distances only where the bound can beat the best so far), or fixed
   by the user (e.g. ``xmin = 1`` for ``f > <f>`` on ``f/<f>``);
 * the Vuong likelihood-ratio test (normalised statistic, two-sided normal p-value)
-  for non-nested pairs and the Wilks test for nested pairs, with the chi-bar-square
-  (50:50 mixture of chi2(0) and chi2(1)) p-value when the smaller model sits on the
-  boundary of the larger one (power law as ``lam = 0`` of the truncated power law,
-  exponential as ``sigma -> inf`` of the Gaussian tail, power law as ``sigma -> inf``
-  of the lognormal);
+  for non-nested pairs and the Wilks test (chi2(1)) for nested pairs; when the
+  smaller model sits on the boundary of the larger one (power law as ``lam = 0`` of
+  the truncated power law, exponential as ``sigma -> inf`` of the Gaussian tail,
+  power law as ``sigma -> inf`` of the lognormal) a seeded parametric bootstrap of
+  the ratio under the fitted smaller model (the textbook 50:50 chi-bar-square
+  mixture is anti-conservative there in finite samples);
 * the CSN semi-parametric bootstrap goodness-of-fit test;
 * confidence intervals: exact (pivotal Gamma) for the one-parameter families,
   profile likelihood for the others;
@@ -51,7 +52,12 @@ in the private ``forcenet.tails._families``.
 
 from forcenet.tails._validate import FAMILIES, MIN_TAIL  # noqa: F401 - MIN_TAIL: constant
 from forcenet.tails.analysis import analyze_tails
-from forcenet.tails.comparison import NESTED, compare  # noqa: F401 - NESTED: constant
+from forcenet.tails.comparison import (  # noqa: F401 - constants
+    BOUNDARY_BOOT,
+    BOUNDARY_SEED,
+    NESTED,
+    compare,
+)
 from forcenet.tails.fit import SCAN_FAMILIES, find_xmin, fit_family  # noqa: F401 - constant
 from forcenet.tails.generators import q_model, sample_family
 from forcenet.tails.gof import goodness_of_fit

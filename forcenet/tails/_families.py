@@ -400,11 +400,17 @@ class _TruncatedPowerLaw(_Family):
             g = np.array([-sy + n * ey, -sr + n * er])
             return v, g, -n * cov
 
+        alpha_pl = 1.0 + n / sy
+        # The log-likelihood is concave in the natural parameters (alpha, mu) and the
+        # power-law edge (alpha_pl, 0) has zero alpha-gradient, so the edge is the
+        # maximum iff the mu-gradient there, n E[r] - sum r, is <= 0 (E[r] = inf for
+        # alpha <= 2). Deciding it here skips the slow Newton crawl towards mu = 0.
+        if alpha_pl > 2.0 and sr / n >= (alpha_pl - 1.0) / (alpha_pl - 2.0):
+            return (float(alpha_pl), 0.0)
         mu0 = 1.0 / max(float(np.mean(r - 1.0)), 1e-12)
         t, _ = _newton_max(fgh, (0.0, mu0))
         # compare with the power-law edge, which Newton cannot approach from inside
         # when the maximum is there (gradient in mu is singular at mu = 0)
-        alpha_pl = 1.0 + n / sy
         v_pl = -alpha_pl * sy - n * (-math.log(alpha_pl - 1.0))
         v_t = -t[0] * sy - t[1] * sr - n * self._logz(t[0], t[1])
         if v_pl >= v_t:

@@ -74,3 +74,8 @@ def _ro(a) -> np.ndarray:
     a = np.array(a, dtype=np.float64, copy=True)
     a.setflags(write=False)
     return a
+
+
+def _check_n_boot(n_boot, name: str) -> None:
+    if isinstance(n_boot, bool) or not isinstance(n_boot, int | np.integer) or n_boot < 0:
+        raise InputError(f"{name} must be an integer >= 0 (bootstrap replicates), got {n_boot!r}")

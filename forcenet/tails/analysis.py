@@ -8,8 +8,16 @@ from types import MappingProxyType
 import numpy as np
 
 from forcenet.errors import DegenerateDataError, InputError
-from forcenet.tails._common import _fit_sorted_tail, _lr
-from forcenet.tails._validate import FAMILIES, MIN_TAIL, _as_positive, _check_family, _ro, _tail_of
+from forcenet.tails._common import BOUNDARY_BOOT, BOUNDARY_SEED, _fit_sorted_tail, _lr
+from forcenet.tails._validate import (
+    FAMILIES,
+    MIN_TAIL,
+    _as_positive,
+    _check_family,
+    _check_n_boot,
+    _ro,
+    _tail_of,
+)
 from forcenet.tails.fit import find_xmin
 from forcenet.tails.gof import goodness_of_fit
 from forcenet.tails.results import TailAnalysis, TailFit
@@ -30,6 +38,8 @@ def analyze_tails(
     gof_family: str | None = None,
     weak: bool = True,
     rng=None,
+    lr_boot: int = BOUNDARY_BOOT,
+    lr_seed: int | None = BOUNDARY_SEED,
 ) -> TailAnalysis:
     """Fit, compare and test every tail family on one force sample.
 
@@ -65,6 +75,13 @@ def analyze_tails(
     rng : int, Generator or None
         Seed or generator of the bootstrap, normalised with
         ``np.random.default_rng``.
+    lr_boot : int
+        Most parametric-bootstrap replicates of each boundary-nested likelihood
+        ratio (power law in truncated power law / lognormal, exponential in Gaussian
+        tail; see :func:`~forcenet.tails.compare`); 0 uses the chi2(1) reference.
+    lr_seed : int or None
+        Seed of that bootstrap, separate from ``rng`` (fixed by default, so the
+        comparisons are reproducible and equal those of ``compare``).
 
     Returns
     -------
@@ -75,7 +92,7 @@ def analyze_tails(
     Raises
     ------
     InputError
-        ``n_boot`` is not an integer >= 0, ``xmin`` is a string other than "ks", a
+        ``n_boot`` or ``lr_boot`` is not an integer >= 0, ``xmin`` is a string other than "ks", a
         number outside ``(0, max]``, a family name is unknown, or ``forces`` has
         negative values (the message names the value and what was expected).
     ShapeError
@@ -86,6 +103,7 @@ def analyze_tails(
     """
     if isinstance(n_boot, bool) or not isinstance(n_boot, int | np.integer) or n_boot < 0:
         raise InputError(f"n_boot must be an integer >= 0 (bootstrap resamples), got {n_boot!r}")
+    _check_n_boot(lr_boot, "lr_boot")
     rng = np.random.default_rng(rng)
     xs = _nonzero_forces(forces)
     mean = float(np.mean(xs))
@@ -104,6 +122,8 @@ def analyze_tails(
             gof_family=gof_family,
             weak=weak,
             rng=rng,
+            lr_boot=lr_boot,
+            lr_seed=lr_seed,
         )
         return rescale_analysis(inner, mean / inner.mean_force, _ro(xs))
     if normalise:
@@ -118,7 +138,7 @@ def analyze_tails(
         xmin=xm,
         scan=scan,
         fits=MappingProxyType(fits),
-        comparisons=_pairwise_ratios(tail, fits),
+        comparisons=_pairwise_ratios(tail, fits, lr_boot, lr_seed),
         gof=None,
         weak=None,
     )
@@ -187,12 +207,12 @@ def _fit_families(tail, families, xm: float, level: float):
     return fits, skipped
 
 
-def _pairwise_ratios(tail, fits: dict) -> tuple:
+def _pairwise_ratios(tail, fits: dict, n_boot: int, seed) -> tuple:
     """Log-likelihood ratio test of every pair of fitted families, in fit order."""
     names = list(fits)
     comps = []
     lp = {k: v.logpdf(tail) for k, v in fits.items()}
     for i, a in enumerate(names):
         for b in names[i + 1 :]:
-            comps.append(_lr(a, b, lp[a], lp[b]))
+            comps.append(_lr(a, b, lp[a], lp[b], tail=tail, fits=fits, n_boot=n_boot, seed=seed))
     return tuple(comps)

@@ -209,13 +209,18 @@ class LikelihoodRatio:
         (nested, oriented larger minus smaller model).
     p : float
         Non-nested: two-sided ``2 Phi(-|z|)``, small p means the sign of R is
-        significant. Nested: p of the smaller model against the larger one
-        (chi2(1), or the chi-bar-square 50:50 mixture when on the boundary).
+        significant. Nested: p of the smaller model against the larger one:
+        chi2(1) for interior nesting; on the boundary a parametric-bootstrap p-value
+        under the fitted smaller model (``n_sim`` replicates; chi2(1) when
+        ``n_sim == 0``, i.e. without a bootstrap or far in its tail; 1 when the
+        larger fit gains nothing).
     method : str
         ``"vuong"``, ``"wilks"`` or ``"wilks-boundary"``.
     nested : str or None
         Name of the smaller (nested) family, or None.
     n : int
+    n_sim : int
+        Bootstrap replicates behind a boundary p-value (0: asymptotic).
     """
 
     first: str
@@ -226,6 +231,7 @@ class LikelihoodRatio:
     method: str
     nested: str | None
     n: int
+    n_sim: int = 0
 
     def preferred(self, level: float = 0.05) -> str | None:
         """Family favoured at significance ``level``, or None if undecided.
@@ -465,6 +471,7 @@ class TailAnalysis:
                     c.method,
                     c.nested,
                     c.n,
+                    c.n_sim,
                 )
         raise InputError(f"no comparison of {a!r} with {b!r} in this analysis")
 
