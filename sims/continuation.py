@@ -39,7 +39,7 @@ import numpy as np
 import forcenet
 from forcenet._safeio import OutputLock, display
 from forcenet.core.snapshot import Snapshot
-from forcenet.errors import InputError, OutputExistsError
+from forcenet.errors import FileFormatError, InputError, OutputExistsError
 from forcenet.io.gsd import TrajectoryWriter
 from sims.base import Equilibrium, StressTarget
 from sims.presets._checkpoint import (
@@ -210,7 +210,7 @@ def _continuation(snapshot, path, params, threads, shear, refine, metadata):
     metadata of every frame (with the import diagnostics)."""
     from sims.dem.engine import DEMEngine
 
-    states = parse_path(path, snapshot.stress, shear=shear) if isinstance(path, str) else list(path)
+    states = _states(snapshot, path, shear)
     eng = DEMEngine.from_snapshot(snapshot, params, threads=threads, refine=refine)
     sig = snapshot.stress
     sxy = 0.5 * float(sig[0, 1] + sig[1, 0]) if shear == "stress" else None
@@ -260,7 +260,9 @@ def continue_into(
         See :func:`continue_packing`.
     resume : bool
         Continue an interrupted run from its checkpoint (the frames come out bitwise
-        the same as an uninterrupted run's); a complete ``out`` is left as it is.
+        the same as an uninterrupted run's); a complete ``out`` of the same run (every
+        frame records ``continuation_id``, a hash of ``run_key``) is left as it is, any
+        other existing ``out`` without a checkpoint is refused.
     force : bool
         Replace an existing ``out`` and discard an interrupted run.
 
@@ -278,7 +280,8 @@ def continue_into(
     InputError
         The checkpoint belongs to another run (``run_key`` differs).
     FileFormatError
-        A damaged checkpoint, or a partial file that does not match its checkpoint.
+        A damaged checkpoint, a partial file that does not match its checkpoint, or
+        ``resume`` of an ``out`` that is not a complete run with this ``run_key``.
     LockedError
         Another process is writing ``out``.
     """
@@ -286,10 +289,19 @@ def continue_into(
     staged = out.with_name(f".{out.name}.partial.gsd")
     ckpt = checkpoint_path(staged)
     key = _json_roundtrip(run_key)
+    run_id = _run_id(key)
     with OutputLock(out):
-        if resume and out.exists() and not ckpt.exists():
-            with forcenet.open(out) as t:
-                return {"frames": len(t), "out": str(out), "complete": True, "resumed_at": None}
+        if resume and out.exists() and not staged.exists():
+            frames = _complete_frames(out, run_id, _states(snapshot, path, shear))
+            if frames is not None:
+                ckpt.unlink(missing_ok=True)  # killed between the rename and its removal
+                return {"frames": frames, "out": str(out), "complete": True, "resumed_at": None}
+            if not ckpt.exists():
+                raise FileFormatError(
+                    f"{display(out)}: cannot resume: no checkpoint {display(ckpt)} and the "
+                    "file is not a complete continuation of this run (source, frame, path, "
+                    "--shear or --set differ); use --force to replace it"
+                )
         if out.exists() and not (force or resume):
             raise OutputExistsError(f"{display(out)}: already exists (use --force to replace it)")
         if (staged.exists() or ckpt.exists()) and not (resume or force):
@@ -300,6 +312,7 @@ def continue_into(
         if not resume:
             for f in (staged, ckpt):
                 f.unlink(missing_ok=True)
+        metadata = {**dict(metadata or {}), "continuation_id": run_id}
         eng, full, meta = _continuation(snapshot, path, params, threads, shear, refine, metadata)
         crit = criterion if criterion is not None else Equilibrium()
         start, nframes = 0, 0
@@ -328,6 +341,36 @@ def continue_into(
         os.replace(staged, out)
         ckpt.unlink(missing_ok=True)
         return {"frames": count[0], "out": str(out), "complete": False, "resumed_at": start}
+
+
+def _run_id(key: dict) -> str:
+    """Short hash of a run key, written into every frame as ``continuation_id``."""
+    import hashlib
+    import json
+
+    return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
+
+
+def _states(snapshot: Snapshot, path, shear: str) -> list[State]:
+    """The states of ``path`` (a specification or ready states) without the start."""
+    return parse_path(path, snapshot.stress, shear=shear) if isinstance(path, str) else list(path)
+
+
+def _complete_frames(out: Path, run_id: str, states: list[State]) -> int | None:
+    """Frames of ``out`` if it is the complete continuation ``run_id`` of ``states``."""
+    want = 1 + sum(1 for st in states if st.write)
+    try:
+        with forcenet.open(out) as t:
+            if len(t) != want or t.incomplete_frames:
+                return None
+            first, last = t[0].metadata, t[-1].metadata
+    except (FileFormatError, OSError):
+        return None
+    last_written = max([0] + [k + 1 for k, st in enumerate(states) if st.write])  # 0: start
+    ids = (first.get("continuation_id"), last.get("continuation_id"))
+    if ids != (run_id, run_id) or last.get("state_index") != last_written:
+        return None
+    return want
 
 
 def _json_roundtrip(obj):

@@ -5,6 +5,12 @@ Example::
     forcenet simulate --preset quick-hydrostatic --seed 1 --out run.gsd
     forcenet simulate --preset paper-isobaric --seed 2 --out iso.gsd --threads 2 \\
         --set mu=0.4 --set unbalanced_ratio=1e-6 --resume
+    forcenet simulate --from yade.gsd:0 --path isobaric:10 --out continued.gsd
+
+Every bad value is refused before anything runs (one line, exit status 2): an option of
+the other mode (``--n``, ``--seed``, ``--engine``, ``--prep-cache`` with ``--from``;
+``--path``, ``--shear`` with ``--preset``), an ``--out`` that is an input (also through
+links, even with ``--force``) or lies in a missing directory, a frame outside the file.
 
 ``sims`` (and numba) are imported only when the command runs.
 """
@@ -14,8 +20,48 @@ from __future__ import annotations
 import json
 import os
 
+from forcenet._safeio import check_output, display, same_file
 from forcenet.cli._common import warn_threads
-from forcenet.errors import InputError
+from forcenet.errors import FileFormatError, InputError, OutputIsInputError
+
+#: Options that only mean something with a preset (``--from`` refuses them), and why.
+_PRESET_ONLY = {
+    "n": "the particles come from the packing",
+    "seed": "nothing is random when continuing a packing",
+    "engine": "a packing is continued with the DEM engine",
+    "prep_cache": "a continued packing is not prepared",
+}
+#: Options that only mean something with ``--from`` (a preset refuses them), and why.
+_FROM_ONLY = {
+    "path": "a preset's loading path is part of the preset (change it with --set)",
+    "shear": "a preset's cell holds sigma_xy = 0",
+}
+
+
+def _flag(dest: str) -> str:
+    return "--" + dest.replace("_", "-")
+
+
+def _refuse(args, options: dict, mode: str) -> None:
+    """One line naming the first given option of ``options`` that ``mode`` ignores."""
+    for dest, why in options.items():
+        if getattr(args, dest, None) is not None:
+            raise InputError(f"{_flag(dest)} does not apply to {mode}: {why}")
+
+
+def _check_threads(args) -> None:
+    if args.threads < 1:
+        raise InputError(f"--threads must be >= 1, got {args.threads}")
+    warn_threads(args.threads)
+
+
+def _check_out(args, inputs=()) -> None:
+    """Refuse a bad --out before anything runs: a directory, a missing or unwritable
+    directory, or one of the inputs (same file, also through links; even with --force).
+    Whether an existing OUT may be replaced or resumed is the runner's decision."""
+    if args.resume and args.force:
+        raise InputError("give either --resume (continue OUT) or --force (replace OUT), not both")
+    check_output(args.out, inputs=inputs, force=True, option="--out")
 
 
 def _parse_set(items) -> dict:
@@ -32,7 +78,7 @@ def _parse_set(items) -> dict:
 
 
 def _run(args) -> int:
-    from sims.presets import PRESETS, run_preset
+    from sims.presets import MAX_PARTICLES, PRESETS, run_preset
 
     if args.list:
         for name, cfg in PRESETS.items():
@@ -42,27 +88,36 @@ def _run(args) -> int:
         return _run_from(args)
     if not args.preset or not args.out:
         raise InputError("--preset and --out are required (or use --list)")
-    if args.seed < 0:
-        raise InputError(f"--seed must be >= 0, got {args.seed}")
-    if args.threads < 1:
-        raise InputError(f"--threads must be >= 1, got {args.threads}")
+    _refuse(args, _FROM_ONLY, "--preset")
+    seed = 1 if args.seed is None else args.seed
+    if seed < 0:
+        raise InputError(f"--seed must be >= 0, got {seed}")
     if args.n is not None and args.n < 2:
         raise InputError(f"--n must be >= 2 particles, got {args.n}")
-    if args.resume and args.force:
-        raise InputError("give either --resume (continue OUT) or --force (replace OUT), not both")
-    warn_threads(args.threads)
-    res = run_preset(
-        args.preset,
-        seed=args.seed,
-        out=args.out,
-        n=args.n,
-        threads=args.threads,
-        resume=args.resume,
-        force=args.force,
-        overrides={**_parse_set(args.set), **({"engine": args.engine} if args.engine else {})},
-        progress=not args.no_progress,
-        prep_cache=args.prep_cache,
-    )
+    if args.n is not None and args.n > MAX_PARTICLES:
+        raise InputError(f"--n must be at most {MAX_PARTICLES} particles, got {args.n}")
+    _check_threads(args)
+    _check_out(args)
+    if args.prep_cache is not None:
+        check_output(args.prep_cache, kind="dir", force=True, option="--prep-cache")
+    try:
+        res = run_preset(
+            args.preset,
+            seed=seed,
+            out=args.out,
+            n=args.n,
+            threads=args.threads,
+            resume=args.resume,
+            force=args.force,
+            overrides={**_parse_set(args.set), **({"engine": args.engine} if args.engine else {})},
+            progress=not args.no_progress,
+            prep_cache=args.prep_cache,
+        )
+    except MemoryError:
+        n = args.n if args.n is not None else PRESETS.get(args.preset, {}).get("n")
+        raise InputError(
+            f"--preset {args.preset} with {n} particles: out of memory; use a smaller --n"
+        ) from None
     if res.get("complete"):
         print(f"{res['out']} is complete ({res['frames']} frames); nothing to resume")
         return 0
@@ -91,9 +146,11 @@ def register(subparsers) -> None:
         default=None,
         help="dem (periodic elastic DEM, default) or pymunk (rigid discs, four walls)",
     )
-    p.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    p.add_argument("--seed", type=int, default=None, help="random seed (default 1)")
     p.add_argument("--out", help="output trajectory (.gsd)")
-    p.add_argument("--n", type=int, default=None, help="number of particles")
+    p.add_argument(
+        "--n", type=int, default=None, help="number of particles (2 to 10000000; preset default)"
+    )
     p.add_argument("--threads", type=int, default=1, help="numba threads (default 1)")
     p.add_argument(
         "--resume",
@@ -139,52 +196,112 @@ def register(subparsers) -> None:
     p.add_argument(
         "--shear",
         choices=("strain", "stress"),
-        default="strain",
+        default=None,
         help="with --from: hold the cell's shear strain (default, as YADE's "
         "PeriTriaxController) or the measured sigma_xy",
     )
     p.set_defaults(func=_run)
 
 
+def _from_sets(items) -> tuple[dict, dict]:
+    """``--set`` of ``--from``, typed by the field it sets: (Equilibrium, DEMParams) values."""
+    from dataclasses import fields
+
+    from sims.base import Equilibrium
+    from sims.dem.params import DEMParams
+    from sims.overrides import parse_override
+
+    crit_fields = {f.name: f.default for f in fields(Equilibrium)}
+    param_fields = {f.name: f.default for f in fields(DEMParams)}
+    crit, params = {}, {}
+    for key, raw in _parse_set(items).items():
+        if key in crit_fields:
+            crit[key] = parse_override(key, raw, crit_fields[key])
+        elif key in param_fields:
+            params[key] = parse_override(key, raw, param_fields[key])
+        else:
+            raise InputError(
+                f"--set {key}={raw}: unknown key {key!r} for --from; expected an "
+                f"equilibrium criterion ({', '.join(crit_fields)}) or a DEM parameter "
+                f"({', '.join(param_fields)})"
+            )
+    return crit, params
+
+
+def _source(spec: str) -> tuple[str, int]:
+    """``FILE[:FRAME]`` of --from as (file, frame); the last frame by default."""
+    src, frame = spec, -1
+    head, sep, tail = spec.rpartition(":")
+    if sep and head and tail.lstrip("-").isdigit():
+        src, frame = head, int(tail)
+    return src, frame
+
+
+def _read_source(spec: str, src: str, frame: int):
+    """The frame ``frame`` of ``src``; one line naming --from and the valid frames."""
+    from forcenet.io.gsd import Trajectory
+
+    with Trajectory(src) as t:
+        n = len(t)
+        if n == 0:
+            raise FileFormatError(f"--from {display(spec)}: {display(src)} holds no frames")
+        if not -n <= frame < n:
+            raise InputError(
+                f"--from {display(spec)}: frame {frame} is out of range; {display(src)} holds "
+                f"{n} frame(s), expected a frame in 0..{n - 1} (or -{n}..-1 from the end)"
+            )
+        return t[frame]
+
+
 def _run_from(args) -> int:
     """``--from FILE[:FRAME] --path SPEC``: relax the packing at its stress, run the path."""
-    from forcenet.io.gsd import read_snapshot
     from sims.base import Equilibrium
     from sims.continuation import continue_into, parse_path
+    from sims.dem.params import DEMParams
+    from sims.dem.restart import params_for
 
     if args.preset:
         raise InputError("--from and --preset exclude each other")
     if not args.path or not args.out:
         raise InputError("--from needs --path SPEC and --out OUT.gsd")
-    if args.resume and args.force:
-        raise InputError("give either --resume (continue OUT) or --force (replace OUT), not both")
-    src, frame = args.from_, -1
-    head, sep, tail = src.rpartition(":")
-    if sep and head and tail.lstrip("-").isdigit():
-        src, frame = head, int(tail)
-    snap = read_snapshot(src, frame)
-    sets = {k: float(v) for k, v in _parse_set(args.set).items()}
-    crit_keys = {"unbalanced_ratio", "stress_tolerance", "min_steps", "max_steps"}
-    crit = {k: (int(v) if k.endswith("steps") else v) for k, v in sets.items() if k in crit_keys}
-    params = {k: v for k, v in sets.items() if k not in crit_keys}
-    states = parse_path(args.path, snap.stress, shear=args.shear)
-    bar = None
-    if not args.no_progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(states) + 1, desc="states", unit="state")
+    _refuse(args, _PRESET_ONLY, "--from")
+    _check_threads(args)
+    shear = args.shear or "strain"
+    crit, params = _from_sets(args.set)
+    criterion = Equilibrium(**crit)
+    src, frame = _source(args.from_)
+    kind, _, rest = args.path.partition(":")
+    inputs = [src, *([rest] if kind == "file" and rest else [])]
+    _check_out(args, inputs)
+    out = os.fspath(args.out)
+    staged = os.path.join(os.path.dirname(out), f".{os.path.basename(out)}.partial.gsd")
+    for f in (staged, staged + ".ckpt.npz"):
+        if same_file(f, src):
+            raise OutputIsInputError(
+                f"--from {display(src)} is the staged file {display(f)} of --out "
+                f"{display(out)}; refusing to write into an input, choose another output"
+            )
+    snap = _read_source(args.from_, src, frame)
+    params_for(snap, params, DEMParams)  # a bad combination is refused before any work
+    states = parse_path(args.path, snap.stress, shear=shear)
+    bars = []  # opened at the first state, after every refusal (one-line errors)
 
     def progress(k, st, d):
-        if bar is not None:
-            bar.n = k
-            bar.set_postfix(unbalanced=f"{d['unbalanced_ratio']:.2e}", refresh=True)
+        if args.no_progress:
+            return
+        if not bars:
+            from tqdm import tqdm
+
+            bars.append(tqdm(total=len(states) + 1, desc="states", unit="state"))
+        bars[0].n = k
+        bars[0].set_postfix(unbalanced=f"{d['unbalanced_ratio']:.2e}", refresh=True)
 
     key = {
         "from": os.path.abspath(src),
         "frame": frame,
         "path": args.path,
-        "shear": args.shear,
-        "set": sets,
+        "shear": shear,
+        "set": {**crit, **params},
     }
     res = continue_into(
         args.out,
@@ -192,17 +309,17 @@ def _run_from(args) -> int:
         states,
         run_key=key,
         params=params or None,
-        criterion=Equilibrium(**crit),
+        criterion=criterion,
         threads=args.threads,
-        shear=args.shear,
+        shear=shear,
         metadata={"path": args.path, "continued_file": src, "continued_frame": frame},
         progress=progress,
         resume=args.resume,
         force=args.force,
     )
-    if bar is not None:
-        bar.n = len(states) + 1
-        bar.close()
+    if bars:
+        bars[0].n = len(states) + 1
+        bars[0].close()
     if res["complete"]:
         print(f"{args.out} is complete ({res['frames']} frames); nothing to resume")
     else:

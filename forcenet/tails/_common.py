@@ -183,8 +183,10 @@ def _boundary_p(lr, p_chi2, small, large, tail, fit_small, n_boot, seed):
     total = float(np.sum(y))
     # seeded by ``seed`` and the data: the same data give the same p, while the Monte
     # Carlo error of the reference does not repeat across data sets (a single fixed
-    # stream would make every test share one noisy reference: size up to 0.07 at 5%)
-    digest = hashlib.blake2b(tail.tobytes(), digest_size=8).digest()
+    # stream would make every test share one noisy reference: size up to 0.07 at 5%).
+    # The data enter as x / xmin in float32, so the same forces in other units give
+    # the same stream (the ratio in float64 can differ in its last bits)
+    digest = hashlib.blake2b((tail / xmin).astype(np.float32).tobytes(), digest_size=8).digest()
     key = [int.from_bytes(digest, "little"), list(NESTED).index((small, large))]
     rng = np.random.default_rng(None if seed is None else [int(seed), *key])
     hits = draws = 0

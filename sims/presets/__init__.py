@@ -45,10 +45,11 @@ from sims.presets._preparation import preparation_key
 from sims.presets.loading import build_path, compress_path
 from sims.presets.loading import expected_frames as expected_frames
 from sims.presets.runner import make_engine, run_preset
-from sims.presets.table import PRESETS, READINGS, get_preset
+from sims.presets.table import MAX_PARTICLES, PRESETS, READINGS, get_preset
 from sims.presets.table import validate as validate
 
 __all__ = [
+    "MAX_PARTICLES",
     "PRESETS",
     "READINGS",
     "get_preset",

@@ -79,6 +79,14 @@ def _complete(out: Path, cfg: dict, seed: int) -> int | None:
     return n if same and last.get("state_index") == len(build_path(cfg)) - 1 else None
 
 
+def _interrupted(out: Path, staged: Path) -> Path | None:
+    """The checkpoint (or staged file) of an interrupted run of ``out``, if any."""
+    for p in (checkpoint_path(out), checkpoint_path(staged), staged):
+        if p.exists():
+            return p
+    return None
+
+
 def run_preset(name: str, *, seed: int, out, resume: bool = False, force: bool = False, **kw):
     """Run preset ``name`` into the GSD trajectory ``out``, never losing earlier data.
 
@@ -98,6 +106,8 @@ def run_preset(name: str, *, seed: int, out, resume: bool = False, force: bool =
     force : bool
         Replace an existing ``out``: the new run is written to ``.<out>.new.gsd`` and
         renamed onto ``out`` only when complete, so the old frames survive a kill.
+        Also discards the checkpoint of an interrupted run (without ``force`` and
+        ``resume`` such a checkpoint is refused, never silently discarded).
     **kw
         ``n``, ``threads``, ``overrides``, ``progress``, ... of the run itself.
 
@@ -110,7 +120,9 @@ def run_preset(name: str, *, seed: int, out, resume: bool = False, force: bool =
     Raises
     ------
     OutputExistsError
-        ``out`` exists, without ``resume`` or ``force``.
+        ``out`` exists, or an interrupted run (its checkpoint ``<out>.ckpt.npz``, or
+        the staged ``.<out>.new.gsd``) is waiting beside it, without ``resume`` or
+        ``force``.
     LockedError
         Another process is writing ``out``.
     FileFormatError
@@ -141,6 +153,11 @@ def run_preset(name: str, *, seed: int, out, resume: bool = False, force: bool =
                 "config": cfg,
                 "preparation": {},
             }
+        elif not force and (waiting := _interrupted(out, staged)) is not None:
+            raise OutputExistsError(
+                f"{display(waiting)}: an interrupted run of {display(out)} is waiting there "
+                "(use --resume to continue it or --force to start over)"
+            )
         elif out.exists() and not force:
             raise OutputExistsError(
                 f"{display(out)}: already exists (use --resume to continue it or --force "
@@ -151,6 +168,10 @@ def run_preset(name: str, *, seed: int, out, resume: bool = False, force: bool =
                 p.unlink(missing_ok=True)
             target = staged
         else:
+            # --force, or nothing there: a checkpoint left beside the missing OUT (or a
+            # staged run) is of a run the user is starting over
+            for p in (staged, checkpoint_path(staged), checkpoint_path(out)):
+                p.unlink(missing_ok=True)
             target = out
         res = _run_preset(name, seed=seed, out=target, resume=resume, **kw)
         if target != out:
@@ -212,8 +233,8 @@ def _run_preset(
     ckpt = checkpoint_path(out)
     crit = Equilibrium(**cfg["equilibrium"])
     path = build_path(cfg)
+    engine = make_engine(cfg, int(seed), threads=int(threads))  # MemoryError before the bar
     bar = _StateProgress(name, len(path) + 1, enabled=progress)
-    engine = make_engine(cfg, int(seed), threads=int(threads))
     saved = _matching_checkpoint(ckpt, cfg, seed) if resume and ckpt.exists() else None
     prep_resume = saved if saved is not None and saved[1].get("preparing") else None
     prep, start, mode = None, 0, "w"

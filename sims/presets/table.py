@@ -20,7 +20,14 @@ from sims.grading import radii_uniform_by_mass
 from sims.overrides import MISSING, parse_override
 from sims.presets.loading import build_path
 
-__all__ = ["PRESETS", "READINGS", "get_preset", "validate"]
+__all__ = ["MAX_PARTICLES", "PRESETS", "READINGS", "get_preset", "validate"]
+
+#: Largest particle count a preset accepts (``n`` / ``--n``): beyond it the arrays of
+#: the gas alone take gigabytes and a run would not finish anyway.
+MAX_PARTICLES = 10**7
+
+# overrides that are lists of pressures (N/m); ``--set pressures=10,200`` means [10, 200]
+_PRESSURE_LISTS = ("pressures", "compress")
 
 _COMMON = {
     "grading": {"rmin": 0.75e-3, "rmax": 1.2e-3, "weighting": "r3"},
@@ -174,6 +181,23 @@ def _default(key: str, cfg: dict, engine: str):
     return cfg.get(key, MISSING)
 
 
+def _pressure_list(key: str, raw, default) -> list:
+    """``--set pressures=10,200`` (or ``[10, 200]``, or one number): positive pressures."""
+    text = raw.strip() if isinstance(raw, str) else json.dumps(raw)
+    if isinstance(raw, str) and "," in text and not text.startswith("["):
+        raw = f"[{text}]"
+    try:
+        values = parse_override(key, raw, default)
+    except InputError:
+        values = None
+    if values is None or not all(v > 0 for v in values):
+        raise InputError(
+            f"--set {key}={text}: {key} must be a list of pressures > 0 N/m (positive "
+            f"numbers, e.g. {key}=10,200,210), got {text!r}"
+        )
+    return values
+
+
 def get_preset(name: str, *, n: int | None = None, overrides: dict | None = None) -> dict:
     """A deep copy of preset ``name`` with ``n`` and parameter overrides applied.
 
@@ -195,8 +219,8 @@ def get_preset(name: str, *, n: int | None = None, overrides: dict | None = None
     cfg = copy.deepcopy(PRESETS[name])
     cfg["name"] = name
     if n is not None:
-        if int(n) != n or n < 2:
-            raise InputError(f"n must be an integer >= 2, got {n!r}")
+        if isinstance(n, bool) or int(n) != n or not 2 <= n <= MAX_PARTICLES:
+            raise InputError(f"n must be an integer in [2, {MAX_PARTICLES}], got {n!r}")
         cfg["n"] = int(n)
     ov = dict(overrides or {})
     # engine: "dem" (default) or "pymunk" (rigid discs, walls; sims.pymunk_engine)
@@ -209,7 +233,10 @@ def get_preset(name: str, *, n: int | None = None, overrides: dict | None = None
     pnames = _param_names(engine)
     jam_ratio = None
     for key, raw in ov.items():
-        v = parse_override(key, raw, _default(key, cfg, engine))
+        if key in _PRESSURE_LISTS:
+            v = _pressure_list(key, raw, _default(key, cfg, engine))
+        else:
+            v = parse_override(key, raw, _default(key, cfg, engine))
         if key in pnames:
             cfg["params"][key] = v
         elif key in ("porosity", "mu_prep", "pressure", "fast_pressure", "jam_steps"):
