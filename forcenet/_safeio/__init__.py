@@ -2,9 +2,10 @@
 
 One place implements the rules of ``docs/safety.md``:
 
-- :func:`check_output` refuses an existing output without ``force``, an output that is
-  one of the inputs (same device and inode, so also through symbolic or hard links),
-  a missing or unwritable directory, before anything is computed.
+- :func:`check_output` refuses an existing output without ``force``, an existing
+  output that is not a regular file (FIFO, device, socket) even with ``force``, an
+  output that is one of the inputs (same device and inode, so also through symbolic or
+  hard links), a missing or unwritable directory, before anything is computed.
 - :func:`atomic_path` / :func:`atomic_open` write to a temporary file in the output's
   directory, ``fsync`` it, give it the permissions the umask allows
   (``0o666 & ~umask``; ``mkstemp`` alone gives ``0o600``) and ``os.replace`` it onto

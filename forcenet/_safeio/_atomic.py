@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import signal
 import tempfile
 from collections.abc import Iterator
@@ -65,7 +66,13 @@ def _fsync_file(path) -> None:
 
 
 def _remove_stale_temps(path: str) -> None:
-    """Remove ``.<name>.<pid>.*.tmp`` siblings of ``path`` left by dead processes."""
+    """Remove ``.<name>.<pid>.*.tmp*`` siblings of ``path`` left by dead processes.
+
+    Temporary files of :func:`atomic_path` and staging folders of directory writers
+    (``export --csv DIR`` stages ``.DIR.<pid>.<random>.tmp/``) alike; only those whose
+    PID is not a live process are removed.
+    """
+    path = os.fspath(path).rstrip(os.sep) or os.fspath(path)
     parent = os.path.dirname(os.path.abspath(path)) or "."
     prefix = f".{os.path.basename(path)}."
     try:
@@ -77,8 +84,12 @@ def _remove_stale_temps(path: str) -> None:
             continue
         pid = name[len(prefix) :].split(".", 1)[0]
         if pid.isdigit() and not pid_alive(int(pid)):
-            with contextlib.suppress(OSError):
-                os.unlink(os.path.join(parent, name))
+            full = os.path.join(parent, name)
+            if os.path.isdir(full) and not os.path.islink(full):
+                shutil.rmtree(full, ignore_errors=True)
+            else:
+                with contextlib.suppress(OSError):
+                    os.unlink(full)
 
 
 # -- atomic single files --------------------------------------------------------------------

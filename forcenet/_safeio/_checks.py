@@ -1,7 +1,8 @@
 """Checks of an output path before anything is computed.
 
 :func:`check_output` refuses an existing output without ``force``, an output that is
-one of the inputs (same device and inode, so also through symbolic or hard links), a
+one of the inputs (same device and inode, so also through symbolic or hard links), an
+existing output that is not a regular file (FIFO, device, socket: even with ``force``), a
 missing or unwritable directory, and removes the temporary files that dead writers
 left beside the output.
 """
@@ -9,6 +10,7 @@ left beside the output.
 from __future__ import annotations
 
 import os
+import stat
 import tempfile
 from collections.abc import Iterable
 
@@ -57,7 +59,8 @@ def check_output(
     OutputExistsError
         ``path`` exists and ``force`` is false (files only; see ``kind``).
     FileFormatError
-        The directory is missing, or a file/directory kind mismatch.
+        The directory is missing, a file/directory kind mismatch, or an existing
+        output that is not a regular file (FIFO, device, socket; also with ``force``).
     WriteError
         The directory (or an existing output) is not writable.
     """
@@ -65,7 +68,8 @@ def check_output(
     if isinstance(p, bytes):
         p = os.fsdecode(p)
     if not p:
-        raise FileFormatError(f"{option} must name a file, got an empty path")
+        what = "a directory" if kind == "dir" else "a file"
+        raise FileFormatError(f"{option} must name {what}, got an empty path")
     for inp in inputs:
         if inp is not None and same_file(p, inp):
             raise OutputIsInputError(
@@ -77,6 +81,8 @@ def check_output(
         raise FileFormatError(f"{option} {display(p)} is a directory, expected a file")
     if exists and kind == "dir" and not os.path.isdir(p):
         raise FileFormatError(f"{option} {display(p)} exists and is not a directory")
+    if exists and kind == "file":
+        _refuse_special(p, option)
     if exists and kind == "file" and not force:
         raise OutputExistsError(f"{display(p)}: already exists (use --force to overwrite)")
     parent = p if (kind == "dir" and exists) else (os.path.dirname(os.path.abspath(p)) or ".")
@@ -100,3 +106,26 @@ def check_output(
     if kind == "file":
         _remove_stale_temps(p)
     return p
+
+
+_SPECIAL = (
+    (stat.S_ISFIFO, "a named pipe (FIFO)"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def _refuse_special(p: str, option: str) -> None:
+    """Refuse an existing output that is not a regular file (even with ``force``):
+    replacing a FIFO, device or socket by a regular file is never what was meant."""
+    try:
+        mode = os.stat(p).st_mode  # follows a symbolic link to its target
+    except OSError:
+        return  # a dangling link: nothing special is replaced
+    for test, what in _SPECIAL:
+        if test(mode):
+            raise FileFormatError(
+                f"{option} {display(p)} is {what}, expected a regular file; "
+                "refusing to replace it (also with --force)"
+            )

@@ -65,6 +65,7 @@ class StagedDir:
     CURRENT = ".current"
 
     def __init__(self, out_dir, *, legacy_names: Iterable[str] = ()):
+        self._created = not os.path.lexists(os.fspath(out_dir))
         self.out = make_dirs(out_dir)
         self.legacy_names = set(legacy_names)
         self.committed = False
@@ -77,10 +78,10 @@ class StagedDir:
             )
             os.chmod(self.dir, dir_mode())
         except OSError as exc:
-            self._lock.release()
+            self._release_and_tidy()
             raise write_error(self.out, exc) from None
         except BaseException:
-            self._lock.release()
+            self._release_and_tidy()
             raise
 
     # -- bookkeeping ------------------------------------------------------------------------
@@ -238,10 +239,28 @@ class StagedDir:
         return names
 
     def discard(self) -> None:
-        """Remove the staging folder (nothing visible changes) and drop the lock."""
+        """Remove the staging folder (nothing visible changes) and drop the lock.
+
+        Without a commit, an emptied ``DIR/.sets`` is removed too, and so is ``DIR``
+        itself when this stage created it and nothing else is in it: a failed first
+        write leaves nothing behind.
+        """
         if not self.committed:
-            shutil.rmtree(self.dir, ignore_errors=True)
+            if getattr(self, "dir", None) is not None:
+                shutil.rmtree(self.dir, ignore_errors=True)
+            self._release_and_tidy()
+        else:
+            self._lock.release()
+
+    def _release_and_tidy(self) -> None:
+        """Drop the lock; remove an empty ``.sets`` and an empty ``DIR`` this stage made."""
+        if not os.path.lexists(self.out / self.CURRENT):
+            with contextlib.suppress(OSError):
+                os.rmdir(self.out / self.SETS)  # only if empty
         self._lock.release()
+        if self._created:
+            with contextlib.suppress(OSError):
+                os.rmdir(self.out)  # only if empty (another writer's lock file keeps it)
 
     def close(self) -> None:
         """Drop the directory lock (after :meth:`commit`, or to abandon the stage)."""

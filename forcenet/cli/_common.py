@@ -7,14 +7,31 @@ computes anything, and writes them with :func:`write_json` / :func:`save_figure`
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import re
 import sys
+
+import numpy as np
 
 from forcenet._safeio import atomic_open, atomic_path, check_output, display
 from forcenet.errors import InputError
 
-__all__ = ["add_force", "check_outputs", "save_figure", "write_json", "warn_threads"]
+__all__ = [
+    "P_TOL",
+    "nearest_frame",
+    "add_force",
+    "check_figure_format",
+    "check_outputs",
+    "check_seed",
+    "figure_formats",
+    "plain",
+    "plain_numbers",
+    "save_figure",
+    "write_json",
+    "warn_threads",
+]
 
 
 def add_force(parser) -> None:
@@ -28,7 +45,8 @@ def check_outputs(args, inputs, *options: str) -> None:
     """Check every output option of ``args`` (e.g. ``"json"``, ``"plot"``) up front.
 
     Raises OutputIsInputError, OutputExistsError (without ``--force``) or WriteError
-    before any computation; two options naming the same file are refused too.
+    before any computation; two options naming the same file are refused too, and a
+    ``--plot`` whose extension matplotlib cannot write (:func:`check_figure_format`).
     """
     seen = {}
     for opt in options:
@@ -40,7 +58,51 @@ def check_outputs(args, inputs, *options: str) -> None:
         if real in seen:
             raise InputError(f"{flag} {display(path)} is also given to {seen[real]}")
         seen[real] = flag
+        if opt == "plot":  # an unknown figure format fails now, not after the computation
+            check_figure_format(path, option=flag)
         check_output(path, inputs=inputs, force=getattr(args, "force", False), option=flag)
+
+
+def figure_formats() -> list[str]:
+    """The file extensions matplotlib can save a figure as (``png``, ``pdf``, ...)."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    return sorted(FigureCanvasBase.get_supported_filetypes())
+
+
+def check_figure_format(path, *, option: str = "--plot") -> str:
+    """Refuse a figure path whose extension matplotlib cannot write; return the format.
+
+    The format follows the extension of ``path`` (the user's name, not a temporary
+    file's); a missing or unknown extension is one line naming the path and the
+    accepted extensions.
+    """
+    ext = os.path.splitext(os.fspath(path))[1].lstrip(".").lower()
+    formats = figure_formats()
+    if ext not in formats:
+        what = f"extension .{ext} is not a figure format" if ext else "has no file extension"
+        raise InputError(
+            f"{option} {display(path)}: {what}; expected one of "
+            + ", ".join("." + f for f in formats)
+        )
+    return ext
+
+
+def check_seed(value, option: str = "--seed") -> int:
+    """Refuse a seed that is not an integer >= 0 (numpy's generators need one)."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise InputError(f"{option} must be an integer >= 0, got {value!r}")
+    return value
+
+
+def plain(x) -> str:
+    """A number as plain text (``nan``, ``1.5``), never ``np.float64(1.5)``."""
+    if isinstance(x, str):
+        return x
+    try:
+        return f"{float(x):g}"
+    except (TypeError, ValueError):
+        return str(x)
 
 
 def write_json(path, obj, **dumps) -> None:
@@ -69,3 +131,48 @@ def warn_threads(threads) -> str | None:
     )
     print(f"forcenet: warning: {msg}", file=sys.stderr)
     return msg
+
+
+_NUMPY_REPR = re.compile(r"np\.(?:float|int|uint|bool)_?\d*\(([^()]*)\)")
+
+
+@contextlib.contextmanager
+def plain_numbers():
+    """Re-raise forcenet errors with numpy reprs (``np.float64(8.99)``) as plain numbers."""
+    from forcenet.errors import ForcenetError
+
+    try:
+        yield
+    except ForcenetError as exc:
+        msg = str(exc)
+        if "np." not in msg:
+            raise
+        try:
+            new = type(exc)(_NUMPY_REPR.sub(r"\1", msg))
+        except TypeError:  # an error class with another signature: keep it as is
+            raise exc from None
+        raise new from None
+
+
+# a pressure given for a frame must be within this fraction of the frame's
+P_TOL = 0.05
+
+
+def nearest_frame(pressures: np.ndarray, target: float, what: str, tol: float = P_TOL) -> int:
+    """Index of the frame whose pressure is within ``tol`` of ``target`` (refused, not
+    snapped, when none is: the message names ``what`` and the frames' range)."""
+    if not (np.isfinite(target) and target > 0):
+        raise InputError(f"{what} must be a finite pressure > 0 N/m, got {target!r}")
+    k = int(np.argmin(np.abs(pressures - target)))
+    lo, hi = float(np.min(pressures)), float(np.max(pressures))
+    if abs(pressures[k] - target) > tol * abs(target):
+        where = (
+            "outside the trajectory's range"
+            if not lo * (1 - tol) <= target <= hi * (1 + tol)
+            else "not near any frame"
+        )
+        raise InputError(
+            f"{what} {target:g} N/m is {where} (frames span {lo:.6g}..{hi:.6g} N/m; the "
+            f"nearest, frame {k}, has p = {pressures[k]:.6g} N/m, more than {tol:.0%} away)"
+        )
+    return k

@@ -56,7 +56,13 @@ def run(args) -> int:
     check_outputs(args, [args.file], "json", "plot")  # before any computation
     which = "normal" if args.normal_only else "total"
     with forcenet.open(args.file) as traj:
-        idx = range(len(traj))[slice(args.start, args.stop, args.step)]
+        n = len(traj)
+        for flag, k, hi in (("--start", args.start, n - 1), ("--stop", args.stop, n)):
+            if k is not None and not -n <= k <= hi:
+                raise InputError(
+                    f"{flag} {k} out of range for {n} frame(s) in {args.file} (valid {-n}..{hi})"
+                )
+        idx = range(n)[slice(args.start, args.stop, args.step)]
         if len(idx) < 2:
             raise DegenerateDataError(
                 f"{args.file}: attachment needs at least two frames, the selection has {len(idx)}"

@@ -12,7 +12,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from forcenet.cli._common import add_force, check_outputs, save_figure, write_json
+from forcenet.cli._common import (
+    P_TOL,
+    add_force,
+    check_outputs,
+    nearest_frame,
+    plain_numbers,
+    save_figure,
+    write_json,
+)
 from forcenet.errors import DegenerateDataError, InputError
 
 TESTS = ("auto", "hydrostatic", "deviatoric", "collapse")
@@ -84,25 +92,6 @@ def register_analyze(subparsers) -> None:
 
 #: Largest relative distance |p_frame - P| / P between a requested pressure and the
 #: frame chosen for it (``--p-tol``): farther requests are refused, not snapped.
-P_TOL = 0.05
-
-
-def _nearest(pressures: np.ndarray, target: float, what: str, tol: float = P_TOL) -> int:
-    if not (np.isfinite(target) and target > 0):
-        raise InputError(f"{what} must be a finite pressure > 0 N/m, got {target!r}")
-    k = int(np.argmin(np.abs(pressures - target)))
-    lo, hi = float(np.min(pressures)), float(np.max(pressures))
-    if abs(pressures[k] - target) > tol * abs(target):
-        where = (
-            "outside the trajectory's range"
-            if not lo * (1 - tol) <= target <= hi * (1 + tol)
-            else "not near any frame"
-        )
-        raise InputError(
-            f"{what} {target:g} N/m is {where} (frames span {lo:.6g}..{hi:.6g} N/m; the "
-            f"nearest, frame {k}, has p = {pressures[k]:.6g} N/m, more than {tol:.0%} away)"
-        )
-    return k
 
 
 def _select(args, traj, whole: bool) -> tuple[int, int, dict]:
@@ -118,12 +107,12 @@ def _select(args, traj, whole: bool) -> tuple[int, int, dict]:
     if args.ref_p is not None or args.to_p is not None:
         pressures = np.array([s.pressure for s in traj])
     if args.ref_p is not None:
-        k0 = _nearest(pressures, args.ref_p, "--ref-p", args.p_tol)
+        k0 = nearest_frame(pressures, args.ref_p, "--ref-p", args.p_tol)
         info["ref_p_requested"] = args.ref_p
     else:
         k0 = 0 if args.ref is None else args.ref
     if args.to_p is not None:
-        k1 = _nearest(pressures, args.to_p, "--to-p", args.p_tol)
+        k1 = nearest_frame(pressures, args.to_p, "--to-p", args.p_tol)
         info["to_p_requested"] = args.to_p
     elif args.to is not None:
         k1 = args.to
@@ -190,10 +179,6 @@ def _rigid_warning(a, b) -> str | None:
 
 
 def run(args) -> int:
-    import forcenet
-    from forcenet import growth
-    from forcenet.core.matching import match_contacts
-
     which = "normal" if args.normal_only else "total"
     if not 0 < args.alpha < 1:
         raise InputError(f"--alpha must lie in (0, 1), got {args.alpha!r}")
@@ -202,6 +187,15 @@ def run(args) -> int:
     if args.bins < 1:
         raise InputError(f"--bins must be >= 1, got {args.bins}")
     check_outputs(args, [args.file], "json", "plot")  # before any computation
+    with plain_numbers():  # messages show 8.99, not np.float64(8.99)
+        return _run(args, which)
+
+
+def _run(args, which: str) -> int:
+    import forcenet
+    from forcenet import growth
+    from forcenet.core.matching import match_contacts
+
     out: dict = {"file": str(args.file), "which": which, "results": {}}
     figure = None
     with forcenet.open(args.file) as traj:

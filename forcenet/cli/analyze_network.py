@@ -9,7 +9,7 @@ null.
 
 from __future__ import annotations
 
-from forcenet.cli._common import add_force, check_outputs, write_json
+from forcenet.cli._common import add_force, check_outputs, check_seed, write_json
 from forcenet.errors import InputError
 
 
@@ -53,6 +53,7 @@ def run(args) -> int:
         raise InputError(f"--gamma must be > 0, got {args.gamma!r}")
     if args.shuffles < 0:
         raise InputError(f"--shuffles must be >= 0, got {args.shuffles}")
+    check_seed(args.seed)
     check_outputs(args, [args.file], "json")
     with forcenet.open(args.file) as traj:
         n = len(traj)

@@ -9,7 +9,7 @@ optionally writes JSON and the CCDF / P(f/<f>) figure.
 
 from __future__ import annotations
 
-from forcenet.cli._common import add_force, check_outputs, save_figure, write_json
+from forcenet.cli._common import add_force, check_outputs, check_seed, save_figure, write_json
 from forcenet.errors import InputError
 
 
@@ -61,6 +61,7 @@ def run(args) -> int:
 
     if args.bootstrap < 0:
         raise InputError(f"--bootstrap must be >= 0 resamples, got {args.bootstrap}")
+    check_seed(args.seed)
     check_outputs(args, [args.file], "json", "plot")  # before any computation
     if args.xmin == "ks":
         xmin = "ks"
@@ -69,8 +70,8 @@ def run(args) -> int:
             xmin = float(args.xmin)
         except ValueError:
             raise InputError(f"--xmin must be a number or 'ks', got {args.xmin!r}") from None
-        if not (xmin == xmin and abs(xmin) != float("inf") and xmin >= 0):
-            raise InputError(f"--xmin must be a finite number >= 0 or 'ks', got {args.xmin!r}")
+        if not (xmin == xmin and abs(xmin) != float("inf") and xmin > 0):
+            raise InputError(f"--xmin must be a finite number > 0 or 'ks', got {args.xmin!r}")
     with forcenet.open(args.file) as traj:
         n = len(traj)
         if not -n <= args.frame < n:

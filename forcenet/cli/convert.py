@@ -8,6 +8,7 @@ import os
 import numpy as np
 
 from forcenet._safeio import OutputLock, check_output
+from forcenet.cli._common import plain
 
 
 def register(subparsers) -> None:
@@ -29,7 +30,13 @@ def register(subparsers) -> None:
 
 def _add_sources(p) -> None:
     """OUT and the input files, one of --lammps, --csv, --from."""
-    p.add_argument("out", metavar="OUT.gsd", help="trajectory file to write")
+    p.add_argument(
+        "out",
+        metavar="OUT.gsd",
+        nargs="?",
+        help="trajectory file to write; give it before --lammps/--csv/--from, which take "
+        "every name after them as an input",
+    )
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument(
         "--lammps",
@@ -85,14 +92,14 @@ def _add_unit_options(p) -> None:
     p.add_argument(
         "--force-scale",
         type=float,
-        default=1.0,
+        default=None,
         metavar="F",
         help="LAMMPS force unit in N (default 1)",
     )
     p.add_argument(
         "--time-scale",
         type=float,
-        default=1.0,
+        default=None,
         metavar="F",
         help="LAMMPS time unit in s (default 1)",
     )
@@ -110,7 +117,7 @@ def _add_frame_options(p) -> None:
     p.add_argument(
         "--attractive",
         choices=("error", "drop", "clip"),
-        default="error",
+        default=None,
         help="pairs with a negative normal force: fail (default), drop, or fn = 0",
     )
     p.add_argument(
@@ -130,10 +137,130 @@ def _add_frame_options(p) -> None:
     p.add_argument(
         "--unmatched-steps",
         choices=("error", "drop"),
-        default="error",
+        default=None,
         help="LAMMPS time steps in only one of the two dumps: fail naming them (default) "
         "or keep the common steps with a warning",
     )
+
+
+#: The options each source reads (``--force`` and OUT apply to all); any other option
+#: given with that source is refused rather than silently ignored.
+APPLIES = {
+    "lammps": {
+        "pair_columns",
+        "length_scale",
+        "force_scale",
+        "time_scale",
+        "timestep",
+        "attractive",
+        "friction",
+        "unmatched_steps",
+    },
+    "csv": {"box"},
+    "yade": {"param", "length_scale", "force_scale", "time_scale", "friction"},
+    "pegs": {"param", "length_scale"},
+}
+_DEFAULTS = {
+    "force_scale": 1.0,
+    "time_scale": 1.0,
+    "attractive": "error",
+    "unmatched_steps": "error",
+}
+_SOURCE_OPTIONS = (
+    "param",
+    "pair_columns",
+    "length_scale",
+    "force_scale",
+    "time_scale",
+    "timestep",
+    "attractive",
+    "friction",
+    "unmatched_steps",
+    "box",
+)
+_SOURCE = {"lammps": "--lammps", "csv": "--csv", "yade": "--from yade", "pegs": "--from pegs"}
+
+
+def _flag(dest: str) -> str:
+    return "--" + dest.replace("_", "-")
+
+
+def _check_options(args) -> dict:
+    """Refuse bad and inapplicable options before anything is read; fill the defaults.
+
+    Returns the ``--param`` values as a dict.
+    """
+    from forcenet.errors import InputError
+
+    if args.out is None:
+        src = "--csv DIR..." if args.csv else "--from FORMAT FILE..." if args.from_ else "--lammps"
+        raise InputError(
+            "OUT.gsd is missing: give it before the sources, e.g. `forcenet convert "
+            f"OUT.gsd {src}` (every name after --csv or --from is read as an input)"
+        )
+    if args.lammps:
+        source = "lammps"
+    elif args.csv:
+        source = "csv"
+    else:
+        source = str(args.from_[0]).lower()
+        if source not in ("yade", "pegs"):
+            raise InputError(f"--from: unknown format {args.from_[0]!r}; expected 'yade' or 'pegs'")
+    for dest in _SOURCE_OPTIONS:
+        value = getattr(args, dest)
+        if value is not None and dest not in APPLIES[source]:
+            shown = " ".join(map(plain, value)) if isinstance(value, list) else plain(value)
+            raise InputError(
+                f"{_flag(dest)} {shown} does not apply to {_SOURCE[source]} input (options "
+                f"of {_SOURCE[source]}: "
+                + ", ".join(sorted(_flag(d) for d in APPLIES[source]))
+                + ")"
+            )
+    for dest, value in _DEFAULTS.items():
+        if getattr(args, dest) is None:
+            setattr(args, dest, value)
+    for dest in ("length_scale", "force_scale", "time_scale", "timestep"):
+        v = getattr(args, dest)
+        if v is not None and not (np.isfinite(v) and v > 0):
+            raise InputError(f"{_flag(dest)} must be a finite number > 0, got {plain(v)}")
+    if args.friction is not None and not (np.isfinite(args.friction) and args.friction >= 0):
+        raise InputError(f"--friction must be a finite number >= 0, got {plain(args.friction)}")
+    if args.box is not None:
+        if len(args.box) not in (2, 3):
+            raise InputError(f"--box takes Lx Ly [xy], got {len(args.box)} value(s)")
+        text = " ".join(plain(v) for v in args.box)
+        if not all(np.isfinite(args.box)) or min(args.box[:2]) <= 0:
+            raise InputError(
+                f"--box {text}: expected finite lengths Lx, Ly > 0 m (and a finite tilt xy)"
+            )
+    if args.pair_columns is not None:
+        roles = [r.strip() for r in args.pair_columns.split(",")]
+        known = {"id1", "id2", "force", "fx", "fy", "ftx", "fty"}
+        if not {"id1", "id2"} <= set(roles) or "" in roles:
+            raise InputError(
+                f"--pair-columns {args.pair_columns!r}: expected comma-separated roles "
+                f"naming at least id1 and id2 (roles: {', '.join(sorted(known))})"
+            )
+    return _parse_params(args.param)
+
+
+def _parse_params(items) -> dict:
+    """``--param KEY=NUMBER`` items as a dict (finite numbers, non-empty keys)."""
+    from forcenet.errors import InputError
+
+    params = {}
+    for item in items or []:
+        key, sep, val = item.partition("=")
+        if not sep or not key.strip():
+            raise InputError(f"--param expects KEY=NUMBER, got {item!r}")
+        try:
+            v = float(val)
+        except ValueError:
+            raise InputError(f"--param {item}: expected KEY=NUMBER, got value {val!r}") from None
+        if not np.isfinite(v):
+            raise InputError(f"--param {item}: expected a finite number, got {val!r}")
+        params[key.strip()] = v
+    return params
 
 
 def run(args) -> int:
@@ -142,12 +269,11 @@ def run(args) -> int:
     from forcenet.io.gsd import write_trajectory
     from forcenet.io.lammps import read_lammps
 
+    params = _check_options(args)
     inputs = [*(args.lammps or []), *(getattr(args, "from_", None) or [])[1:]]
     for d in args.csv or []:
         inputs += [os.path.join(d, n) for n in ("particles.csv", "contacts.csv", "frame.json")]
     check_output(args.out, inputs=inputs, force=args.force, option="OUT")
-    if args.box is not None and len(args.box) not in (2, 3):
-        raise InputError(f"--box takes Lx Ly [xy], got {len(args.box)} value(s)")
     if args.lammps:
         roles = None
         if args.pair_columns:
@@ -164,15 +290,13 @@ def run(args) -> int:
             unmatched=args.unmatched_steps,
         )
     elif args.from_:
-        snaps = _read_from(args)
+        snaps = _read_from(args, params)
     else:
-        if args.box is not None and len(args.box) not in (2, 3):
-            raise InputError(f"--box takes Lx Ly [xy], got {len(args.box)} value(s)")
-        snaps = [read_csv(d, box=args.box) for d in args.csv]
+        snaps = [_read_csv_dir(read_csv, d, args.box) for d in args.csv]
     for k, s in enumerate(snaps):  # a box smaller than the particles: porosity < 0
         solid = float(np.pi * np.sum(s.radii**2))
         if solid > s.box.area:
-            given = f"--box {' '.join(map(str, args.box))}" if args.box else "the box"
+            given = f"--box {' '.join(plain(v) for v in args.box)}" if args.box else "the box"
             raise InputError(
                 f"{given} of frame {k} ({s.box.Lx:.6g} x {s.box.Ly:.6g} m) is smaller than the "
                 f"particles' total area {solid:.6g} m^2 (porosity {1 - solid / s.box.area:.5g})"
@@ -188,20 +312,24 @@ def run(args) -> int:
     return 0
 
 
-def _read_from(args) -> list:
+def _read_csv_dir(read_csv, directory, box):
+    """One CSV frame; the library's "pass box=" hint becomes the option to give."""
+    from forcenet.errors import InputError
+
+    try:
+        return read_csv(directory, box=box)
+    except InputError as exc:
+        msg = str(exc)
+        if "pass box=" in msg:
+            raise InputError(msg.replace("pass box=(Lx, Ly)", "give --box Lx Ly [xy]")) from None
+        raise
+
+
+def _read_from(args, params: dict) -> list:
     """Frames of ``--from FORMAT FILE...`` (YADE VTK triples or PeGS .mat files)."""
     from forcenet.errors import InputError
 
     fmt, files = args.from_[0].lower(), args.from_[1:]
-    params = {}
-    for item in args.param or []:
-        key, sep, val = item.partition("=")
-        try:
-            params[key.strip()] = float(val)
-        except ValueError:
-            raise InputError(f"--param expects KEY=NUMBER, got {item!r}") from None
-        if not sep or not key.strip():
-            raise InputError(f"--param expects KEY=NUMBER, got {item!r}")
     if fmt == "yade":
         from forcenet.io.yade import read_yade
 

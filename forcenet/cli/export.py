@@ -27,9 +27,34 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from forcenet._safeio import OutputLock
-    from forcenet.errors import InputError
+    from forcenet._safeio import OutputLock, check_output, display
+    from forcenet.errors import OutputExistsError, WriteError
     from forcenet.io.csv import write_csv
+
+    # the output first: nothing is read, computed or written for a bad --csv
+    csv_dir = check_output(args.csv, inputs=[args.file], kind="dir", option="--csv")
+    if os.path.isdir(csv_dir) and os.listdir(csv_dir) and not args.force:
+        raise OutputExistsError(
+            f"--csv {display(csv_dir)}: exists and is not empty (use --force to overwrite "
+            "the CSV files in it)"
+        )
+    snap, n = _read_frame(args)
+    with OutputLock(args.csv):  # one writer per output: <DIR>.lock beside DIR
+        try:
+            write_csv(snap, args.csv, overwrite=args.force)
+        except WriteError as exc:
+            raise WriteError(f"--csv {display(csv_dir)}: {exc}") from None
+    k = args.frame % n
+    print(
+        f"wrote frame {k} (step {snap.step}, N={snap.n_particles}, "
+        f"contacts={len(snap.contacts)}) to {os.path.join(args.csv.rstrip(os.sep), '')}"
+    )
+    return 0
+
+
+def _read_frame(args):
+    """Frame ``--frame`` of the trajectory and the number of frames."""
+    from forcenet.errors import InputError
     from forcenet.io.gsd import Trajectory
 
     with Trajectory(args.file) as t:
@@ -41,12 +66,4 @@ def run(args) -> int:
                 if n
                 else f"{args.file} holds no frames"
             )
-        snap = t[args.frame]
-    with OutputLock(args.csv):  # one writer per output: <DIR>.lock beside DIR
-        write_csv(snap, args.csv, overwrite=args.force)
-    k = args.frame % n
-    print(
-        f"wrote frame {k} (step {snap.step}, N={snap.n_particles}, "
-        f"contacts={len(snap.contacts)}) to {os.path.join(args.csv.rstrip(os.sep), '')}"
-    )
-    return 0
+        return t[args.frame], n

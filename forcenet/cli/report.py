@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
+
+#: The report's own file names, known before anything is computed (figures are added
+#: once the report is built; a directory report adds the pooled ``ensemble.*``).
+REPORT_NAMES = ("report.md", "report.json")
 
 
 def register(subparsers) -> None:
@@ -21,10 +26,11 @@ def register(subparsers) -> None:
     p.add_argument(
         "--ref-p",
         type=float,
-        default=200.0,
+        default=None,
         metavar="P",
         help="reference pressure in N/m for the hydrostatic tests (default 200, "
-        "the paper's 0.2 kN/m; the nearest stored frame is used)",
+        "the paper's 0.2 kN/m, nearest state); a given P more than 5%% from every "
+        "frame's pressure is refused, as by `analyze growth --ref-p`",
     )
     p.add_argument(
         "--bootstrap",
@@ -33,7 +39,7 @@ def register(subparsers) -> None:
         metavar="B",
         help="bootstrap resamples of the tail goodness-of-fit (default 0: none)",
     )
-    p.add_argument("--seed", type=int, default=0, help="seed of randomised analyses")
+    p.add_argument("--seed", type=int, default=0, help="seed of randomised analyses (>= 0)")
     p.add_argument(
         "--which",
         choices=("total", "normal"),
@@ -59,6 +65,7 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     from forcenet._safeio import OutputLock, check_output
+    from forcenet.cli._common import check_seed
     from forcenet.errors import FileFormatError, InputError, LockedError, OutputExistsError
     from forcenet.report import build_report, write_report
 
@@ -69,17 +76,23 @@ def run(args) -> int:
         raise FileFormatError(f"directory {str(src)!r} holds no *.gsd trajectory")
     if args.bootstrap < 0:
         raise InputError(f"--bootstrap must be >= 0 resamples, got {args.bootstrap}")
+    check_seed(args.seed)
+    ref_p = 200.0 if args.ref_p is None else _check_ref_p(src, args.ref_p)
     out = Path(check_output(args.out, inputs=[src], kind="dir", option="--out"))
     if (out / "report.json").exists() and not args.force:
         raise OutputExistsError(
             f"{out}: already holds a report (report.json); use --force to replace it"
         )
+    names = [*REPORT_NAMES, *(["report.html"] if args.html else [])]
+    if src.is_dir():
+        names += ["ensemble.md", "ensemble.json"]
+    _refuse_replacing(out, names, args.force)
     holder = OutputLock.is_locked(out, "dir")
     if holder:  # fail before the computation, not after it
         raise LockedError(f"{out} is locked by {holder}; another forcenet run is writing it")
     rep = build_report(
         src,
-        ref_p=args.ref_p,
+        ref_p=ref_p,
         bootstrap=args.bootstrap,
         rng=args.seed,
         which=args.which,
@@ -101,6 +114,11 @@ def run(args) -> int:
             def also(stage):
                 pooled_files.update(write_pooled(pooled, stage, figures=not args.no_figures))
 
+    # the figures' names are known now: none may replace a file of the user's either
+    figs = [name for name, _ in rep._figure_makers]
+    if also is not None and not args.no_figures:
+        names += [f"forest_{r.name}.png" for r in pooled]
+    _refuse_replacing(out, [*names, *figs], args.force)
     md = write_report(rep, out, html=args.html, also=also)
     if not args.quiet:
         print(rep.summary())
@@ -108,3 +126,52 @@ def run(args) -> int:
     if pooled_files:
         print(out / Path(pooled_files["markdown"]).name)
     return 0
+
+
+def _refuse_replacing(out: Path, names, force: bool) -> None:
+    """Refuse (without ``--force``) to replace any existing file the report would write.
+
+    Only the report's own links (``DIR/<name>`` -> ``.current/<name>``, left e.g. by a
+    killed run) are not the user's files.
+    """
+    from forcenet.errors import OutputExistsError
+
+    if force or not out.is_dir():
+        return
+    for name in names:
+        p = out / name
+        if not os.path.lexists(p):
+            continue
+        try:
+            if os.readlink(p) == os.path.join(".current", name):
+                continue
+        except OSError:
+            pass
+        raise OutputExistsError(
+            f"{p}: already exists and the report would replace it (use --force to overwrite)"
+        )
+
+
+def _check_ref_p(src: Path, ref_p: float) -> float:
+    """Refuse a ``--ref-p`` that is not near a frame's pressure of every trajectory
+    (the check and tolerance of ``analyze growth --ref-p``), before anything is computed."""
+    import numpy as np
+
+    import forcenet
+    from forcenet.cli._common import P_TOL, nearest_frame
+    from forcenet.errors import InputError
+
+    files = sorted(src.glob("*.gsd")) if src.is_dir() else [src]
+    for f in files:
+        with forcenet.open(f) as traj:
+            pressures = np.array([s.pressure for s in traj])
+        if pressures.size == 0:
+            continue  # an empty trajectory: the report says so itself
+        try:
+            nearest_frame(pressures, ref_p, "--ref-p", P_TOL)
+        except InputError as exc:
+            msg = str(exc).replace("the trajectory's range", f"the range of {f}")
+            if "the range of" not in msg:
+                msg = f"{msg} in {f}"
+            raise InputError(msg) from None
+    return ref_p

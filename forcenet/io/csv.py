@@ -28,7 +28,8 @@ import tempfile
 
 import numpy as np
 
-from forcenet._safeio import dir_mode
+from forcenet._safeio import dir_mode, write_error
+from forcenet._safeio._atomic import _remove_stale_temps
 from forcenet.core.box import Box
 from forcenet.core.contacts import ContactSet
 from forcenet.core.snapshot import Snapshot
@@ -93,12 +94,15 @@ def write_csv(snapshot: Snapshot, directory, *, overwrite: bool = False) -> str:
     FileFormatError
         If ``directory`` exists and is not a directory, or is not empty and
         ``overwrite`` is false, or its parent directory does not exist.
-    OSError
-        If writing fails; the temporary directory is removed and nothing is changed.
+    WriteError
+        If writing fails (disk full, file-size limit, permission; the message names the
+        file); the temporary directory is removed and nothing is changed.
     """
     if not isinstance(snapshot, Snapshot):
         raise InputError(f"write_csv needs a forcenet.Snapshot, got {type(snapshot).__name__}")
     directory = os.fspath(directory)
+    if not directory:
+        raise FileFormatError("write_csv needs a directory name, got an empty path")
     target_exists = os.path.exists(directory)
     if target_exists and not os.path.isdir(directory):
         raise FileFormatError(f"{directory}: exists and is not a directory")
@@ -126,9 +130,18 @@ def write_csv(snapshot: Snapshot, directory, *, overwrite: bool = False) -> str:
             for k, v in s.extra.items()
         },
     }
-    tmp = tempfile.mkdtemp(prefix=".forcenet-csv-", dir=parent)
-    os.chmod(tmp, dir_mode())  # mkdtemp gives 0o700; an output folder gets the umask's
+    # staged in .<name>.<pid>.<random>.tmp beside the directory: the PID lets a later
+    # run remove the folder of a killed writer (and only of a dead one)
+    name = os.path.basename(directory.rstrip(os.sep)) or "csv"
+    _remove_stale_temps(directory)
     try:
+        tmp = tempfile.mkdtemp(prefix=f".{name}.{os.getpid()}.", suffix=".tmp", dir=parent)
+        os.chmod(tmp, dir_mode())  # mkdtemp gives 0o700; an output folder gets the umask's
+    except OSError as exc:
+        raise write_error(directory, exc) from None
+    current = directory
+    try:
+        current = os.path.join(directory, "particles.csv")
         with open(os.path.join(tmp, "particles.csv"), "w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(_PARTICLE_COLUMNS)
@@ -136,6 +149,7 @@ def write_csv(snapshot: Snapshot, directory, *, overwrite: bool = False) -> str:
                 w.writerow(
                     [k, *map(_fmt, (*s.positions[k], s.radii[k], *s.velocities[k], s.omega[k]))]
                 )
+        current = os.path.join(directory, "contacts.csv")
         with open(os.path.join(tmp, "contacts.csv"), "w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(_CONTACT_COLUMNS)
@@ -159,9 +173,11 @@ def write_csv(snapshot: Snapshot, directory, *, overwrite: bool = False) -> str:
                         _fmt(c.spring[k]),
                     ]
                 )
+        current = os.path.join(directory, "frame.json")
         with open(os.path.join(tmp, "frame.json"), "w") as fh:
             json.dump(frame, fh, indent=1, allow_nan=True)
             fh.write("\n")
+        current = directory
         if not target_exists:
             os.rename(tmp, directory)
         elif not os.listdir(directory):
@@ -171,6 +187,9 @@ def write_csv(snapshot: Snapshot, directory, *, overwrite: bool = False) -> str:
             for name in ("particles.csv", "contacts.csv", "frame.json"):
                 os.replace(os.path.join(tmp, name), os.path.join(directory, name))
             os.rmdir(tmp)
+    except OSError as exc:  # disk full, ulimit -f, permission: one line naming the file
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise write_error(current, exc) from None
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
@@ -258,6 +277,7 @@ def read_csv(directory, *, box=None) -> Snapshot:
     con = _read_table(cpath, ("i", "j", "fn"))
     i = _as_int(con["i"], f"{cpath} column i")
     j = _as_int(con["j"], f"{cpath} column j")
+    _check_contacts(cpath, con, i, j, radii.size)
     pairs = np.stack([i, j], axis=1)
     normal = np.stack([con["nx"], con["ny"]], 1) if {"nx", "ny"} <= set(con) else None
     image = (
@@ -279,6 +299,33 @@ def read_csv(directory, *, box=None) -> Snapshot:
         **_frame_fields(fpath, frame),
     )
     return _with_recorded_contact_fields(snap, con, i, j)
+
+
+def _check_contacts(cpath: str, con: dict, i, j, n: int) -> None:
+    """Name the file and row of a contact that :meth:`Snapshot.from_arrays` would refuse:
+    a non-finite value, a particle paired with itself or an id outside ``0..N-1``."""
+    for name in ("fn", "ft", "nx", "ny"):
+        if name in con:
+            bad = np.flatnonzero(~np.isfinite(con[name]))
+            if bad.size:
+                raise InputError(
+                    f"{cpath}:{bad[0] + 2}: column {name} holds the non-finite value "
+                    f"{float(con[name][bad[0]])!r} ({bad.size} such row(s)); expected finite "
+                    "numbers"
+                )
+    for name, ids in (("i", i), ("j", j)):
+        bad = np.flatnonzero((ids < 0) | (ids >= n))
+        if bad.size:
+            raise InputError(
+                f"{cpath}:{bad[0] + 2}: {name} = {int(ids[bad[0]])} is not a particle id; "
+                f"expected 0..{n - 1} (the ids of particles.csv)"
+            )
+    same = np.flatnonzero(i == j)
+    if same.size:
+        raise InputError(
+            f"{cpath}:{same[0] + 2}: contact pairs particle {int(i[same[0]])} with itself "
+            f"({same.size} such row(s))"
+        )
 
 
 def _check_directory(directory: str) -> None:

@@ -546,6 +546,8 @@ def read_lammps(
         raise InputError(f"attractive must be 'error', 'drop' or 'clip', got {attractive!r}")
     if friction is not None and not (np.isfinite(friction) and friction >= 0):
         raise InputError(f"friction must be >= 0, got {friction!r}")
+    if timestep is not None and not (np.isfinite(timestep) and timestep > 0):
+        raise InputError(f"timestep must be a finite number > 0, got {timestep!r}")
     if unmatched not in ("warn", "error", "drop"):
         raise InputError(f"unmatched must be 'warn', 'error' or 'drop', got {unmatched!r}")
     atoms = read_lammps_dump(atom_path)

@@ -227,7 +227,10 @@ def _profile_ci(nll, theta, level, domain):
             if a != theta[i] and prof(a) > 0:  # inner search imprecise: Wald end instead
                 ends.append(theta[i] + sign * math.sqrt(2 * crit) * se)
                 continue
-            ends.append(optimize.brentq(prof, a, b, xtol=1e-10 * max(1.0, abs(theta[i]))))
+            try:
+                ends.append(optimize.brentq(prof, a, b, xtol=1e-10 * max(1.0, abs(theta[i]))))
+            except (RuntimeError, ValueError):  # a degenerate profile: the Wald end too
+                ends.append(theta[i] + sign * math.sqrt(2 * crit) * se)
         out.append((float(ends[0]), float(ends[1])))
     return out, cov
 
