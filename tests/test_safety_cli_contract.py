@@ -256,7 +256,8 @@ def test_item3_sigkilled_export_leftover_is_removed(tmp_path):
     if p.poll() is not None:
         pytest.skip("the export finished before it could be killed")
     os.kill(p.pid, signal.SIGKILL)
-    p.wait()
+    if p.wait() != -signal.SIGKILL:
+        pytest.skip("the export finished before the kill arrived")
     assert staged and staged[0].startswith(f".kx.{p.pid}."), staged
     assert [n for n in os.listdir(tmp_path) if n.startswith(".")]  # the kill left it
     r = subprocess.run([*F, "export", str(ISO), "--csv", "kx", "--force"], cwd=tmp_path)
