@@ -21,6 +21,9 @@ from forcenet.io.synthetic import make_packing, make_scaled_trajectory, scaled_s
 from forcenet.workflows import reproduce as RP  # noqa: E402
 
 FAST = {"compare": False}
+# the tests of the stage logic (what is rerun) do not read the report: no figures,
+# mesoscale or attachment sections there
+STAGES_ONLY = {**FAST, "figures": False, "mesoscale": False, "attachment": False}
 
 
 def _fake_simulate(calls):
@@ -101,10 +104,12 @@ def test_pipeline_claims_and_resume(tmp_path, fake_engine, capsys):
 
 
 def test_damaged_trajectory_is_redone(tmp_path, fake_engine):
-    RP.reproduce("quick", tmp_path, seed=2, progress=False, echo=None, report_options=FAST)
+    RP.reproduce("quick", tmp_path, seed=2, progress=False, echo=None, report_options=STAGES_ONLY)
     iso = tmp_path / "quick-isobaric.gsd"
     iso.write_bytes(iso.read_bytes()[:200])  # truncated: no longer a finished trajectory
-    res = RP.reproduce("quick", tmp_path, seed=2, progress=False, echo=None, report_options=FAST)
+    res = RP.reproduce(
+        "quick", tmp_path, seed=2, progress=False, echo=None, report_options=STAGES_ONLY
+    )
     assert fake_engine == [
         "quick-hydrostatic",
         "quick-isobaric",
@@ -117,8 +122,8 @@ def test_damaged_trajectory_is_redone(tmp_path, fake_engine):
 
 
 def test_new_seed_redoes_everything(tmp_path, fake_engine):
-    RP.reproduce("quick", tmp_path, seed=1, progress=False, echo=None, report_options=FAST)
-    RP.reproduce("quick", tmp_path, seed=2, progress=False, echo=None, report_options=FAST)
+    RP.reproduce("quick", tmp_path, seed=1, progress=False, echo=None, report_options=STAGES_ONLY)
+    RP.reproduce("quick", tmp_path, seed=2, progress=False, echo=None, report_options=STAGES_ONLY)
     assert fake_engine.count("quick-hydrostatic") == 2
     d = json.loads((tmp_path / "reproduce.json").read_text())
     assert d["seed"] == 2
