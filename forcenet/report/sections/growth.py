@@ -601,6 +601,11 @@ def collect_deviatoric(ctx: _Context) -> None:
             "p_ref": res.p_ref,
             "opposite_signs": res.opposite_signs,
             "persisting_fraction_ref": res.match.get("persisting_fraction_ref"),
+            # Eq. 6 on both axes as one hypothesis (joint HC3 Wald test of both slopes)
+            "joint_statistic": res.joint_statistic,
+            "joint_p_value": res.joint_p_value,
+            "slope_correlation": res.slope_correlation,
+            "joint_verdict": res.verdict,
         }
         det.update(_fit_details(fit))
         c = list(cav)
