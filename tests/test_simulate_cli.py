@@ -14,27 +14,12 @@ import sys
 from pathlib import Path
 
 import pytest
+from test_safety_faults import TINY  # a preset run of a few seconds
 
 from forcenet.cli import main
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 F = [sys.executable, "-m", "forcenet"]
-# a preset run of a few seconds (as tests/test_safety_faults.py)
-TINY = [
-    "--preset",
-    "quick-hydrostatic",
-    "--n",
-    "40",
-    "--set",
-    "pressures=[10,20]",
-    "--set",
-    "porosity=null",
-    "--set",
-    "fast_pressure=null",
-    "--set",
-    "max_strain_step=2e-4",
-    "--no-progress",
-]
 
 
 @pytest.fixture

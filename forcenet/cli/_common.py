@@ -12,13 +12,15 @@ import json
 import os
 import re
 import sys
+from pathlib import Path
 
 import numpy as np
 
 from forcenet._safeio import atomic_open, atomic_path, check_output, display
-from forcenet.errors import InputError
+from forcenet.errors import InputError, WriteError
 
 __all__ = [
+    "check_out_dir",
     "P_TOL",
     "nearest_frame",
     "add_force",
@@ -176,3 +178,16 @@ def nearest_frame(pressures: np.ndarray, target: float, what: str, tol: float = 
             f"nearest, frame {k}, has p = {pressures[k]:.6g} N/m, more than {tol:.0%} away)"
         )
     return k
+
+
+def check_out_dir(path, *, inputs=(), option: str = "--out") -> Path:
+    """Refuse an output directory that cannot be written, before anything runs.
+
+    One line naming ``option`` and the problem: an existing file where a directory is
+    expected, a missing parent, a read-only directory or file system, an input.
+    """
+    try:
+        return Path(check_output(path, inputs=inputs, kind="dir", option=option))
+    except WriteError as exc:  # "<dir>: write failed: <reason>" -> name the option too
+        msg = str(exc).splitlines()[0]
+        raise WriteError(f"{option} {msg}" if not msg.startswith(option) else msg) from None

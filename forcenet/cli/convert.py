@@ -166,18 +166,8 @@ _DEFAULTS = {
     "attractive": "error",
     "unmatched_steps": "error",
 }
-_SOURCE_OPTIONS = (
-    "param",
-    "pair_columns",
-    "length_scale",
-    "force_scale",
-    "time_scale",
-    "timestep",
-    "attractive",
-    "friction",
-    "unmatched_steps",
-    "box",
-)
+# every source option, in one fixed order (the union of APPLIES)
+_SOURCE_OPTIONS = tuple(sorted(set().union(*APPLIES.values())))
 _SOURCE = {"lammps": "--lammps", "csv": "--csv", "yade": "--from yade", "pegs": "--from pegs"}
 
 

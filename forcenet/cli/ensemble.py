@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from forcenet.cli._common import check_out_dir
 from forcenet.errors import InputError, OutputIsInputError
 
 #: Largest number of seeds one --seeds value may give (sims.ensemble.MAX_MEMBERS).
@@ -58,22 +59,6 @@ def _grid(items) -> dict:
             raise InputError(f"--grid {item!r} repeats value(s) {dup}")
         grid[k] = vals
     return grid
-
-
-def check_out_dir(path, *, inputs=(), option: str = "--out") -> Path:
-    """Refuse an output directory that cannot be written, before anything runs.
-
-    One line naming ``option`` and the problem: an existing file where a directory is
-    expected, a missing parent, a read-only directory or file system, an input.
-    """
-    from forcenet._safeio import check_output
-    from forcenet.errors import WriteError
-
-    try:
-        return Path(check_output(path, inputs=inputs, kind="dir", option=option))
-    except WriteError as exc:  # "<dir>: write failed: <reason>" -> name the option too
-        msg = str(exc).splitlines()[0]
-        raise WriteError(f"{option} {msg}" if not msg.startswith(option) else msg) from None
 
 
 def _run(args) -> int:

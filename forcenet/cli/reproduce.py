@@ -28,7 +28,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from forcenet.cli.ensemble import check_out_dir
+    from forcenet.cli._common import check_out_dir
     from forcenet.errors import InputError
     from forcenet.workflows.reproduce import reproduce
 

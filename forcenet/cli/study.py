@@ -6,7 +6,7 @@ from pathlib import Path
 
 
 def _run(args) -> int:
-    from forcenet.cli.ensemble import check_out_dir
+    from forcenet.cli._common import check_out_dir
     from forcenet.errors import InputError
     from forcenet.workflows.study import load_study, run_study
 
