@@ -62,8 +62,13 @@ def radii_uniform_by_mass(
     u = rng.random(int(n))
     if rmin == rmax:
         return np.full(int(n), float(rmin))
-    k = 3 if weighting == "r3" else 2
-    # n(r) ~ r^-k: CDF F(r) = (rmin^(1-k) - r^(1-k)) / (rmin^(1-k) - rmax^(1-k))
-    a = rmin ** (1 - k)
-    b = rmax ** (1 - k)
-    return (a - u * (a - b)) ** (1.0 / (1 - k))
+    # n(r) ~ r^-k: CDF F(r) = (rmin^(1-k) - r^(1-k)) / (rmin^(1-k) - rmax^(1-k)), so
+    # r = (a - u (a - b))^(1/(1-k)) with a = rmin^(1-k), b = rmax^(1-k). Written with
+    # division and sqrt only (k = 3: exponent -1/2; k = 2: exponent -1), which are
+    # correctly rounded everywhere: numpy's ``**`` gives other bits on AVX-512 CPUs.
+    rmin, rmax = float(rmin), float(rmax)
+    if weighting == "r3":
+        a, b = 1.0 / (rmin * rmin), 1.0 / (rmax * rmax)
+        return 1.0 / np.sqrt(a - u * (a - b))
+    a, b = 1.0 / rmin, 1.0 / rmax
+    return 1.0 / (a - u * (a - b))

@@ -14,6 +14,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from forcenet import _validate
+from forcenet.core import vec2
 from forcenet.errors import InputError, ShapeError
 
 __all__ = ["ContactSet", "prune_rattlers"]
@@ -92,14 +93,14 @@ class ContactSet:
         branch = np.zeros((m, 2)) if self.branch is None else self.branch
         set_("branch", _validate.array(branch, "contacts.branch", (m, 2)))
         if self.normal is None:
-            length = np.linalg.norm(self.branch, axis=1)
+            length = vec2.norm(self.branch)
             if m and np.any(length <= 0):
                 raise InputError("contacts.branch has zero length; cannot derive a normal")
             normal = self.branch / length[:, None] if m else np.zeros((0, 2))
         else:
             normal = self.normal
         normal = _validate.array(normal, "contacts.normal", (m, 2))
-        if m and not np.allclose(np.linalg.norm(normal, axis=1), 1.0, rtol=0, atol=1e-6):
+        if m and not np.allclose(vec2.norm(normal), 1.0, rtol=0, atol=1e-6):
             raise InputError("contacts.normal must hold unit vectors (|n| = 1 within 1e-6)")
         set_("normal", normal)
         img = np.zeros((m, 2), np.int64) if self.image is None else self.image
@@ -213,7 +214,7 @@ class ContactSet:
         if which == "normal":
             return self.fn.copy()
         if which == "total":
-            return np.hypot(self.fn, self.ft)
+            return vec2.hypot(self.fn, self.ft)
         raise InputError(f"which must be 'total' or 'normal', got {which!r}")
 
     def components(self, frame=None) -> np.ndarray:

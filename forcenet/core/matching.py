@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from forcenet.core import vec2
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import InputError
 
@@ -43,7 +44,7 @@ def _median_displacement(a: Snapshot, b: Snapshot) -> float:
     if len(ds):  # a rigid translation of the whole packing is no change of packing
         ds -= np.median(ds, axis=0)
         ds[:, per] -= np.round(ds[:, per])
-    d = np.linalg.norm(b.box.cartesian(ds), axis=1)
+    d = vec2.norm(b.box.cartesian(ds))
     return float(np.median(d) / np.mean(b.radii)) if len(d) else 0.0
 
 
@@ -114,7 +115,7 @@ def _branches(s: Snapshot) -> np.ndarray:
     """Branch vectors of s's contacts (m); recomputed where none was stored."""
     c = s.contacts
     b = np.array(c.branch)
-    missing = np.linalg.norm(b, axis=1) == 0.0
+    missing = vec2.norm(b) == 0.0
     if np.any(missing):
         d = s.positions[c.j[missing]] - s.positions[c.i[missing]]
         b[missing] = s.box.min_image(d)

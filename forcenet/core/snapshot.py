@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from forcenet import _validate
+from forcenet.core import vec2
 from forcenet.core.box import Box
 from forcenet.core.contacts import ContactSet, prune_rattlers
 from forcenet.errors import InputError, ShapeError
@@ -48,7 +49,7 @@ def love_weber_stress(box: Box, contacts: ContactSet) -> np.ndarray:
     [[0.5, 0.0], [0.0, 0.0]]
     """
     f = contacts.forces()
-    return np.einsum("ca,cb->ab", f, contacts.branch) / box.area
+    return vec2.outer_sum(f, contacts.branch) / box.area
 
 
 def porosity(box: Box, radii) -> float:
@@ -299,7 +300,7 @@ class Snapshot:
             img = np.array(_validate.array(image, "image", (m, 2), np.int64))
         branch = raw + box.shift(img)
         if normal is None:
-            length = np.linalg.norm(branch, axis=1)
+            length = vec2.norm(branch)
             if m and np.any(length == 0):
                 raise InputError("two contacting particles share the same position")
             nrm = branch / length[:, None] if m else np.zeros((0, 2))
@@ -324,7 +325,7 @@ class Snapshot:
         # Swapping i and j flips n and t; the force by i on j is minus the force by
         # j on i, so fn and the signed ft keep their values.
         rsum = rad[i] + rad[j]
-        overlap = rsum - np.linalg.norm(branch, axis=1)
+        overlap = rsum - vec2.norm(branch)
         point = pos[i] + branch * (rad[i] / rsum)[:, None] if m else np.zeros((0, 2))
         c = ContactSet(
             i=i,

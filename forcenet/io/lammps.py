@@ -41,6 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from forcenet.core import vec2
 from forcenet.core.box import Box
 from forcenet.core.contacts import ContactSet
 from forcenet.core.snapshot import Snapshot
@@ -353,7 +354,7 @@ def _lammps_snapshot(
     radii = radii * length_scale
     # Unit normal from atom 1 to atom 2 (minimum image).
     d = box.min_image(pos[where[:, 1]] - pos[where[:, 0]])
-    dist = np.linalg.norm(d, axis=1)
+    dist = vec2.norm(d)
     if np.any(dist == 0):
         raise InputError(f"{pair_path}: two paired atoms share a position at step {pairs.step}")
     n12 = d / dist[:, None] if len(d) else np.zeros((0, 2))
@@ -362,7 +363,7 @@ def _lammps_snapshot(
     ft = None
     if "ftx" in roles:
         ft_on_1 = np.stack([p[:, roles["ftx"]], p[:, roles["fty"]]], axis=1) * force_scale
-        ft = -np.einsum("ca,ca->c", ft_on_1, t12)  # force by 1 on 2 is -f_on_1
+        ft = -vec2.row_dot(ft_on_1, t12)  # force by 1 on 2 is -f_on_1
     sliding = None
     if friction is not None and ft is not None:
         # At the Coulomb limit |ft| = mu fn; LAMMPS applies the limit to a damped force,
@@ -449,10 +450,7 @@ def _normal_forces(p: np.ndarray, roles, n12, force_scale, attractive, pair_path
         fn = p[:, roles["force"]] * force_scale
     else:
         # fx, fy act on atom 1 and push it away from atom 2: f_on_1 = -fn n12.
-        fn = (
-            -np.einsum("ca,ca->c", np.stack([p[:, roles["fx"]], p[:, roles["fy"]]], 1), n12)
-            * force_scale
-        )
+        fn = -vec2.row_dot(np.stack([p[:, roles["fx"]], p[:, roles["fy"]]], 1), n12) * force_scale
     keep = None
     if len(fn) and np.any(fn < 0):
         if attractive == "error":

@@ -59,6 +59,7 @@ import os
 
 import numpy as np
 
+from forcenet.core import vec2
 from forcenet.core.box import Box
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import FileFormatError, InputError
@@ -312,10 +313,10 @@ def _disc_contacts(path: str, dd: np.ndarray, n: int, pos: np.ndarray, min_force
     F = 0.5 * (-lo[:, 2:4] + hi[:, 2:4])
     pi_, pj_ = i0[start], j0[start]
     branch = pos[pj_] - pos[pi_]
-    dist = np.linalg.norm(branch, axis=1)
+    dist = vec2.norm(branch)
     nrm = branch / dist[:, None]
-    fn = np.einsum("ca,ca->c", F, nrm)
-    ft = np.einsum("ca,ca->c", F, np.stack([-nrm[:, 1], nrm[:, 0]], axis=1))
+    fn = vec2.row_dot(F, nrm)
+    ft = vec2.row_dot(F, np.stack([-nrm[:, 1], nrm[:, 0]], axis=1))
     if np.any(fn[keep] < 0):
         k = int(np.flatnonzero(keep & (fn < 0))[0])
         raise InputError(
@@ -328,11 +329,11 @@ def _disc_contacts(path: str, dd: np.ndarray, n: int, pos: np.ndarray, min_force
 def _love_weber_stress(pos, radii, pi_, pj_, fn, ft, nrm, wall_fn, wall_ft) -> np.ndarray:
     """Love-Weber sum (2, 2), N m, of disc-disc and wall contacts, compression > 0."""
     f_vec = fn[:, None] * nrm + ft[:, None] * np.stack([-nrm[:, 1], nrm[:, 0]], axis=1)
-    sig = np.einsum("ca,cb->ab", f_vec, pos[pj_] - pos[pi_])
+    sig = vec2.outer_sum(f_vec, pos[pj_] - pos[pi_])
     wn = np.array([[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]])
     for col in range(4):
         nw = wn[col]
         tw = np.array([-nw[1], nw[0]])
         fw = wall_fn[:, col, None] * nw + wall_ft[:, col, None] * tw
-        sig += np.einsum("ca,cb->ab", fw, radii[:, None] * nw)
+        sig += vec2.outer_sum(fw, radii[:, None] * nw)
     return sig

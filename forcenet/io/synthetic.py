@@ -27,6 +27,7 @@ import math
 
 import numpy as np
 
+from forcenet.core import vec2
 from forcenet.core.box import Box
 from forcenet.core.contacts import ContactSet
 from forcenet.core.snapshot import Snapshot, love_weber_stress
@@ -62,7 +63,7 @@ def _overlapping_pairs(box: Box, pos: np.ndarray, radii: np.ndarray) -> np.ndarr
         return np.zeros((0, 2), np.int64)
     cand = np.sort(cand, axis=1)
     d = box.min_image(pos[cand[:, 1]] - pos[cand[:, 0]])
-    touch = np.linalg.norm(d, axis=1) < radii[cand[:, 0]] + radii[cand[:, 1]]
+    touch = vec2.norm(d) < radii[cand[:, 0]] + radii[cand[:, 1]]
     out = cand[touch]
     return out[np.lexsort((out[:, 1], out[:, 0]))]
 
@@ -215,7 +216,7 @@ def _overlap_contacts(box, pos, radii, pairs, pressure, friction, rng):
     raw = pos[j] - pos[i]
     image = -box.image_of(raw)
     branch = raw + box.shift(image)
-    dist = np.linalg.norm(branch, axis=1)
+    dist = vec2.norm(branch)
     normal = branch / dist[:, None]
     overlap = radii[i] + radii[j] - dist
     point = pos[i] + normal * (radii[i] - overlap / 2.0)[:, None]
@@ -321,8 +322,8 @@ def scaled_sequence(snapshot: Snapshot, pressures, *, noise: float = 0.0, rng=No
         f = f0 @ m.T
         if noise:
             f = f * (1.0 + noise * rng.standard_normal(len(c)))[:, None]
-        fn = np.einsum("ca,ca->c", f, c.normal)
-        ft = np.einsum("ca,ca->c", f, t)
+        fn = vec2.row_dot(f, c.normal)
+        ft = vec2.row_dot(f, t)
         clipped = int(np.count_nonzero(fn < 0))
         fn = np.maximum(fn, 0.0)
         if not noise and np.array_equal(m, m[0, 0] * np.eye(2)):

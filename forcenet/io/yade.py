@@ -61,6 +61,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from forcenet.core import vec2
 from forcenet.core.box import Box
 from forcenet.core.contacts import ContactSet
 from forcenet.core.snapshot import Snapshot
@@ -397,7 +398,7 @@ def _interactions(itr: VTKData, columns, length_scale, force_scale):
     branch = (itr.points[1::2, :2] - itr.points[0::2, :2]) * length_scale
     fnv = cd["normal_force"] * force_scale
     fsv = cd["shear_force"] * force_scale if "shear_force" in cd else np.zeros_like(fnv)
-    total = np.linalg.norm(fnv, axis=1) + np.linalg.norm(fsv, axis=1)
+    total = np.sqrt(np.sum(fnv * fnv, axis=1)) + np.sqrt(np.sum(fsv * fsv, axis=1))  # 3D
     out = np.abs(fnv[:, 2]) + np.abs(fsv[:, 2])
     if m and np.any(out > _INPLANE_TOL * np.maximum(total, 1e-300)):
         k = int(np.argmax(out / np.maximum(total, 1e-300)))
@@ -506,8 +507,8 @@ def read_yade(
     t12 = np.stack([-n12[:, 1], n12[:, 0]], axis=1)
     # FrictPhys: normalForce and shearForce act on body 2 (body 1 gets minus them), which
     # is forcenet's force by i on j with i = body 1.
-    fn = np.einsum("ca,ca->c", fnv, n12)
-    ft = np.einsum("ca,ca->c", fsv, t12)
+    fn = vec2.row_dot(fnv, n12)
+    ft = vec2.row_dot(fsv, t12)
     if m and np.any(fn < 0):
         k = int(np.argmin(fn))
         raise InputError(
@@ -610,7 +611,7 @@ def _spheres_in_cell(sph: VTKData, cols, length_scale, time_scale, bx: Box, cent
 def _contact_geometry(itr_path, sph_path, ids, pos, radii, bx: Box, a, b, branch):
     """Image shifts and unit normals of the contacts, checked against the sphere centres."""
     m = a.size
-    dist = np.linalg.norm(branch, axis=1)
+    dist = vec2.norm(branch)
     rsum = radii[a] + radii[b]
     if m and np.any(dist > rsum * (1 + _GAP_TOL)):
         k = int(np.argmax(dist / rsum))
@@ -623,7 +624,7 @@ def _contact_geometry(itr_path, sph_path, ids, pos, radii, bx: Box, a, b, branch
         raise InputError(f"{itr_path}: an interaction joins two coincident centres")
     raw = pos[b] - pos[a]
     image = np.round(np.linalg.solve(bx.matrix, (branch - raw).T).T).astype(np.int64)
-    resid = np.linalg.norm(raw + bx.shift(image) - branch, axis=1)
+    resid = vec2.norm(raw + bx.shift(image) - branch)
     if m and np.any(resid > _BRANCH_TOL * rsum):
         k = int(np.argmax(resid / rsum))
         raise InputError(

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from forcenet.core import vec2
 from forcenet.core.contacts import ContactSet
 from forcenet.core.snapshot import Snapshot
 from sims.dem.params import ENGINE_NAME
@@ -41,7 +42,7 @@ class _SnapshotExport:
             - upos[pi]
             + np.stack([h[0, 0] * img[:, 0] + h[0, 1] * img[:, 1], h[1, 1] * img[:, 1]], axis=1)
         )
-        dist = np.linalg.norm(d, axis=1)
+        dist = vec2.norm(d)
         normal = d / dist[:, None] if len(dist) else np.zeros((0, 2))
         ri, rj = radii[pi], radii[pj]
         overlap = ri + rj - dist
@@ -84,7 +85,7 @@ class _SnapshotExport:
             }
             f = np.stack([fn, fn], 1) * normal + np.stack([ft, ft], 1) * contacts.tangent
             stress = (
-                np.einsum("ca,cb->ab", f, d)
+                vec2.outer_sum(f, d)
                 + np.array(
                     [[self._wall_sig[0], self._wall_sig[2]], [self._wall_sig[2], self._wall_sig[1]]]
                 )

@@ -22,6 +22,7 @@ import time as _time
 
 import numpy as np
 
+from forcenet.core import vec2
 from forcenet.core.box import Box
 from forcenet.errors import BlowUpError, InputError, SimulationError
 from sims.base import Engine, Equilibrium, StressTarget
@@ -138,11 +139,12 @@ class DEMEngine(_SnapshotExport, _SnapshotImport, Engine):
         p = self.params
         r = self.radii
         if p.inertia == "sphere":
-            m = p.density * 4.0 / 3.0 * np.pi * r**3
-            inertia = 0.4 * m * r**2
+            # r * r * r, not r**3: numpy's power rounds differently on AVX-512
+            m = p.density * 4.0 / 3.0 * np.pi * (r * r * r)
+            inertia = 0.4 * m * (r * r)
         else:
-            m = p.density * np.pi * r**2
-            inertia = 0.5 * m * r**2
+            m = p.density * np.pi * (r * r)
+            inertia = 0.5 * m * (r * r)
         self.mass = m
         self.inv_m = 1.0 / m
         self.inv_i = 1.0 / inertia
@@ -512,13 +514,13 @@ class DEMEngine(_SnapshotExport, _SnapshotImport, Engine):
         area = self.h[0, 0] * self.h[1, 1]
         pair_sig = [part[:, k.C_SXX].sum(), part[:, k.C_SYY].sum(), part[:, k.C_SXY].sum()]
         sig = (np.array(pair_sig) + self._wall_sig) / area
-        fmag = np.hypot(s[2], s[3])
+        fmag = vec2.hypot(s[2], s[3])
         incontact = self._in_contact()
-        wmag = np.hypot(self.wfn, self.wft)[self.wfn > 0]
+        wmag = vec2.hypot(self.wfn, self.wft)[self.wfn > 0]
         nc = int(incontact.sum())
         nall = nc + wmag.size
         mean_f = float((fmag[incontact].sum() + wmag.sum()) / nall) if nall else 0.0
-        mean_net = float(np.hypot(force[:, 0], force[:, 1]).mean())
+        mean_net = float(vec2.norm(force).mean())
         ratio = mean_net / mean_f if mean_f > 0 else float("inf")
         err = 0.0
         if self._target is not None:
@@ -528,7 +530,7 @@ class DEMEngine(_SnapshotExport, _SnapshotImport, Engine):
             pref = float(np.mean(normals)) if normals else max(0.5 * (sig[0] + sig[1]), 1e-300)
             if np.any(ctl):
                 err = float(np.max(np.abs(sig[ctl] - tg[ctl])) / pref)
-        ke = 0.5 * float(np.sum(self.mass[:, None] * self.vel**2))
+        ke = 0.5 * float(np.sum(self.mass[:, None] * (self.vel * self.vel)))
         return {
             "unbalanced_ratio": ratio,
             "stress_error": err,
@@ -553,7 +555,7 @@ class DEMEngine(_SnapshotExport, _SnapshotImport, Engine):
             )
         )
         rs = self.radii[self.pi] + self.radii[self.pj]
-        return np.einsum("ij,ij->i", d, d) < rs * rs
+        return vec2.row_dot(d, d) < rs * rs
 
     def relax(
         self, criterion: Equilibrium | None = None, progress=None, *, resume_start=None

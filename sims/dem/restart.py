@@ -21,6 +21,7 @@ import math
 
 import numpy as np
 
+from forcenet.core import vec2
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import InputError
 
@@ -93,13 +94,33 @@ def _kn(E, ri, rj):
     return E * 2.0 * ri * rj / (ri + rj)
 
 
+def _cbrt(x) -> np.ndarray:
+    """Cube root of ``x >= 0`` from IEEE operations only (the same bits on every CPU).
+
+    ``x = t 2^(3q)`` with ``t`` in [1/8, 1) (``frexp`` and ``ldexp`` are exact), then
+    Newton's iteration ``y <- (2 y + t / y^2) / 3`` from a fixed start, which converges
+    to the last bit in 7 steps on that interval; numpy's ``cbrt`` and ``**`` are
+    CPU-dispatched approximations that differ between AVX2 and AVX-512.
+    """
+    x = np.asarray(x, np.float64)
+    m, e = np.frexp(x)  # x = m 2^e, m in [0.5, 1)
+    q = np.floor_divide(e, 3)
+    t = np.ldexp(m, e - 3 * q - 3)  # e - 3q in {0, 1, 2}: t in [1/16, 1/2)
+    y = np.full_like(t, 0.5)
+    for _ in range(8):
+        y = (2.0 * y + t / (y * y)) / 3.0
+    out = np.ldexp(y, q + 1)
+    return np.where(x > 0, out, 0.0)
+
+
 def _overlap_of(fn, E, ri, rj, contact_law, poisson):
     """Overlap (m) at which the contact law gives the normal force ``fn`` (N)."""
     fn = np.maximum(fn, 0.0)
     if contact_law == "hertz_mindlin":
         # fn = 4/3 E* sqrt(R*) ov^(3/2), E* = E / (2 (1 - nu^2)) (docs/contact-laws.md)
         estar = E / (2.0 * (1.0 - poisson * poisson))
-        return (0.75 * fn / (estar * np.sqrt(ri * rj / (ri + rj)))) ** (2.0 / 3.0)
+        cube_root = _cbrt(0.75 * fn / (estar * np.sqrt(ri * rj / (ri + rj))))
+        return cube_root * cube_root
     return fn / _kn(E, ri, rj)
 
 
@@ -169,7 +190,7 @@ def refine_positions(
     k = 0
     for k in range(1, int(iterations) + 1):  # noqa: B007 (k is reported)
         br = x[j] - x[i] + box.shift(img)
-        d = np.linalg.norm(br, axis=1)
+        d = vec2.norm(br)
         resid = float(np.max(np.abs(d - target) / rs)) if m else 0.0
         if resid <= rtol:
             break
@@ -181,9 +202,9 @@ def refine_positions(
         du = lsqr(B, target - d, atol=1e-15, btol=1e-15, iter_lim=20 * (2 * n + m))[0]
         x = x + du.reshape(n, 2)
     br = x[j] - x[i] + box.shift(img)
-    d = np.linalg.norm(br, axis=1)
+    d = vec2.norm(br)
     resid = float(np.max(np.abs(d - target) / rs)) if m else 0.0
-    shift = np.linalg.norm(x - x0, axis=1)
+    shift = vec2.norm(x - x0)
     ov = np.median(c.overlap[c.overlap > 0]) if np.any(c.overlap > 0) else math.nan
     info = {
         "max_shift": float(shift.max()),

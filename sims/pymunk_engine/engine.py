@@ -16,6 +16,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from forcenet.core import vec2
 from forcenet.core.box import Box
 from forcenet.core.contacts import ContactSet
 from forcenet.core.snapshot import Snapshot, love_weber_stress
@@ -458,10 +459,10 @@ class PymunkEngine(WallServoMixin, ContactForcesMixin, ForceIndeterminacyMixin, 
         contacts = self._disc_contacts(m, centre)
         wall = self._wall_contacts(m, centre, pos)
         s_contacts = love_weber_stress(box, contacts)
-        s_wall_terms = np.einsum("ca,cb->ab", wall["f"], wall["arm"]) / box.area
+        s_wall_terms = vec2.outer_sum(wall["f"], wall["arm"]) / box.area
         stress = s_contacts + s_wall_terms
         # boundary form: sigma = -(1/A) sum over wall contacts of F(wall on disc) x_c
-        s_walls = np.einsum("ca,cb->ab", wall["f"], wall["point"]) / box.area
+        s_walls = vec2.outer_sum(wall["f"], wall["point"]) / box.area
         return Snapshot(
             box=box,
             positions=pos,
@@ -494,15 +495,15 @@ class PymunkEngine(WallServoMixin, ContactForcesMixin, ForceIndeterminacyMixin, 
         L0, F0 = self.L0, self.F0
         f = m["f"] * F0
         branch = m["branch"] * L0
-        length = np.linalg.norm(branch, axis=1)
+        length = vec2.norm(branch)
         if length.size and np.any(length <= 0):
             raise SimulationError("two discs share a position")
         nrm = branch / length[:, None] if length.size else np.zeros((0, 2))
         t = np.stack([-nrm[:, 1], nrm[:, 0]], axis=1) if length.size else np.zeros((0, 2))
-        fn = np.einsum("ca,ca->c", f, nrm)
-        ft = np.einsum("ca,ca->c", f, t)
+        fn = vec2.row_dot(f, nrm)
+        ft = vec2.row_dot(f, t)
         mu = self.params.mu
-        keep = np.hypot(fn, ft) > 0
+        keep = (fn != 0) | (ft != 0)
         fn = np.maximum(fn, 0.0)
         order = np.lexsort((m["j"], m["i"]))
         order = order[keep[order]]
@@ -540,8 +541,8 @@ class PymunkEngine(WallServoMixin, ContactForcesMixin, ForceIndeterminacyMixin, 
             "id": wid,
             "f": fw,
             "normal": wn,
-            "fn": np.einsum("ca,ca->c", fw, wn),
-            "ft": np.einsum("ca,ca->c", fw, wt),
+            "fn": vec2.row_dot(fw, wn),
+            "ft": vec2.row_dot(fw, wt),
             "point": wpoint,
             "arm": wpoint - pos[wp],
         }

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from forcenet.core import vec2
 from forcenet.errors import SimulationError
 from sims.pymunk_engine.walls import WALL_AXIS, WALL_SIGN
 
@@ -134,9 +135,9 @@ class ContactForcesMixin:
         np.add.at(net, m["j"], m["f"])
         np.add.at(net, m["i"], -m["f"])
         np.add.at(net, m["wall_particle"], -m["wall_f"])
-        fmag = np.concatenate([np.linalg.norm(m["f"], axis=1), np.linalg.norm(m["wall_f"], axis=1)])
+        fmag = np.concatenate([vec2.norm(m["f"]), vec2.norm(m["wall_f"])])
         mean_f = float(fmag.mean()) if fmag.size else 0.0
-        unbalanced = float(np.linalg.norm(net, axis=1).mean() / mean_f) if mean_f > 0 else np.inf
+        unbalanced = float(vec2.norm(net).mean() / mean_f) if mean_f > 0 else np.inf
         # wall normal forces (outward along each wall's axis)
         wall_force = np.zeros(4)
         for w in range(4):
@@ -157,11 +158,9 @@ class ContactForcesMixin:
         stress_error = float(max(errs)) if errs else 0.0
         # Love-Weber stress including the wall contacts (branch: centre -> contact point)
         area = lx * ly
-        lw = np.einsum("ca,cb->ab", m["f"], m["branch"])
+        lw = vec2.outer_sum(m["f"], m["branch"])
         if m["wall_f"].size:
-            lw = lw + np.einsum(
-                "ca,cb->ab", m["wall_f"], m["wall_point"] - m["pos"][m["wall_particle"]]
-            )
+            lw = lw + vec2.outer_sum(m["wall_f"], m["wall_point"] - m["pos"][m["wall_particle"]])
         lw = lw / area * self.S0
         out = {
             "unbalanced_ratio": unbalanced,

@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
+from forcenet.core import vec2
 from forcenet.core.box import Box
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import SimulationError
@@ -259,7 +260,9 @@ class ForceIndeterminacyMixin:
 def _pearson(a: np.ndarray, b: np.ndarray) -> float:
     if a.size < 3 or np.std(a) == 0 or np.std(b) == 0:
         return float("nan")
-    return float(np.corrcoef(a, b)[0, 1])
+    # written out (np.corrcoef goes to BLAS, whose rounding depends on the CPU)
+    da, db = a - a.mean(), b - b.mean()
+    return float(np.sum(da * db) / np.sqrt(np.sum(da * da) * np.sum(db * db)))
 
 
 def _match_fn(n: int, *ms: dict) -> list[np.ndarray]:
@@ -267,9 +270,9 @@ def _match_fn(n: int, *ms: dict) -> list[np.ndarray]:
     keys, vals = [], []
     for m in ms:
         k = m["i"].astype(np.int64) * n + m["j"].astype(np.int64)
-        nrm = m["branch"] / np.linalg.norm(m["branch"], axis=1)[:, None]
+        nrm = m["branch"] / vec2.norm(m["branch"])[:, None]
         keys.append(k)
-        vals.append(np.maximum(np.einsum("ca,ca->c", m["f"], nrm), 0.0))
+        vals.append(np.maximum(vec2.row_dot(m["f"], nrm), 0.0))
     union = np.unique(np.concatenate(keys))
     out = []
     for k, v in zip(keys, vals):
