@@ -15,7 +15,6 @@ Two guards (the rule they enforce is in ``docs/architecture.md``):
 
 from __future__ import annotations
 
-import hashlib
 import linecache
 import os
 import subprocess
@@ -27,27 +26,11 @@ import pytest
 from fp_trace import ROOT, trace_width_dependent
 
 import forcenet
+from forcenet.io import trajectory_digest
 
 TESTS = os.path.join(ROOT, "tests") + os.sep
 TINY_H = ["--preset", "quick-hydrostatic", "--n", "40", "--set", "pressures=[10,20]"]
 TINY_I = ["--preset", "quick-isobaric-compressed", "--n", "40", "--set", "n_ramp=2"]
-
-
-def trajectory_digest(path) -> str:
-    """SHA-256 of every number of every frame (positions, radii, cell, contacts,
-    stresses, diagnostics): what must not depend on the CPU."""
-    h = hashlib.sha256()
-    with forcenet.open(path) as traj:
-        for snap in traj:
-            for a in (snap.box.matrix, snap.positions, snap.radii, snap.stress):
-                h.update(np.ascontiguousarray(a).tobytes())
-            for k, v in sorted(snap.contacts.arrays().items()):
-                h.update(k.encode())
-                h.update(np.ascontiguousarray(v).tobytes())
-            for k, v in sorted(snap.diagnostics.items()):
-                if isinstance(v, (int, float)):
-                    h.update(f"{k}={float(v).hex()}".encode())
-    return h.hexdigest()
 
 
 # -- guard 1: dispatch levels, compared bitwise -----------------------------------------

@@ -90,6 +90,41 @@ def check_figure_format(path, *, option: str = "--plot") -> str:
     return ext
 
 
+#: Largest number of seeds one --seeds value may give (sims.ensemble.MAX_MEMBERS).
+MAX_SEEDS = 10_000
+
+
+def parse_seeds(text: str, option: str = "--seeds") -> list[int]:
+    """``"1-4"`` or ``"1,2,5"`` (or both: ``"1-3,7"``) -> list of ints, validated and bounded
+    (errors name ``option``)."""
+    out: list[int] = []
+    want = "like '1-4' or '1,2,5' (seeds >= 0)"
+    for k, part in enumerate(text.split(","), 1):
+        part = part.strip()
+        if not part:
+            raise InputError(f"{option} {text!r}: item {k} is empty; expected seeds {want}")
+        try:
+            a, b = (int(x) for x in part.split("-")) if "-" in part else (int(part),) * 2
+        except ValueError:
+            raise InputError(
+                f"{option} {text!r}: item {part!r} is not a seed; expected {want}"
+            ) from None
+        if b < a:
+            raise InputError(f"{option} {text!r}: range {part!r} runs backwards")
+        if b - a + 1 + len(out) > MAX_SEEDS:
+            raise InputError(
+                f"{option} {text!r} gives {b - a + 1 + len(out)} seeds; at most "
+                f"{MAX_SEEDS} are allowed"
+            )
+        out += list(range(a, b + 1))
+        if len(out) > MAX_SEEDS:
+            raise InputError(f"{option} {text!r} gives more than {MAX_SEEDS} seeds")
+    if len(set(out)) != len(out):
+        dup = sorted({s for s in out if out.count(s) > 1})
+        raise InputError(f"{option} {text!r} repeats seed(s) {dup}")
+    return out
+
+
 def check_seed(value, option: str = "--seed") -> int:
     """Refuse a seed that is not an integer >= 0 (numpy's generators need one)."""
     if isinstance(value, bool) or not isinstance(value, int) or value < 0:

@@ -5,41 +5,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from forcenet.cli._common import check_out_dir
+from forcenet.cli._common import check_out_dir, parse_seeds
 from forcenet.errors import InputError, OutputIsInputError
-
-#: Largest number of seeds one --seeds value may give (sims.ensemble.MAX_MEMBERS).
-MAX_SEEDS = 10_000
-
-
-def _seeds(text: str) -> list[int]:
-    """``"1-4"`` or ``"1,2,5"`` (or both: ``"1-3,7"``) -> list of ints, validated and bounded."""
-    out: list[int] = []
-    want = "like '1-4' or '1,2,5' (seeds >= 0)"
-    for k, part in enumerate(text.split(","), 1):
-        part = part.strip()
-        if not part:
-            raise InputError(f"--seeds {text!r}: item {k} is empty; expected seeds {want}")
-        try:
-            a, b = (int(x) for x in part.split("-")) if "-" in part else (int(part),) * 2
-        except ValueError:
-            raise InputError(
-                f"--seeds {text!r}: item {part!r} is not a seed; expected {want}"
-            ) from None
-        if b < a:
-            raise InputError(f"--seeds {text!r}: range {part!r} runs backwards")
-        if b - a + 1 + len(out) > MAX_SEEDS:
-            raise InputError(
-                f"--seeds {text!r} gives {b - a + 1 + len(out)} seeds; at most "
-                f"{MAX_SEEDS} are allowed"
-            )
-        out += list(range(a, b + 1))
-        if len(out) > MAX_SEEDS:
-            raise InputError(f"--seeds {text!r} gives more than {MAX_SEEDS} seeds")
-    if len(set(out)) != len(out):
-        dup = sorted({s for s in out if out.count(s) > 1})
-        raise InputError(f"--seeds {text!r} repeats seed(s) {dup}")
-    return out
 
 
 def _grid(items) -> dict:
@@ -74,7 +41,7 @@ def _run(args) -> int:
         raise InputError(f"--threads must be >= 1, got {args.threads}")
     if args.n is not None and args.n < 2:
         raise InputError(f"--n must be >= 2 particles, got {args.n}")
-    seeds, grid = _seeds(args.seeds), _grid(args.grid)
+    seeds, grid = parse_seeds(args.seeds), _grid(args.grid)
     warn_threads(args.threads * args.workers)
     # every value, and the output directory, checked before anything is written
     members = make_members(args.preset, seeds, grid, n=args.n, threads=args.threads)

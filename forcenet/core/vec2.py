@@ -22,6 +22,16 @@ __all__ = ["norm", "hypot", "row_dot", "outer_sum"]
 def hypot(x, y) -> np.ndarray:
     """``sqrt(x^2 + y^2)`` element-wise (no overflow guard: values are physical sizes).
 
+    Parameters
+    ----------
+    x, y : array_like
+        Components (broadcast together).
+
+    Returns
+    -------
+    numpy.ndarray
+        The lengths, float64.
+
     Examples
     --------
     >>> hypot(np.array([3.0]), np.array([4.0])).tolist()
@@ -35,6 +45,16 @@ def hypot(x, y) -> np.ndarray:
 def norm(v) -> np.ndarray:
     """Length of each row of an ``(M, 2)`` array.
 
+    Parameters
+    ----------
+    v : (M, 2) array_like
+        Vectors, one per row.
+
+    Returns
+    -------
+    (M,) numpy.ndarray
+        Their lengths.
+
     Examples
     --------
     >>> norm(np.array([[3.0, 4.0], [0.0, 2.0]])).tolist()
@@ -46,6 +66,16 @@ def norm(v) -> np.ndarray:
 
 def row_dot(a, b) -> np.ndarray:
     """Row-wise dot product ``a[c, 0] b[c, 0] + a[c, 1] b[c, 1]``.
+
+    Parameters
+    ----------
+    a, b : (M, 2) array_like
+        Vectors, one per row.
+
+    Returns
+    -------
+    (M,) numpy.ndarray
+        One dot product per row.
 
     Examples
     --------
@@ -59,6 +89,19 @@ def row_dot(a, b) -> np.ndarray:
 
 def outer_sum(a, b) -> np.ndarray:
     """``sum_c a[c, k] b[c, l]`` as a ``(2, 2)`` array (e.g. the Love-Weber sum).
+
+    Each entry is numpy's pairwise ``sum`` of the element-wise products, whose order
+    of additions does not depend on the CPU (``einsum`` and ``a.T @ b`` do).
+
+    Parameters
+    ----------
+    a, b : (M, 2) array_like
+        Vectors, one per row (e.g. branch vectors and contact forces).
+
+    Returns
+    -------
+    (2, 2) numpy.ndarray
+        The sum of outer products (zeros for M = 0).
 
     Examples
     --------

@@ -16,6 +16,7 @@ from forcenet.io.gsd import (
     TrajectoryWriter,
     open_trajectory,
     read_snapshot,
+    trajectory_digest,
     write_trajectory,
 )
 from forcenet.io.lammps import LAMMPS_PAIR_COLUMNS, DumpFrame, read_lammps, read_lammps_dump
@@ -32,6 +33,7 @@ __all__ = [
     "open_trajectory",
     "read_snapshot",
     "write_trajectory",
+    "trajectory_digest",
     "LAMMPS_PAIR_COLUMNS",
     "DumpFrame",
     "read_lammps",

@@ -65,6 +65,7 @@ __all__ = [
     "open_trajectory",
     "read_snapshot",
     "write_trajectory",
+    "trajectory_digest",
 ]
 
 
@@ -690,3 +691,46 @@ def write_trajectory(path, snapshots, *, overwrite: bool = True) -> str:
             for s in snapshots:
                 w.append(s)
     return path
+
+
+def trajectory_digest(path) -> str:
+    """SHA-256 of every number of every frame: what must not depend on the CPU.
+
+    Hashes, frame by frame, the cell, positions, radii, stress tensor, every contact
+    array and the numeric diagnostics, as their float64 bytes. Two trajectories with
+    the same digest hold the same numbers bit for bit, whatever their file layout;
+    metadata (paths, timings, versions) is left out.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A forcenet GSD trajectory.
+
+    Returns
+    -------
+    str
+        64 hexadecimal digits.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> from forcenet.io.synthetic import make_scaled_trajectory
+    >>> path = os.path.join(tempfile.mkdtemp(), "t.gsd")
+    >>> _ = write_trajectory(path, make_scaled_trajectory([100.0, 200.0], n=30, seed=1))
+    >>> len(trajectory_digest(path))
+    64
+    """
+    import hashlib
+
+    h = hashlib.sha256()
+    with open_trajectory(path) as traj:
+        for snap in traj:
+            for a in (snap.box.matrix, snap.positions, snap.radii, snap.stress):
+                h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+            for key, value in sorted(snap.contacts.arrays().items()):
+                h.update(key.encode())
+                h.update(np.ascontiguousarray(value).tobytes())
+            for key, value in sorted(snap.diagnostics.items()):
+                if isinstance(value, (int, float)) and not isinstance(value, bool):
+                    h.update(f"{key}={float(value).hex()}".encode())
+    return h.hexdigest()
