@@ -242,7 +242,7 @@ class ContactSet:
         e = np.asarray(frame, dtype=np.float64)
         if e.shape != (2, 2):
             raise ShapeError(f"frame must have shape (2, 2), got {e.shape}")
-        return f @ e
+        return vec2.transform(e.T, f)  # f @ e, without BLAS
 
     def degree(self, n_particles: int) -> np.ndarray:
         """(N,) number of contacts of each particle.

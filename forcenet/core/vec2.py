@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["norm", "hypot", "row_dot", "outer_sum"]
+__all__ = ["norm", "hypot", "row_dot", "outer_sum", "transform"]
 
 
 def hypot(x, y) -> np.ndarray:
@@ -114,4 +114,32 @@ def outer_sum(a, b) -> np.ndarray:
     for k in range(2):
         for m in range(2):
             out[k, m] = np.sum(a[:, k] * b[:, m]) if len(a) else 0.0
+    return out
+
+
+def transform(m, v) -> np.ndarray:
+    """Each row of ``v`` mapped by the 2x2 matrix ``m``: ``v @ m.T``, written out.
+
+    Parameters
+    ----------
+    m : (2, 2) array_like
+        The matrix.
+    v : (M, 2) array_like
+        Vectors, one per row.
+
+    Returns
+    -------
+    (M, 2) numpy.ndarray
+        ``m @ v[c]`` for every row ``c``.
+
+    Examples
+    --------
+    >>> transform(np.array([[0.0, -1.0], [1.0, 0.0]]), np.array([[1.0, 0.0]])).tolist()
+    [[0.0, 1.0]]
+    """
+    m = np.asarray(m, np.float64)
+    v = np.asarray(v, np.float64)
+    out = np.empty((len(v), 2))
+    out[:, 0] = m[0, 0] * v[:, 0] + m[0, 1] * v[:, 1]
+    out[:, 1] = m[1, 0] * v[:, 0] + m[1, 1] * v[:, 1]
     return out

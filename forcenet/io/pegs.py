@@ -55,6 +55,7 @@ see (and drop) them.
 
 from __future__ import annotations
 
+import math
 import os
 
 import numpy as np
@@ -267,14 +268,18 @@ def _contact_rows(path: str, pres):
                 )
             if f < 0 or not np.isfinite(f):
                 raise InputError(f"{path}: disc {k + 1} has force {f!r}; PeGS forces are >= 0 N")
-            nx, ny = np.cos(b), -np.sin(b)  # outward normal, image -> physical (y up)
+            # math's scalar cos/sin (the C library's), not numpy's CPU-dispatched loops
+            ca, sa = math.cos(float(a)), math.sin(float(a))
+            cb, sb = math.cos(float(b)), math.sin(float(b))
+            nx, ny = cb, -sb  # outward normal, image -> physical (y up)
             tx, ty = -ny, nx  # forcenet's tangent t = (-n_y, n_x)
-            fx = f * (-np.cos(a) * nx - np.sin(a) * tx)  # force on the disc (module docs)
-            fy = f * (-np.cos(a) * ny - np.sin(a) * ty)
+            fx = f * (-ca * nx - sa * tx)  # force on the disc (module docs)
+            fy = f * (-ca * ny - sa * ty)
             rows.append((k, m, fx, fy, nx, ny, f))
         if fo.size:
             last = np.array(rows[-fo.size :])
-            imbalance[k] = np.hypot(last[:, 2].sum(), last[:, 3].sum()) / max(fo.sum(), 1e-300)
+            net = math.hypot(float(last[:, 2].sum()), float(last[:, 3].sum()))
+            imbalance[k] = net / max(fo.sum(), 1e-300)
     return np.array(rows, dtype=np.float64).reshape(-1, 7), imbalance
 
 

@@ -56,6 +56,7 @@ continues a YADE state.
 from __future__ import annotations
 
 import gzip
+import math
 import os
 from dataclasses import dataclass, field
 
@@ -306,7 +307,7 @@ def _cell_box(cell: VTKData, length_scale: float) -> tuple[Box, np.ndarray]:
         )
     # corners are hSize * (0,0,1), (0,1,1), (1,1,1), (1,0,1), (0,0,0), (0,1,0), (1,1,0), (1,0,0)
     a1, a2, a3 = p[7] - p[4], p[5] - p[4], p[0] - p[4]
-    size = max(np.linalg.norm(a1), np.linalg.norm(a2))
+    size = max(math.sqrt(float(np.sum(a1 * a1))), math.sqrt(float(np.sum(a2 * a2))))
     if not size > 0:
         raise InputError(f"{cell.path}: the cell has zero size")
     if abs(a1[1]) > 1e-9 * size or abs(a1[2]) > 1e-9 * size or abs(a2[2]) > 1e-9 * size:
@@ -594,9 +595,7 @@ def _spheres_in_cell(sph: VTKData, cols, length_scale, time_scale, bx: Box, cent
     vel = None if vel is None else vel[order]
     omega = None if omega is None else omega[order]
     # YADE wraps centres into [0, 1) of the cell; outside means other units or cell.
-    frac = np.linalg.solve(
-        bx.matrix, (pos - centre + 0.5 * (bx.matrix[:, 0] + bx.matrix[:, 1])).T
-    ).T
+    frac = bx.fractional(pos - centre + 0.5 * (bx.matrix[:, 0] + bx.matrix[:, 1]))
     bad = np.any((frac < -_INSIDE_TOL) | (frac > 1 + _INSIDE_TOL), axis=1)
     if np.any(bad):
         k = int(np.flatnonzero(bad)[0])
@@ -623,7 +622,7 @@ def _contact_geometry(itr_path, sph_path, ids, pos, radii, bx: Box, a, b, branch
     if m and np.any(dist == 0):
         raise InputError(f"{itr_path}: an interaction joins two coincident centres")
     raw = pos[b] - pos[a]
-    image = np.round(np.linalg.solve(bx.matrix, (branch - raw).T).T).astype(np.int64)
+    image = np.round(bx.fractional(branch - raw)).astype(np.int64)
     resid = vec2.norm(raw + bx.shift(image) - branch)
     if m and np.any(resid > _BRANCH_TOL * rsum):
         k = int(np.argmax(resid / rsum))
