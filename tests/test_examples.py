@@ -111,10 +111,16 @@ def test_03_growth_tests(tmp_path):
     assert eq4["fit"]["slope"] == ref_eq4.fit.slope and eq4["fit"]["n"] == ref_eq4.fit.n
     assert tuple(eq4["fit"]["ci"]) == tuple(ref_eq4.fit.ci)
     assert d["collapse"]["fit"]["slope"] == ref_col.fit.slope
-    # and the physics: Eq. 4 and Eq. 5 predict slope 1 (data/README.md: 0.992 on the
-    # shipped run); a slope off by more than 0.05 is a broken example or analysis
+    assert d["collapse"]["weighted"]["estimate"] == ref_col.weighted.estimate
+    # and the physics: Eq. 4 and Eq. 5 predict slope 1; a slope off by more than 0.05 is
+    # a broken example or analysis. Eq. 4: data/README.md gives 0.9941 on the shipped
+    # run; the preset's seeds 1-6 give 0.984-0.995. Eq. 5 is checked on its headline,
+    # the force-weighted slope of f on f0 p/p0 (0.975 on the shipped run, 0.965-0.984
+    # over seeds 1-6), not on the pooled slope of f/f0 - 1, which the weakest reference
+    # contacts drive (docs/preferential-growth-conditions.md, section 7): 1.089 on the
+    # shipped run, 1.018-1.512 over the seeds, so no band of 0.05 holds for one packing.
     assert abs(eq4["fit"]["slope"] - 1.0) < 0.05
-    assert abs(d["collapse"]["fit"]["slope"] - 1.0) < 0.05
+    assert abs(d["collapse"]["weighted"]["estimate"] - 1.0) < 0.05
     assert {"fig2.png", "fig3.png", "path.png"} <= set(d["figures"])
     if not SHIPPED.exists() or SHIPPED.with_name("quick-isobaric.gsd").exists():
         assert "fig4.png" in d["figures"]

@@ -694,11 +694,14 @@ def test_deviatoric_joint_wald_matches_a_direct_computation(packing):
 )
 def test_quick_isobaric_increment_regression_values():
     """Eq. 6 on the shipped isobaric increment (q/p = 0.1, d sigma_y = -d sigma_x =
-    10 N/m). Regression guard: the values are pinned from this file (our DEM gives
-    slopes 0.743 (x) and 0.832 (y), HC3 half-widths ~0.04, so the paper's slope 1 is
-    rejected on both axes). The external reference is YADE's increment on the same
-    packing, 0.7428 and 0.8310 (tests/test_yade_crosscode.py,
-    test_quick_isobaric_eq6_slopes_match_yade)."""
+    10 N/m). Regression guard, not evidence of correctness: the slopes are read off
+    forcenet's own output of data/quick-isobaric.gsd (frames 10 -> 11 of the file
+    regenerated with the CPU-independent state path, porosity 0.1548): x 0.7084
+    [0.664, 0.753], y 0.8246 [0.785, 0.864] (HC3 half-widths ~0.04, so the paper's
+    slope 1 is rejected on both axes). Re-pin when the file is regenerated (the
+    earlier file gave 0.7426, 0.8319). The external reference is YADE's increment on
+    the packing of that earlier file, stored with the reference
+    (tests/test_yade_crosscode.py, test_quick_isobaric_eq6_slopes_match_yade)."""
     import forcenet
 
     traj = forcenet.open(DATA / "quick-isobaric.gsd")
@@ -706,7 +709,8 @@ def test_quick_isobaric_increment_regression_values():
     r = deviatoric_growth(a, b)
     assert r.opposite_signs and [d.label for d in r.directions] == ["x", "y"]
     assert_allclose(r.q_over_p_ref, 0.1, rtol=0, atol=1e-3)
-    assert_allclose([d.fit.slope for d in r.directions], [0.7426, 0.8319], rtol=0, atol=2e-3)
+    # regression guard: values read off forcenet's output of data/quick-isobaric.gsd
+    assert_allclose([d.fit.slope for d in r.directions], [0.7084, 0.8246], rtol=0, atol=2e-3)
     assert all(d.fit.halfwidth < 0.06 for d in r.directions)
     assert not any(d.fit.consistent for d in r.directions)
 

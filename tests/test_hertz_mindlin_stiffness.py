@@ -210,19 +210,46 @@ def _clean_reference(ref, response):
     return response.n_at_limit == 0 and not weak.any()
 
 
+# The comparison's premise (as tests/test_stiffness.py states it for the linear law): a
+# clean reference (no contact at the Coulomb limit, no weak load-bearing contact) and an
+# increment that makes no contact, a change of the network that no linear response at
+# the reference foresees (seed 1 hydrostatic on the CPU-independent engine: 4 contacts
+# made, max rel. error 4.5e-3). The packings are chaotic functions of the seed and of
+# the engine's round-off, so the premise is searched for over these seeds and asserted.
+SEEDS = (5, 1, 2, 3, 4, 6, 7, 8)
+
+
+def _premise(ref, cmp):
+    return _clean_reference(ref, cmp.response) and cmp.n_new == 0
+
+
+def _qualifying_states(increment, seeds=SEEDS):
+    """(seed, ref, later) of the first seed whose DEM increment meets the premise."""
+    tried = []
+    for seed in seeds:
+        ref, later = _dem_states(100, seed=seed, increment=increment, mu_after=0.55)
+        cmp = compare_with_increment(ref, later, which="normal")
+        if _premise(ref, cmp):
+            return seed, ref, later
+        clean = _clean_reference(ref, cmp.response)
+        tried.append(f"seed {seed}: clean reference {clean}, {cmp.n_new} contacts made")
+    pytest.fail(f"no seed meets the premise for the increment {increment}: " + "; ".join(tried))
+
+
 @pytest.fixture(scope="module")
 def dem_hydrostatic():
-    return _dem_states(100, seed=5, increment=(1e-3, 1e-3), mu_after=0.55)
+    return _qualifying_states((1e-3, 1e-3))[1:]
 
 
 def test_dem_hydrostatic_increment_agrees(dem_hydrostatic):
-    # the linear law's bounds (tests/test_stiffness.py::test_dem_hydrostatic_increment_agrees)
+    # the linear law's bounds (tests/test_stiffness.py::test_dem_hydrostatic_increment_agrees);
+    # measured on the qualifying seeds among 1-12: max rel. error 5.7e-5 to 1.8e-4
     ref, later = dem_hydrostatic
     assert ref.metadata["params"]["contact_law"] == "hertz_mindlin"
     for which in ("normal", "total"):
         cmp = compare_with_increment(ref, later, which=which)
         assert cmp.response.law.hertz
-        assert _clean_reference(ref, cmp.response), "seed no longer gives a clean state"
+        assert _premise(ref, cmp)
         assert cmp.n_elastic > 100
         assert cmp.rel_error_max < 1e-3, cmp.summary()
         assert abs(cmp.slope - 1) < 1e-3 and cmp.r2 > 0.99999
@@ -234,26 +261,52 @@ def test_dem_hydrostatic_increment_agrees(dem_hydrostatic):
     assert bad.rel_error_max > 10 * cmp.rel_error_max
 
 
+# Along a deviatoric step the residual of the linear prediction is Hertz's second-order
+# term, whose size depends on the packing: at steps of 1e-3, 4 of the 8 qualifying
+# deviatoric cases among seeds 1-12 are above the linear law's 1e-3 (2.7e-4 to 3.5e-3),
+# so a fixed bound at one step is a property of one packing. What holds for every
+# qualifying case is that the residual is second order: halving the step halves the
+# relative error (measured ratio 1.98-2.08 over the 14 qualifying cases of seeds 1-12,
+# hydrostatic and deviatoric); a wrong law leaves a first-order error (ratio ~1).
+def _second_order(seed, increment, ref, cmp):
+    """Ratio of the relative errors at ``increment`` and at half of it."""
+    ref2, half = _dem_states(
+        100, seed=seed, increment=(increment[0] / 2, increment[1] / 2), mu_after=0.55
+    )
+    assert np.array_equal(ref2.positions, ref.positions)  # the same reference
+    return cmp.rel_error_max / compare_with_increment(ref2, half, which="normal").rel_error_max
+
+
 def test_dem_deviatoric_increment_agrees():
-    ref, later = _dem_states(100, seed=5, increment=(-1e-3, 1e-3), mu_after=0.55)
+    inc = (-1e-3, 1e-3)
+    seed, ref, later = _qualifying_states(inc)
     cmp = compare_with_increment(ref, later, which="normal")
-    assert _clean_reference(ref, cmp.response)
-    assert cmp.rel_error_max < 1e-3, cmp.summary()
+    assert _premise(ref, cmp)
+    assert cmp.rel_error_max < 1e-2, cmp.summary()  # measured 2.7e-4 to 3.5e-3
+    ratio = _second_order(seed, inc, ref, cmp)
+    assert 1.8 < ratio < 2.2, (seed, ratio, cmp.summary())
 
 
 @pytest.mark.slow
 def test_dem_agreement_over_seeds():
-    # as tests/test_stiffness.py::test_dem_agreement_over_seeds for the linear law, with
-    # stress steps of 5e-4 instead of 1e-3: Hertz's second-order term (the error halves
-    # with the step) puts 3 of the 12 steps of 1e-3 just above 1e-3 (1.0e-3 to 1.2e-3).
-    # Measured at 5e-4 (seeds 1-6, hydrostatic and deviatoric): 11 of 12 below 6e-4;
-    # seed 3 deviatoric 7.2e-3 (contacts open on the way; not second order: it does not
-    # shrink with the step), as the linear law has its one outlier.
-    errors = []
+    # as tests/test_stiffness.py::test_dem_agreement_over_seeds for the linear law: the
+    # bounds apply to the cases that meet the premise, and must have been applied to some.
+    # Measured over seeds 1-12 (CPU-independent engine, steps of 1e-3): 14 of the 24 cases
+    # meet it (5 of the 12 of seeds 1-6; fewer than 3 of 12 has a probability of ~0.4 % at
+    # that rate); the others reach 2.2e-2 (seed 11 deviatoric, weak contacts).
+    errors, qualifying = [], 0
     for seed in range(1, 7):
-        for inc in ((5e-4, 5e-4), (-5e-4, 5e-4)):
+        for inc in ((1e-3, 1e-3), (-1e-3, 1e-3)):
             ref, later = _dem_states(100, seed=seed, increment=inc, mu_after=0.55)
             cmp = compare_with_increment(ref, later, which="normal")
             errors.append(cmp.rel_error_max)
+            if not _premise(ref, cmp):
+                continue
+            qualifying += 1
+            if inc[0] > 0:  # hydrostatic: the linear law's bound
+                assert cmp.rel_error_max < 1e-3, (seed, inc, cmp.summary())
+            ratio = _second_order(seed, inc, ref, cmp)
+            assert 1.8 < ratio < 2.2, (seed, inc, ratio, cmp.summary())
     errors = np.array(errors)
-    assert np.sum(errors < 1e-3) >= 11 and errors.max() < 0.1, errors
+    assert qualifying >= 3, f"only {qualifying} of 12 cases meet the premise"
+    assert errors.max() < 0.1, errors

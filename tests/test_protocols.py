@@ -53,10 +53,10 @@ def persisting_slope(a, b):
     return float(slope), len(common)
 
 
-@pytest.fixture(scope="module")
-def hydro_run():
-    r = radii_uniform_by_mass(300, rng=7)
-    pos, box = make_gas(r, 0.45, rng=7)
+def _hydro_run(seed):
+    """300 discs prepared at p = 200 N/m (mu_prep 0.5), then the states 200 and 210 N/m."""
+    r = radii_uniform_by_mass(300, rng=seed)
+    pos, box = make_gas(r, 0.45, rng=seed)
     eng = DEMEngine(pos, r, box, DEMParams())
     crit = Equilibrium()
     res = prepare(eng, 200.0, porosity=0.05, mu_prep=0.5, criterion=crit)
@@ -71,26 +71,44 @@ def hydro_run():
     return eng, res, w.frames
 
 
+@pytest.fixture(scope="module")
+def hydro_run():
+    return _hydro_run(7)
+
+
+# Eq. 4 slope of this protocol (300 discs, p = 200 -> 210 N/m), measured over seeds 1-12
+# on the CPU-independent engine: mean 0.889, seed-to-seed SD 0.035 (range 0.811-0.938),
+# twice the HC3 SE of one packing (0.017): one realization's slope is not a stable
+# quantity, the mean over a few seeds is.
+HYDRO_SLOPE_MEAN, HYDRO_SLOPE_SD, HYDRO_SLOPE_N = 0.889, 0.035, 12
+
+
 def test_hydrostatic_increment_slope(hydro_run):
-    """Eq. 4 (df = f dp/p) on a small packing, computed two independent ways.
+    """Eq. 4 (df = f dp/p) on small packings, computed two independent ways.
 
     ``persisting_slope`` (own contact matching, numpy least squares) and
     :func:`forcenet.growth.hydrostatic_growth` (forcenet's matching, statsmodels) must
-    give the same slope on the same contacts. The value itself is a regression guard
-    pinned from this run: 0.9257, HC3 95% CI [0.899, 0.953], 414 persisting contacts.
-    On this 300-disc packing the interval excludes the paper's 1 (the 1000-disc
-    shipped run gives 0.992, data/README.md), so the guard is not evidence for Eq. 4;
-    it fails when the engine or the protocol changes the outcome by more than 2 SE.
+    give the same slope on the same contacts, on every packing. The value is a property
+    of the protocol, not of one packing (the DEM preparation is chaotic: a change of
+    round-off gives other packings, whose slopes scatter by 2 HC3 SE): the mean over 4
+    seeds must lie within 0.06 of the 12-seed mean above, 3 times the SD of that
+    difference, sqrt(SD^2/4 + SD^2/12) = 0.020. On 300 discs the protocol's slope is well
+    below the paper's 1 (the 1000-disc shipped run gives 0.9941, data/README.md), so
+    this is a guard of the protocol's outcome, not evidence for Eq. 4.
     """
     from forcenet.growth import hydrostatic_growth
 
-    _, _, (s200, s210) = hydro_run
-    slope, m = persisting_slope(s200, s210)
-    r = hydrostatic_growth(s200, s210)
-    assert m == r.fit.n and m > 300
-    assert_allclose(slope, r.fit.slope, rtol=1e-12, atol=0)
-    assert_allclose(slope, 0.9257, rtol=0, atol=2 * 0.0137)  # regression guard
-    assert s210.metadata["stage"] == "hydrostatic"
+    slopes = []
+    for seed in (7, 1, 2, 3):
+        _, _, (s200, s210) = hydro_run if seed == 7 else _hydro_run(seed)
+        slope, m = persisting_slope(s200, s210)
+        r = hydrostatic_growth(s200, s210)
+        assert m == r.fit.n and m > 300
+        assert_allclose(slope, r.fit.slope, rtol=1e-12, atol=0)
+        assert s210.metadata["stage"] == "hydrostatic"
+        slopes.append(slope)
+    tol = 3 * HYDRO_SLOPE_SD * math.sqrt(1 / len(slopes) + 1 / HYDRO_SLOPE_N)
+    assert abs(np.mean(slopes) - HYDRO_SLOPE_MEAN) < tol, (slopes, tol)
 
 
 def test_frames_are_at_equilibrium_with_love_weber_target(hydro_run):

@@ -129,24 +129,37 @@ def test_dem_from_yade_state_reproduces_yade_increment(yade):
     assert rms_t * np.mean(np.abs(dft)) < RMS_TOL * np.mean(np.abs(dfn))
 
 
-# -- forcenet's shipped isobaric increment, redone by YADE on the same packing -----------------
+# -- forcenet's isobaric increment, redone by YADE on the same packing ---------------------
+# YADE was given frame 10 of data/quick-isobaric.gsd as shipped before the CPU-independent
+# regeneration (git blob 65aabb6d, commit b7f845f): the shipped file now holds another
+# packing, so the state YADE started from is stored with its output, as start.gsd
+# (that frame, bitwise, written by forcenet.io.gsd; tests/reference/yade/README.md).
 QI = Path(__file__).parent / "reference" / "yade" / "quick-isobaric"
-DATA = Path(__file__).parent.parent / "data" / "quick-isobaric.gsd"
-needs_data = pytest.mark.skipif(not DATA.exists(), reason="data/quick-isobaric.gsd not generated")
 
 
 @pytest.fixture(scope="module")
 def quick_isobaric():
+    """(start, forcenet's DEM increment with the shear strain held, YADE's end state)."""
     import forcenet
 
-    with forcenet.open(DATA) as t:
-        a, b = t[10], t[11]
+    with forcenet.open(QI / "start.gsd") as t:
+        a = t[0]
+    # start.gsd is the state YADE loaded: its stress, contacts and unbalanced force are
+    # what YADE's run recorded (end-yade.json, "loaded") at full precision
+    info = json.loads((QI / "end-yade.json").read_text())
+    st = a.stress
+    assert [st[0, 0], st[1, 1], 0.5 * (st[0, 1] + st[1, 0])] == info["loaded"]["forcenet_stress"]
+    assert len(a.contacts) == info["loaded"]["contacts_in_state"] == 1968
+    assert a.diagnostics["unbalanced_ratio"] == 4.569436763519511e-06
     y = read_yade(
         QI / "end-spheres-00000000.vtk.gz",
         QI / "end-intrs-00000000.vtk.gz",
         QI / "end-periCell-00000001.vtk",
-    )
-    return a, b, y.with_(radii=a.radii)  # the same discs (the file's radii carry 6 digits)
+    ).with_(radii=a.radii)  # the same discs (the file's radii carry 6 digits)
+    eng = DEMEngine.from_snapshot(a, refine=False)
+    eng.set_target(StressTarget(y.stress[0, 0], y.stress[1, 1], None))
+    eng.relax(Equilibrium(unbalanced_ratio=1e-6, stress_tolerance=1e-5, max_steps=1_000_000))
+    return a, eng.snapshot(), y
 
 
 def test_yade_evaluates_forcenets_state_to_the_same_forces():
@@ -161,32 +174,28 @@ def test_yade_evaluates_forcenets_state_to_the_same_forces():
     assert_allclose(info["unbalanced_loaded"], 4.569436763519511e-06, rtol=1e-6, atol=0)
 
 
-@needs_data
 def test_quick_isobaric_eq6_slopes_match_yade(quick_isobaric):
-    """Eq. 6 slopes of forcenet's shipped increment (data/quick-isobaric.gsd, frames 10 ->
-    11) against YADE's increment on the same packing (same normal stresses, shear strain
-    held instead of sigma_xy): x 0.7426 vs 0.7428, y 0.8319 vs 0.8310 (HC3 95 % CI
-    half-width 0.035-0.04). Tolerance 5e-3, an eighth of the CI: the two boundary
-    conditions differ by about 1e-3. YADE also rejects the paper's slope 1."""
+    """Eq. 6 slopes of forcenet's increment from YADE's start state (q/p = 0.1, d sigma_y
+    = -d sigma_x = 10 N/m to the normal stresses YADE reached, shear strain held as in
+    YADE) against YADE's: x 0.7424 vs 0.7428, y 0.8306 vs 0.8310 (HC3 95 % CI
+    half-width 0.035-0.04; forcenet's shipped frame 11 of the earlier file, with sigma_xy
+    held instead, gave 0.7426, 0.8319). Tolerance 5e-3, an eighth of the CI; the two
+    boundary conditions differ by about 1e-3, and this comparison uses YADE's. YADE also
+    rejects the paper's slope 1."""
     from forcenet.growth.twostate import deviatoric_growth
 
-    a, b, y = quick_isobaric
-    mine, theirs = deviatoric_growth(a, b), deviatoric_growth(a, y)
+    a, f, y = quick_isobaric
+    mine, theirs = deviatoric_growth(a, f), deviatoric_growth(a, y)
     for d, e in zip(mine.directions, theirs.directions):
         assert d.label == e.label
         assert abs(d.fit.slope - e.fit.slope) < 5e-3, (d.label, d.fit.slope, e.fit.slope)
         assert e.fit.ci[1] < 1.0 and max(d.fit.ci[0], e.fit.ci[0]) < min(d.fit.ci[1], e.fit.ci[1])
 
 
-@needs_data
 def test_dem_redoes_yades_isobaric_increment_contact_by_contact(quick_isobaric):
-    """forcenet's DEM from frame 10, shear strain held as in YADE: d fn per contact within
-    rms 1 % / max 5 % of the mean |d fn| (measured 0.55 % / 3.0 %)."""
-    a, _, y = quick_isobaric
-    eng = DEMEngine.from_snapshot(a, refine=False)
-    eng.set_target(StressTarget(y.stress[0, 0], y.stress[1, 1], None))
-    eng.relax(Equilibrium(unbalanced_ratio=1e-6, stress_tolerance=1e-5, max_steps=1_000_000))
-    f = eng.snapshot()
+    """forcenet's DEM from YADE's start state, shear strain held as in YADE: d fn per
+    contact within rms 1 % / max 5 % of the mean |d fn| (measured 0.55 % / 2.9 %)."""
+    a, f, y = quick_isobaric
     ka, kf, ky = (contact_keys(s.contacts.i, s.contacts.j) for s in (a, f, y))
     com = np.intersect1d(np.intersect1d(ka, kf), ky)
     assert len(com) >= 0.99 * len(ka)
