@@ -31,6 +31,11 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from bench_engine import tiled_packing  # noqa: E402
 
+try:
+    from _machine import machine_info
+except ImportError:  # imported as ``benchmarks.<module>``, not run as a script
+    from benchmarks._machine import machine_info
+
 # Young's modulus of the Hertz-Mindlin runs: the mean overlap of the linear law's
 # E = 1e9 Pa at 200 N/m (docs/contact-laws.md)
 E_HERTZ = 8.9e10
@@ -84,6 +89,7 @@ def main(argv=None):
         "threads": a.threads,
         "cpu_count": os.cpu_count(),
         "machine": platform.machine(),
+        "cpu": machine_info(),
         "python": platform.python_version(),
         "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "E_hertz_Pa": E_HERTZ,

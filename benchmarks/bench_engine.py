@@ -28,6 +28,11 @@ from pathlib import Path
 
 import numpy as np
 
+try:
+    from _machine import machine_info
+except ImportError:  # imported as ``benchmarks.<module>``, not run as a script
+    from benchmarks._machine import machine_info
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -158,6 +163,7 @@ def main(argv=None):
         "prepare_N5000": {},
         "presets": {},
         "load_average": os.getloadavg()[0],
+        "cpu": machine_info(),
         "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY", "GNU default (short spin)"),
         "units": {
             "throughput": "particle-steps per wall-clock second (median)",
@@ -210,6 +216,8 @@ def main(argv=None):
                 out[key] = old.get(key, {})
                 if f"{key}_load_average" in old:
                     out[f"{key}_load_average"] = old[f"{key}_load_average"]
+                if out[key]:  # kept from an older run, perhaps on another CPU (None: unknown)
+                    out[f"{key}_cpu"] = old.get(f"{key}_cpu", old.get("cpu"))
             else:
                 out[f"{key}_load_average"] = [out["load_average"], out["load_average_end"]]
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -15,6 +15,11 @@ import platform
 import tempfile
 import time
 
+try:
+    from _machine import machine_info
+except ImportError:  # imported as ``benchmarks.<module>``, not run as a script
+    from benchmarks._machine import machine_info
+
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -33,6 +38,7 @@ def main(argv=None):
         "members": args.members,
         "cpu_count": os.cpu_count(),
         "machine": platform.machine(),
+        "cpu": machine_info(),
         "seconds": {},
     }
     with tempfile.TemporaryDirectory() as tmp:

@@ -16,6 +16,11 @@ import json
 import platform
 import time
 
+try:
+    from _machine import machine_info
+except ImportError:  # imported as ``benchmarks.<module>``, not run as a script
+    from benchmarks._machine import machine_info
+
 
 def best(fn, repeat):
     times = []
@@ -82,6 +87,7 @@ def main(argv=None) -> int:
         "round_trip_ok": ok,
         "python": platform.python_version(),
         "machine": platform.machine(),
+        "cpu": machine_info(),
     }
     for name, s in res.items():
         print(f"{name:24s} {1e3 * s:9.2f} ms")

@@ -21,6 +21,11 @@ import sys
 import tempfile
 import time
 
+try:
+    from _machine import machine_info
+except ImportError:  # imported as ``benchmarks.<module>``, not run as a script
+    from benchmarks._machine import machine_info
+
 
 def bench(n: int, frames: int, seed: int) -> dict:
     from forcenet.io.gsd import Trajectory, TrajectoryWriter
@@ -71,6 +76,7 @@ def main(argv=None) -> int:
             "benchmark": "io",
             "python": sys.version.split()[0],
             "machine": platform.machine(),
+            "cpu": machine_info(),
             "results": rows,
         }
         with open(args.json, "w") as fh:

@@ -22,6 +22,11 @@ from pathlib import Path
 
 import numpy as np
 
+try:
+    from _machine import machine_info
+except ImportError:  # imported as ``benchmarks.<module>``, not run as a script
+    from benchmarks._machine import machine_info
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -100,6 +105,7 @@ def main() -> None:
         "n_contacts": len(big.contacts),
         "load_before": os.getloadavg(),
         "machine": platform.processor() or platform.machine(),
+        "cpu": machine_info(),
     }
     t, cpu = {}, {}
     jobs = [

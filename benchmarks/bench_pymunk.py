@@ -24,6 +24,11 @@ from dataclasses import replace
 
 import numpy as np
 
+try:
+    from _machine import machine_info
+except ImportError:  # imported as ``benchmarks.<module>``, not run as a script
+    from benchmarks._machine import machine_info
+
 
 def _throughput(eng, steps: int) -> dict:
     eng.run(20)  # warm the caches
@@ -120,6 +125,7 @@ def main(argv=None) -> int:
         "chipmunk_version": pymunk.chipmunk_version,
         "python": sys.version.split()[0],
         "machine": platform.machine(),
+        "cpu": machine_info(),
         "numpy": np.__version__,
         "sizes": {},
     }

@@ -35,6 +35,11 @@ import time
 
 import numpy as np
 
+try:
+    from _machine import machine_info
+except ImportError:  # imported as ``benchmarks.<module>``, not run as a script
+    from benchmarks._machine import machine_info
+
 _DATA = __import__("pathlib").Path(__file__).resolve().parents[1] / "data" / "quick-hydrostatic.gsd"
 
 
@@ -210,6 +215,7 @@ def main(argv=None) -> dict:
     out = {
         "benchmark": "stiffness",
         "machine": platform.platform(),
+        "cpu": machine_info(),
         "python": platform.python_version(),
         "numpy": np.__version__,
         "scipy": scipy.__version__,

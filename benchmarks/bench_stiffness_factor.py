@@ -41,6 +41,11 @@ import scipy.sparse.linalg as spla
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+try:
+    from _machine import machine_info
+except ImportError:  # imported as ``benchmarks.<module>``, not run as a script
+    from benchmarks._machine import machine_info
+
 
 def _iteration_systems(snapshot):
     """(matrix, rhs, perm, n_border) of every slip iteration of one response."""
@@ -235,6 +240,8 @@ def main(argv=None):
         "note": "" if cvx else "cvxopt not installed: no UMFPACK or CHOLMOD rows",
         "threads": {k: os.environ.get(k) for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")},
         "load_average_1min": os.getloadavg()[0],
+        # in the section: the file's top level (and its "cpu") is bench_stiffness.py's run
+        "cpu": machine_info(),
         "results": results,
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
     }

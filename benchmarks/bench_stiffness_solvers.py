@@ -33,6 +33,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+try:
+    from _machine import machine_info
+except ImportError:  # imported as ``benchmarks.<module>``, not run as a script
+    from benchmarks._machine import machine_info
+
 
 class _PardisoFactor:
     """Drop-in for ``forcenet.stiffness.solve._Factor`` backed by pypardiso."""
@@ -136,6 +141,8 @@ def main(argv=None):
         "pypardiso": version,
         "threads": {k: os.environ.get(k) for k in ("MKL_NUM_THREADS", "OMP_NUM_THREADS")},
         "note": "" if have else "pypardiso not installed: SuperLU rows only",
+        # in the section: the file's top level (and its "cpu") is bench_stiffness.py's run
+        "cpu": machine_info(),
         "results": results,
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
     }

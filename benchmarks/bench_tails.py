@@ -24,6 +24,11 @@ import numpy as np
 from forcenet import tails
 from forcenet.errors import DegenerateDataError
 
+try:
+    from _machine import machine_info
+except ImportError:  # imported as ``benchmarks.<module>``, not run as a script
+    from benchmarks._machine import machine_info
+
 SHARED = ("power_law", "exponential", "truncated_power_law", "lognormal", "stretched_exponential")
 
 
@@ -124,6 +129,7 @@ def main(argv=None):
         "benchmark": "tails xmin scan + fits vs powerlaw.Fit",
         "python": platform.python_version(),
         "machine": platform.machine(),
+        "cpu": machine_info(),
         "results": rows,
         "note": "powerlaw's D evaluates the ECDF only at its upper steps, so its KS distance "
         "(and occasionally its xmin) can differ from the exact sup distance used here",

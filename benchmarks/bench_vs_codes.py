@@ -60,6 +60,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
+try:
+    from _machine import machine_info
+except ImportError:  # imported as ``benchmarks.<module>``, not run as a script
+    from benchmarks._machine import machine_info
+
 TARGETS = {"lammps": 2.0, "yade": 15.0}  # issue #20: forcenet 1 thread per CPU-second
 
 
@@ -491,6 +496,8 @@ def main(argv=None):
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         "note": args.note,
         "forcenet_source": _forcenet_source(),
+        # also per section: the other section, kept from an older run, keeps its own CPU
+        "cpu": machine_info(),
     }
     path = Path(args.json)
     old = json.loads(path.read_text()) if path.exists() else {}
@@ -505,6 +512,7 @@ def main(argv=None):
             "affinity": len(os.sched_getaffinity(0)),
             "processor": platform.processor(),
         },
+        "cpu": section["cpu"],
         "versions": _versions(),
         "what_still_differs": DIFFERENCES,
         "units": {

@@ -36,6 +36,11 @@ from numba import njit
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
+try:
+    from _machine import machine_info
+except ImportError:  # imported as ``benchmarks.<module>``, not run as a script
+    from benchmarks._machine import machine_info
+
 
 def _loops():
     from sims.dem.kernels import _run_steps as k
@@ -138,6 +143,7 @@ def main(argv=None):
         "per_cpu_second_particle_steps": eng.n / med["whole_step"],
         "runs": times,
         "load_average_1min": loads,
+        "cpu": machine_info(),
     }
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps(out, indent=2))
