@@ -62,8 +62,9 @@ def _ripser_diagrams(G):
         a = np.array(a)
         b = top - a[:, 0]
         d = np.where(np.isfinite(a[:, 1]), top - a[:, 1], 0.0)
-        # ripser filters in single precision: drop its round-off pairs
-        keep = b > d + 1e-6 * top
+        # ripser filters in single precision (round-off ~6e-8 top): the caller drops
+        # pairs below its tolerance on both sides; only empty pairs are dropped here
+        keep = b > d
         out.append(np.column_stack([b[keep], d[keep]]))
     return out
 
@@ -114,10 +115,13 @@ def test_gudhi_equals_ripser_on_packing_networks(seed):
     d = force_persistence(G, normalise=False)
     r0, r1 = _ripser_diagrams(G)
     tol = 1e-6 * f.max()
-    # beta_0 against the elder rule (union-find), beta_1 against ripser
+    # beta_0 against the elder rule (union-find), beta_1 against ripser; pairs of
+    # persistence <= tol are dropped from both sides alike (the elder rule and forcenet
+    # agree on them exactly: frame 9 has a beta_0 pair of persistence 8.9e-7 N < tol)
     r0 = _elder_rule(G)
     for mine, ref in ((d.dgm0, r0), (d.dgm1, r1)):
         mine = mine[mine[:, 0] - mine[:, 1] > tol]
+        ref = ref[ref[:, 0] - ref[:, 1] > tol]
         assert mine.shape == ref.shape
         assert diagram_distance(mine, ref, metric="bottleneck") < tol
 

@@ -142,16 +142,23 @@ def _stiffness_floppy(s, slide):
     return resp.n_floppy
 
 
-@pytest.mark.parametrize("frac,seed,expected", [(0.5, 3, 19), (0.6, 4, 69)])
-def test_dem_packing_against_stiffness(packing, frac, seed, expected):
+@pytest.mark.parametrize("frac,seed,exact", [(0.5, 3, 25), (0.6, 4, 76)])
+def test_dem_packing_against_stiffness(packing, frac, seed, exact):
     # the stiffness solver's floppy count (near-zero pivots, radius lever arms, no
     # pre-stress) against the pebble game + gear modes, with a share frac of the
-    # contacts sliding; expected = the exact rank count of the slow test below
+    # contacts sliding: the two methods against each other, and both against `exact`,
+    # the rank count (SVD) of the slow test below on this frame of the shipped file
+    # (regenerated data/quick-isobaric.gsd: singular values below 5e-16 then a gap to
+    # 8e-8, so the count does not depend on the SVD threshold)
     s = packing
     slide = np.random.default_rng(seed).random(len(s.contacts)) < frac
     r = rigid_clusters(s, sliding=slide)
-    assert _stiffness_floppy(s, slide) == expected
-    assert r.n_floppy == 0 and r.n_gear == expected
+    n_stiff = _stiffness_floppy(s, slide)
+    assert r.n_floppy <= r.n_gear  # generic count within the gear modes
+    assert r.n_gear == exact, f"pebble game + gear modes {r.n_gear}, exact rank {exact}"
+    assert n_stiff == r.n_gear, (
+        f"stiffness solver {n_stiff} floppy modes, pebble game + gear modes {r.n_gear}"
+    )
 
 
 @pytest.mark.slow
@@ -168,12 +175,12 @@ def test_dem_packing_against_stiffness_and_exact_rank(packing, frac, seed):
     assert _stiffness_floppy(s, slide) == exact
     assert max(r.n_floppy, r.n_gear) <= exact
     # measured on this packing: every exact mode is a gear mode (at frac 0.7 the
-    # generic count finds 74 floppy modes, all among the 142 gear modes)
+    # generic count finds 59 floppy modes, all among the 137 gear modes)
     assert r.n_gear == exact
 
 
 def test_dem_packing_with_detected_sliding(packing):
-    # the DEM state itself (19 of 1982 contacts at the Coulomb limit): rigid by both
+    # the DEM state itself (21 of 2009 contacts at the Coulomb limit): rigid by both
     r = rigid_clusters(packing)
     resp = incremental_response(packing, [1.0, 1.0], geometric=False)
     assert r.n_floppy == 0 and r.n_gear == 0 and resp.n_floppy == 0

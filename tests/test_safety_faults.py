@@ -23,9 +23,19 @@ from forcenet.io.gsd import write_trajectory
 from forcenet.io.synthetic import make_scaled_trajectory
 
 F = [sys.executable, "-m", "forcenet"]
+# Seed of the tiny run. A 40-disc packing at p/E ~ 1e-8 is marginal: whether its
+# preparation meets the equilibrium criterion within max_steps is a property of the
+# realization (after the CPU-independent state path, seeds 1, 5 and 8 stall at a stress
+# error of 2-13 % with the forces balanced; 2, 3, 4, 6 and 7 finish in 3-10 s). Seed 3
+# reaches equilibrium in a few seconds for n = 40; the premise of these tests is the
+# safety behaviour (locks, kills, resumes), not the physics. The reference fixture
+# names this constant if a later change of the engine makes the run stall again.
+TINY_SEED = 3
 TINY = [
     "--preset",
     "quick-hydrostatic",
+    "--seed",
+    str(TINY_SEED),
     "--n",
     "40",
     "--set",
@@ -70,7 +80,11 @@ def reference(tmp_path_factory):
     """One uninterrupted run of the tiny configuration."""
     out = tmp_path_factory.mktemp("faults") / "ref.gsd"
     r = simulate(out)
-    assert r.returncode == 0, r.stderr
+    assert r.returncode == 0, (
+        f"the tiny run (seed TINY_SEED={TINY_SEED}) failed; if it is 'no equilibrium after "
+        f"... steps', this realization no longer settles: pick another seed that does. "
+        f"stderr: {r.stderr}"
+    )
     d = digest(out)
     assert len(d) == 2
     return out, d
@@ -159,9 +173,10 @@ def test_item19_resume_of_another_runs_file_is_refused(reference, capsys):
     from forcenet.cli import main
 
     out, _ = reference
-    rc = main(["simulate", *TINY[:-1], "--seed", "2", "--out", str(out), "--resume"])
+    other = TINY_SEED + 1  # the last --seed counts
+    rc = main(["simulate", *TINY, "--seed", str(other), "--out", str(out), "--resume"])
     err = capsys.readouterr().err
-    assert rc == 2 and "not a complete run of quick-hydrostatic with seed 2" in err
+    assert rc == 2 and f"not a complete run of quick-hydrostatic with seed {other}" in err
 
 
 def test_item19_resume_of_a_file_killed_before_its_first_frame_starts_over(tmp_path, reference):

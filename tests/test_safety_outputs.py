@@ -169,14 +169,21 @@ def test_item09_mixed_packings_refused_by_the_library(mixed):
 
 
 def test_item09_frames_of_one_run_pass_with_a_wide_margin():
-    """The bound is 60x the largest displacement between frames of one run."""
+    """The bound is over 40x the largest displacement between frames of one run.
+
+    The factor is a property of the shipped realization (first frame to last, 10 to
+    1000 N/m): 0.0017 mean radii (59x) on the files before the CPU-independent state
+    path, 0.00219 (46x, quick-hydrostatic) on the regenerated ones; 40x is asserted so
+    that the test checks the margin, not one realization's value. On the other side,
+    two different packings are 0.68 apart (6.8x above the bound).
+    """
     from forcenet.core.matching import _median_displacement
 
     for name in ("quick-hydrostatic.gsd", "quick-isobaric.gsd"):
         with forcenet.open(DATA / name) as t:
             frames = list(t)
         worst = max(_median_displacement(frames[0], s) for s in frames[1:])
-        assert worst < MAX_DISPLACEMENT / 50
+        assert worst < MAX_DISPLACEMENT / 40, (name, worst)
         for s in frames[1:]:
             check_same_system(frames[0], s)
 

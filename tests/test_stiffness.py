@@ -419,15 +419,22 @@ def test_sliding_contacts_consistent():
     assert_allclose(np.trace(r.strain), np.trace(el_u.strain), rtol=1e-6, atol=0)
 
 
-def _state_with_tension(seeds=(9, 1, 2, 3, 4, 5, 6, 7, 8), unloadings=(-8.0, -6.0, -4.0)):
+def _state_with_tension(seeds=range(1, 17), unloadings=(-8.0, -6.0, -4.0, -2.0)):
     """The first DEM state (and unloading along x) whose linear response puts contacts
     in tension and whose unilateral response converges without collapsing.
 
-    The packings are chaotic functions of the seed (and of the machine's floating-point
-    code generation), so the premise is searched for and asserted, not assumed.
+    The packings are chaotic functions of the seed, so the premise is searched for and
+    asserted, not assumed. The friction of the static state is raised (``mu_after``)
+    so that no contact starts at the Coulomb limit: this test is about opening, and
+    the sliding consistency iteration (tested above) then interferes less. Measured
+    on the realizations of the CPU-independent state path: the linear response puts
+    contacts in tension and the unilateral one converges for seeds 1, 11 and 14 of
+    1-16 (at mu_after = 0.55, 1-4 % unloading); without mu_after for 3 of seeds 1-24
+    (14, 20, 22), the others not converging (often cycling between opening and
+    closing a weak contact of a two-contact disc) or collapsing.
     """
     for seed in seeds:
-        s = _dem_states(100, seed=seed)[0]
+        s = _dem_states(100, seed=seed, mu_after=0.55)[0]
         for dsxx in unloadings:
             ds = (dsxx, 0.0, 0.0)
             r_lin = incremental_response(s, ds, unilateral=False)
@@ -439,12 +446,16 @@ def _state_with_tension(seeds=(9, 1, 2, 3, 4, 5, 6, 7, 8), unloadings=(-8.0, -6.
                 continue
             if r.converged:
                 return s, ds, r, r_lin
-    pytest.fail("no DEM state among the seeds has contacts in tension under unloading")
+    pytest.fail(
+        f"no DEM state among seeds {list(seeds)} (mu_after 0.55) has contacts in tension "
+        f"under an unloading {unloadings} with a converged unilateral response"
+    )
 
 
 def test_unilateral_opening():
-    # a state in which a few-percent unloading along x puts weak contacts in tension
-    # (asserted below); many DEM states have none, or contacts at 1e-12 of the mean force
+    # a state in which a one-to-few-percent unloading along x puts weak contacts in
+    # tension (asserted below); many DEM states have none, or contacts at 1e-12 of the
+    # mean force
     s, ds, r, r_lin = _state_with_tension()
     c = s.contacts
     tension = c.fn + r_lin.dfn < 0
