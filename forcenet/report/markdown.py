@@ -235,6 +235,12 @@ def _header_md(d: Mapping) -> list[str]:
         f"{d['created']}. Every number below is also in `report.json` under the same "
         f"name (keys documented in docs/report-json.md).",
         "",
+        "Every interval in this report is conditional on the packings analysed: it "
+        "describes the uncertainty of an estimate over the contacts of these states, not "
+        "over realizations of the protocol that made them (another seed of the same "
+        "preset is another packing, whose interval need not overlap). A claim about a "
+        "protocol pools seeds (`forcenet reproduce --seeds`, `forcenet ensemble`).",
+        "",
     ]
     for note in d["notes"]:
         L += [f"> {note}", ""]

@@ -311,14 +311,16 @@ def _file_id(path: Path) -> list[int]:
 
 
 def _analysis_fingerprint() -> str:
-    """Hash of forcenet's version and analysis sources: a changed analysis redoes the report."""
+    """Hash of forcenet's version and sources (every subpackage): a changed analysis
+    redoes the report."""
     import hashlib
 
     import forcenet
 
+    root = Path(forcenet.__file__).parent
     h = hashlib.sha256(forcenet.__version__.encode())
-    for f in sorted(Path(forcenet.__file__).parent.glob("*.py")):
-        h.update(f.name.encode())
+    for f in sorted(root.rglob("*.py")):
+        h.update(str(f.relative_to(root)).encode())
         h.update(f.read_bytes())
     return h.hexdigest()[:16]
 
