@@ -30,7 +30,7 @@ __all__ = ["ContactMatch", "match_contacts", "check_same_system", "MAX_DISPLACEM
 
 #: Largest median particle displacement between two frames of one packing, in mean
 #: radii, after removing the affine deformation of the cell (fractional coordinates).
-#: Measured on data/quick-*.gsd: at most 0.0017 between any two frames of one run
+#: Measured on data/quick-*.gsd: at most 0.0022 between any two frames of one run
 #: (first to last); 0.67 between frame 2 of quick-hydrostatic and frame 3 of
 #: quick-isobaric (same seed, N and radii, different packings).
 MAX_DISPLACEMENT = 0.1
