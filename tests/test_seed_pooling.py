@@ -85,10 +85,33 @@ def test_claim_without_interval_gets_the_t_interval_of_the_seed_mean():
     reps = {s: _report(s, *v) for s, v in SEEDS.items()}
     col = pool_claims(reps)[1]["readings"]["1"]
     x = np.array([v[2] for v in SEEDS.values()])
-    half = stats.t.ppf(0.975, 3) * x.std(ddof=1) / 2
+    # a share: the t interval of the mean logit, back-transformed (stays inside (0, 1))
+    z = np.log(x / (1 - x))
+    half = stats.t.ppf(0.975, 3) * z.std(ddof=1) / 2
+    want = 1 / (1 + np.exp(-(z.mean() + np.array([-half, half]))))
     assert col["pooled"] is None
     assert col["mean"] == pytest.approx(x.mean(), rel=1e-3)
+    assert col["mean_ci"] == pytest.approx(want.tolist(), rel=1e-3)
+    assert "logit" in col["mean_ci_method"]
+    assert 0 < col["mean_ci"][0] < col["mean"] < col["mean_ci"][1] < 1
+
+
+def test_unbounded_claim_without_interval_gets_the_plain_t_interval():
+    reps = {s: _report(s, *v) for s, v in SEEDS.items()}
+    for s, (_, _, z) in zip(reps, [(0, 0, 28.6), (0, 0, 31.3), (0, 0, 29.0), (0, 0, 29.1)]):
+        reps[s]["claims"][1].update(test="force_tail", claim="Vuong z", ours=z)
+    col = pool_claims(reps)[1]["readings"]["1"]
+    x = np.array([28.6, 31.3, 29.0, 29.1])
+    half = stats.t.ppf(0.975, 3) * x.std(ddof=1) / 2
     assert col["mean_ci"] == pytest.approx([x.mean() - half, x.mean() + half], rel=1e-3)
+    assert col["mean_ci_method"] == "t interval of the mean over seeds"
+
+
+def test_a_share_of_exactly_one_is_clipped_not_logit():
+    reps = {s: _report(s, *v) for s, v in SEEDS.items()}
+    reps[2]["claims"][1]["ours"] = 1.0
+    col = pool_claims(reps)[1]["readings"]["1"]
+    assert col["mean_ci"][1] == 1.0 and "clipped" in col["mean_ci_method"]
 
 
 def test_second_reading_pooled_from_its_own_run():

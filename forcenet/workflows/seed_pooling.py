@@ -13,7 +13,8 @@ of :data:`~forcenet.workflows.reproduce.CLAIMS` over the seeds:
   few seeds whose estimates happen to agree would otherwise give a too-narrow HKSJ
   interval);
 - a claim without one (a persisting fraction, a share, a porosity, a Vuong z) gets the
-  mean over seeds with its t interval (k - 1 degrees of freedom);
+  mean over seeds with its t interval (k - 1 degrees of freedom), formed on the logit
+  scale for a fraction so that it stays inside (0, 1);
 - both report the between-seed standard deviation and range.
 
 Output in ``DIR``: ``seed-K/`` (a full reproduction each), ``claims.json`` (per seed and
@@ -90,6 +91,7 @@ def _column(claim_rows: Sequence[dict], reports: Sequence[Mapping], seeds, readi
         "max": _num(float(np.max(y))),
         "pooled": None,
         "mean_ci": None,
+        "mean_ci_method": None,
     }
     with_ci = [r for r in rows if r["ci"] is not None]
     if k >= 2 and len(with_ci) == k:
@@ -113,11 +115,38 @@ def _column(claim_rows: Sequence[dict], reports: Sequence[Mapping], seeds, readi
             "verdict": p.verdict,
         }
     elif k >= 2:
-        from scipy import stats
-
-        half = stats.t.ppf(0.975, k - 1) * float(np.std(y, ddof=1)) / math.sqrt(k)
-        col["mean_ci"] = _ci((float(np.mean(y)) - half, float(np.mean(y)) + half))
+        col["mean_ci"], col["mean_ci_method"] = _mean_interval(y, bounded=_bounded(claim_rows[0]))
     return col
+
+
+#: Claims that are fractions in [0, 1] (their interval is formed on the logit scale).
+_FRACTIONS = ("persisting_fraction", "elastic_response", "elastic_response_y")
+
+
+def _bounded(claim: Mapping) -> bool:
+    return claim.get("test") in _FRACTIONS or claim.get("claim", "").startswith("Porosity")
+
+
+def _mean_interval(y: np.ndarray, *, bounded: bool) -> tuple[list, str]:
+    """95% t interval (k - 1 dof) of the mean over seeds; for a fraction on the logit
+    scale (so it stays inside (0, 1)), or [min, 1] / [0, max] clipped if a seed gave
+    exactly 0 or 1 and the logit is undefined."""
+    from scipy import stats
+
+    k = y.size
+    t = stats.t.ppf(0.975, k - 1)
+    if bounded and np.all((y > 0) & (y < 1)):
+        z = np.log(y / (1 - y))
+        half = t * float(np.std(z, ddof=1)) / math.sqrt(k)
+        lo, hi = (1 / (1 + math.exp(-(float(np.mean(z)) + s * half))) for s in (-1, 1))
+        return _ci((lo, hi)), "t interval of the mean logit over seeds, back-transformed"
+    half = t * float(np.std(y, ddof=1)) / math.sqrt(k)
+    lo, hi = float(np.mean(y)) - half, float(np.mean(y)) + half
+    if bounded:
+        return _ci(
+            (max(lo, 0.0), min(hi, 1.0))
+        ), "t interval of the mean over seeds, clipped to [0, 1] (a seed at 0 or 1)"
+    return _ci((lo, hi)), "t interval of the mean over seeds"
 
 
 def _ci(ci):
@@ -259,7 +288,8 @@ def _markdown(preset: str, seeds: Sequence[int], claims: list[dict]) -> str:
             "interval is conditional on that packing. The pooled column is the protocol's: "
             "random effects over the seeds (Paule-Mandel tau^2, modified HKSJ 95% "
             "interval, t with k - 1 dof) for claims with a per-seed interval, else the "
-            "mean over seeds with its t interval (marked 'mean'). R1 / R2: the two "
+            "mean over seeds with its t interval (marked 'mean'; on the logit scale for "
+            "fractions: persisting contacts, elastic shares, porosity). R1 / R2: the two "
             "readings of the paper's isobaric preparation.",
             "",
             pooled_claims_table(claims, first_seed=seeds[0]),
