@@ -144,7 +144,10 @@ def test_cli_reproduce_registered():
     from forcenet.cli import build_parser
 
     args = build_parser().parse_args(["reproduce", "--preset", "quick", "--out", "x"])
-    assert args.preset == "quick" and args.seed == 1
+    # --seed defaults to None (1 when run) so that --seed and --seeds exclude each other
+    assert args.preset == "quick" and args.seed is None and args.seeds is None
+    args = build_parser().parse_args(["reproduce", "--seeds", "1-4", "--out", "x"])
+    assert args.seeds == "1-4"
 
 
 @pytest.mark.slow

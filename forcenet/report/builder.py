@@ -38,7 +38,7 @@ from forcenet.report.sections.network import (
     collect_comparison,
     collect_network,
 )
-from forcenet.report.sections.tails import SPEC_TAIL, collect_tails
+from forcenet.report.sections.tails import SPEC_TAIL, SPEC_TAIL_SHAPE, collect_tails
 
 #: Every collector, in report order, with the specs of the tests it records:
 #: (function, specs).
@@ -50,7 +50,7 @@ _COLLECTORS: list[tuple[Callable, tuple]] = [
     (collect_elastic, tuple(SPEC_ELASTIC.values())),
     (collect_path, (SPEC_PATH,)),
     (collect_attachment, tuple(SPEC_ATTACH.values())),
-    (collect_tails, (SPEC_TAIL,)),
+    (collect_tails, (SPEC_TAIL, SPEC_TAIL_SHAPE)),
     (collect_comparison, ()),
     (collect_mesoscale, ()),
 ]

@@ -200,10 +200,17 @@ def particle_order(sm, ordering: str = "auto") -> np.ndarray | None:
 
 
 class _Factor:
-    """Sparse LU of a (permuted) matrix; ``solve`` works in the original numbering."""
+    """Sparse LU of a (permuted) matrix; ``solve`` works in the original numbering.
+
+    ``exact`` is the matrix whose floppy modes :func:`count_floppy` counts and
+    ``shift`` the diagonal regularisation (``a = exact + diag(shift)``); a bare
+    factor has ``exact = a`` and no shift, :func:`_solve_lu` sets both.
+    """
 
     def __init__(self, a, perm):
         self.perm = perm
+        self.exact = a
+        self.shift = None
         if perm is None:
             self.lu = spla.splu(
                 a.tocsc(),
@@ -270,6 +277,7 @@ def _solve_lu(kpp, rhs, info=None, perm=None, n_border=0):
             "the stiffness matrix is singular: the packing is not a rigid network "
             "(unjammed cluster, or discs held only by sliding contacts)"
         )
+    lu.exact, lu.shift = kpp, reg  # for count_floppy
     t = time.perf_counter()
     x = lu.solve(rhs)
     for _ in range(3):
@@ -538,18 +546,112 @@ def solve_sliding(
     return q, ds, solve_s, rel, n_floppy
 
 
+# Floppy count (see count_floppy): candidate pivots below _FLOPPY_CANDIDATE * eps,
+# modes below _FLOPPY_TOL * eps (singular values), at most _FLOPPY_MAX_ITER steps.
+_FLOPPY_CANDIDATE = 1e6
+_FLOPPY_TOL = 1e3
+_FLOPPY_MAX_ITER = 8
+_FLOPPY_DENSE = 200  # below this many unknowns: dense SVD
+
+
+def _floppy_subspace(factor, k, d, b, tol, rng):
+    """``(m, s, steps)``: modes below ``tol`` among ``b`` of block inverse iteration.
+
+    Subspace iteration with ``T = (K + diag(shift))^-1 diag(d)``: a null vector of
+    ``K`` is a fixed point of ``T``, every other direction shrinks by about
+    ``shift / lambda`` per step (``lambda`` the generalised eigenvalue of the
+    pencil ``(K, diag(d))``). Returns the number ``m`` of singular values of
+    ``K V`` below ``tol``, those singular values ``s`` (ascending) and the number
+    of steps.
+    """
+    n = k.shape[0]
+    v, _ = np.linalg.qr(rng.standard_normal((n, b)))
+    prev = None
+    for it in range(_FLOPPY_MAX_ITER):
+        w = factor.solve(np.ascontiguousarray(v * d[:, None]))
+        v, _ = np.linalg.qr(w)
+        s = np.sort(np.linalg.svd(k @ v, compute_uv=False))
+        if it >= 1:
+            # settled: every value at round-off (1e3 below tol), or 1e3 above tol,
+            # or above tol and no longer falling (a Ritz value of a stiff direction)
+            null = s < 1e-3 * tol
+            stiff = (s >= 1e3 * tol) | ((s > tol) & (s >= 0.5 * prev))
+            if np.all(null | stiff):
+                break
+        prev = s
+    return int(np.sum(s < tol)), s, it + 1
+
+
 def count_floppy(info) -> int:
-    """Pivots at the level of the regularisation: the zero-energy mechanisms.
+    """Number of floppy modes (zero-energy mechanisms): the nullity of the matrix.
+
+    The count does not depend on the elimination order of the factor. Small LU
+    pivots only size the search: a null vector with a small component on its
+    pivot column gives a pivot far above the regularisation (measured: 8.8e3
+    ``eps`` for one of 25 mechanisms of a DEM packing with half its contacts
+    sliding, under METIS; below ``eps`` under minimum degree), so counting
+    pivots depends on the ordering. Instead:
+
+    1. ``c`` candidates: pivots below ``1e6 eps`` (``eps`` is ``1e-12`` of the
+       largest diagonal entry; generous: the largest pivot of a mechanism
+       measured is ``8.8e3 eps``). Not relative to the largest pivot, which
+       carries the growth of the threshold pivoting (``3.7e14 eps`` measured).
+    2. Block inverse iteration with ``b = c + max(4, c / 4)`` random (fixed
+       seed) vectors on ``T = (K + eps D)^-1 D`` (``D`` the regularised unknowns,
+       the factor at hand): null vectors of ``K`` are fixed points of ``T``, every
+       direction of stiffness ``lambda`` shrinks by ``eps / lambda`` per step; 2
+       to 8 steps, until every singular value below is settled: below ``eps``
+       (round-off), above ``1e6 eps``, or above ``1e3 eps`` and no longer falling
+       (by half a step).
+    3. The floppy modes are the singular values of ``K V`` (``V`` the orthonormal
+       block; ``sigma_i(K V) >= sigma_i(K)``, so a stiff direction is never
+       counted) below ``1e3 eps``: the old pivot threshold, now on singular
+       values. Modes that soft are also the ones the solve cannot resolve (its
+       3 refinement steps shrink their regularisation error by only ``eps /
+       lambda`` each). Gap criterion, measured: mechanisms at ``<= 3e-4 eps``
+       (round-off, ``2e-16`` of the largest singular value), the softest
+       non-null mode at ``8e5 eps`` (DEM packing above, 2851 unknowns, dense
+       SVD), so the cut sits 6 decades above the one and 3 below the other.
+    4. If fewer than 2 vectors of the block are stiff, the block may be too
+       small: it is doubled and step 2 repeated.
+
+    Below 200 unknowns the singular values of the dense matrix are counted
+    instead. Cost: ``b`` triangular solves, sparse products and ``O(n b^2)``
+    orthogonalisation per step, beside the copy of U for the pivots.
 
     Parameters
     ----------
     info : dict
-        Filled by the LU solve: ``"factor"`` (the factor) and ``"eps"`` (the diagonal
-        regularisation, N/m).
+        Filled by the LU solve: ``"factor"`` (the factor, with its exact matrix
+        and regularisation) and ``"eps"`` (the diagonal regularisation, N/m).
+        Receives ``"floppy_singular_values"`` (ascending singular values of
+        ``K V``, N/m; all of ``K`` when dense) and ``"floppy_steps"`` (block
+        inverse-iteration steps).
 
     Returns
     -------
     int
-        Number of pivots below ``1e3 * eps``.
+        Number of singular values of the stiffness matrix below ``1e3 * eps``.
     """
-    return int(np.sum(info["factor"].pivots() < 1e3 * info["eps"]))
+    factor, eps = info["factor"], float(info["eps"])
+    k = sp.csr_matrix(factor.exact)
+    n = k.shape[0]
+    tol = _FLOPPY_TOL * eps
+    if n <= _FLOPPY_DENSE:
+        s = np.sort(np.linalg.svd(k.toarray(), compute_uv=False))
+        info["floppy_singular_values"], info["floppy_steps"] = s, 0
+        return int(np.sum(s < tol))
+    d = np.ones(n) if factor.shift is None else np.asarray(factor.shift) / eps
+    piv = factor.pivots()
+    c = int(np.sum(piv < _FLOPPY_CANDIDATE * eps))
+    b = min(n, c + max(4, c // 4))
+    rng = np.random.default_rng(0)
+    steps = 0
+    while True:
+        m, s, it = _floppy_subspace(factor, k, d, b, tol, rng)
+        steps += it
+        if b - m >= 2 or b >= n:
+            info["floppy_singular_values"] = s
+            info["floppy_steps"] = steps
+            return m
+        b = min(n, 2 * b)

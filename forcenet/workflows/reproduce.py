@@ -83,9 +83,10 @@ CLAIMS: tuple[tuple[str, str, str, str], ...] = (
         "isobaric",
     ),
     (
-        "Exponential (not power-law) tail of strong forces, Vuong z (Discussion)",
-        "exponential decay",
-        "force_tail",
+        "Strong-force tail (f > <f>; Discussion): stretched-exponential shape beta "
+        "(1 = exponential, 2 = Gaussian)",
+        "exponential decay (beta = 1)",
+        "force_tail_shape",
         "isobaric",
     ),
     (

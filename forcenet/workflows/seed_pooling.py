@@ -56,6 +56,7 @@ def _test_numbers(report: Mapping, test: str | None, run: str) -> dict | None:
                 "ci": exact.get("ci", t.get("ci")),
                 "se": exact.get("se"),
                 "prediction": t.get("prediction"),
+                "best_family": (t.get("details") or {}).get("best_family"),
             }
     return None
 
@@ -93,6 +94,9 @@ def _column(claim_rows: Sequence[dict], reports: Sequence[Mapping], seeds, readi
         "mean_ci": None,
         "mean_ci_method": None,
     }
+    families = [r["t"]["best_family"] for r in rows if r["t"] and r["t"].get("best_family")]
+    if families:  # a tail claim: which family each seed's likelihood picks
+        col["best_family_counts"] = {f: families.count(f) for f in sorted(set(families))}
     with_ci = [r for r in rows if r["ci"] is not None]
     if k >= 2 and len(with_ci) == k:
         ses = [float(r["se"]) if r["se"] and r["se"] > 0 else se_from_ci(r["ci"]) for r in rows]

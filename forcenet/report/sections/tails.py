@@ -25,6 +25,24 @@ SPEC_TAIL = _Spec(
     "exponential decay of strong forces (refs. 19, 20 of the paper)",
 )
 
+SPEC_TAIL_SHAPE = _Spec(
+    "force_tail_shape",
+    "Shape of the strong-force tail: exponential (beta = 1) or faster",
+    "The paper's Discussion: strong forces (f > <f>) decay exponentially. A stretched "
+    "exponential P ~ (f/<f>)^(beta-1) exp(-(f/<f>/s)^beta) contains the exponential "
+    "(beta = 1) and a Gaussian-like tail (beta = 2, reported for 2D frictional "
+    "packings, e.g. van Eerd et al., PRE 75, 060302, 2007).",
+    "P(f/<f>) ~ (f/<f>)^(beta-1) exp(-(f/(s <f>))^beta) for f > <f>  (prediction: beta = 1)",
+    "Maximum-likelihood stretched-exponential (Weibull) fit to f/<f> above xmin = 1 "
+    "(forcenet.tails.analyze_tails); the estimate is beta with its profile-likelihood 95% "
+    "CI; the details give the likelihood-ratio test of the exponential nested in it "
+    "(beta = 1) and the family of the six with the largest likelihood.",
+    1.0,
+    "stretched-exponential shape beta",
+    "dimensionless",
+    "exponential decay of strong forces (beta = 1)",
+)
+
 
 def collect_tails(ctx: _Context) -> None:
     """The tail of the strong forces: exponential against power law, best family.
@@ -76,6 +94,7 @@ def collect_tails(ctx: _Context) -> None:
         "alpha_power_law": None if pl is None else pl.params["alpha"],
         "loglik": {name: fit.loglik for name, fit in res.fits.items()},
     }
+    se_fit = res.fits.get("stretched_exponential")
     if res.gof is not None:
         det["gof_family"] = res.gof.family
         det["gof_p"] = res.gof.p
@@ -103,6 +122,7 @@ def collect_tails(ctx: _Context) -> None:
                 lambda: _plot_fig("tails_figure", res),
             )
         )
+    _record_shape(ctx, res, se_fit, cav, k)
     _ok(
         ctx,
         SPEC_TAIL,
@@ -114,4 +134,44 @@ def collect_tails(ctx: _Context) -> None:
         frames=(k,),
         details=det,
         figures=figs,
+    )
+
+
+def _record_shape(ctx: _Context, res, fit, caveats, k: int) -> None:
+    """The stretched-exponential shape beta of the tail, against the exponential."""
+    if fit is None:
+        return
+    beta, ci = fit.params["beta"], tuple(fit.ci["beta"])
+    nested = res.comparison("exponential", "stretched_exponential")
+    best = res.best()
+    inside = ci[0] <= 1.0 <= ci[1]
+    gauss = ci[0] <= 2.0 <= ci[1]
+    verdict = (
+        f"beta = {beta:.3g} [{ci[0]:.3g}, {ci[1]:.3g}]: the exponential (beta = 1) is "
+        + ("consistent" if inside else "rejected")
+        + f" at 95% (likelihood ratio p = {nested.p:.3g}); a Gaussian tail (beta = 2) "
+        + ("consistent" if gauss else "rejected")
+        + f"; best of {len(res.fits)} families by likelihood: {best}"
+    )
+    _ok(
+        ctx,
+        SPEC_TAIL_SHAPE,
+        n=res.n_tail,
+        estimate=beta,
+        ci=ci,
+        se=(ci[1] - ci[0]) / (2 * 1.959963984540054),
+        p_value=nested.p,
+        verdict=verdict,
+        caveats=list(caveats),
+        frames=(k,),
+        details={
+            "best_family": best,
+            "scale": fit.params["scale"],
+            "lr_exponential_vs_stretched_p": nested.p,
+            "loglik_exponential": res.fits["exponential"].loglik
+            if "exponential" in res.fits
+            else None,
+            "loglik_stretched_exponential": fit.loglik,
+            "se_note": "se = CI half-width / 1.96 (the profile interval is near symmetric)",
+        },
     )
