@@ -27,7 +27,7 @@ from scipy import stats
 
 from forcenet.errors import DegenerateDataError, InputError
 
-__all__ = ["PooledResult", "pool", "se_from_ci"]
+__all__ = ["PooledResult", "pool", "se_from_ci", "mean_interval"]
 
 
 @dataclass(frozen=True)
@@ -324,6 +324,60 @@ def pool(
         prediction=None if prediction is None else float(prediction),
         verdict=verdict,
     )
+
+
+def mean_interval(values, *, alpha: float = 0.05, fraction: bool = False) -> tuple:
+    """The mean over members and its t interval (k - 1 dof), for values without their own CI.
+
+    Parameters
+    ----------
+    values : (k,) array_like
+        One value per member (k >= 2), e.g. a share of contacts per seed.
+    alpha : float
+        1 - confidence level.
+    fraction : bool
+        The values are fractions in [0, 1]: the interval is formed on the logit scale and
+        transformed back, so that it stays inside (0, 1) and is asymmetric near 0 or 1;
+        if a member is exactly 0 or 1 (the logit undefined), the plain interval clipped
+        to [0, 1].
+
+    Returns
+    -------
+    tuple
+        ``(mean, (lo, hi), method)``, ``method`` saying which interval it is.
+
+    Raises
+    ------
+    DegenerateDataError
+        Fewer than 2 values.
+
+    Examples
+    --------
+    >>> m, (lo, hi), how = mean_interval([0.97, 0.99, 0.98, 0.96], fraction=True)
+    >>> round(m, 3), 0 < lo < m < hi < 1, how.startswith("t interval of the mean logit")
+    (0.975, True, True)
+    """
+    y = np.asarray(values, dtype=np.float64).ravel()
+    k = y.size
+    if k < 2:
+        raise DegenerateDataError(f"an interval over members needs at least 2, got {k}")
+    t = float(stats.t.ppf(1 - alpha / 2, k - 1))
+    mean = float(np.mean(y))
+    if fraction and np.all((y > 0) & (y < 1)):
+        z = np.log(y / (1 - y))
+        half = t * float(np.std(z, ddof=1)) / math.sqrt(k)
+        zm = float(np.mean(z))
+        lo, hi = (1.0 / (1.0 + math.exp(-(zm + s * half))) for s in (-1.0, 1.0))
+        return mean, (lo, hi), "t interval of the mean logit over members, back-transformed"
+    half = t * float(np.std(y, ddof=1)) / math.sqrt(k)
+    lo, hi = mean - half, mean + half
+    if fraction:
+        return (
+            mean,
+            (max(lo, 0.0), min(hi, 1.0)),
+            "t interval of the mean over members, clipped to [0, 1] (a member at 0 or 1)",
+        )
+    return mean, (lo, hi), "t interval of the mean over members"
 
 
 def _member_numbers(t) -> dict:

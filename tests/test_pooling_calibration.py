@@ -137,6 +137,52 @@ def test_dl_coverage_near_nominal():
     assert 0.925 <= hit / n <= 0.975, hit / n
 
 
+def _coverage_k4(tau, ci, n=1000, seed=11):
+    """Coverage of pool(ci=...) at k = 4 members, member SEs U(0.005, 0.02), true
+    between-member sd ``tau``; also how often the interval is narrower than the
+    fixed-effect one."""
+    rng = np.random.default_rng(seed)
+    hit = narrower = 0
+    for _ in range(n):
+        se = rng.uniform(0.005, 0.02, 4)
+        y = 1.0 + rng.normal(0.0, tau, 4) + rng.normal(0.0, se)
+        r = pool(y, se, ci=ci)
+        hit += r.ci[0] <= 1.0 <= r.ci[1]
+        narrower += (r.ci[1] - r.ci[0]) < (r.fixed_ci[1] - r.fixed_ci[0]) - 1e-15
+    return hit / n, narrower / n
+
+
+@pytest.mark.parametrize("tau", [0.0, 0.01, 0.03])
+def test_modified_hksj_coverage_at_four_seeds(tau):
+    """The interval the studies and the pooled claims use: at k = 4 with and without
+    heterogeneity it covers at least nominally (1000 trials, binomial sd 0.007) and is
+    never narrower than the fixed-effect interval; plain HKSJ is, in a share of trials
+    (the case issue #28 found: Eq. 6 y at jam ratio 1, +/- 0.013 vs +/- 0.020)."""
+    cov_m, narrow_m = _coverage_k4(tau, "modified-hksj")
+    cov_h, narrow_h = _coverage_k4(tau, "hksj")
+    assert cov_m >= 0.935, cov_m
+    assert cov_m >= cov_h - 1e-12
+    assert narrow_m == 0.0
+    if tau == 0.0:
+        assert narrow_h > 0.1, narrow_h  # HKSJ's known weakness without heterogeneity
+
+
+def test_mean_interval_of_fractions_covers_and_stays_in_range():
+    """Shares near 1 (true 0.98, 4 members, logit-normal scatter): the logit-scale t
+    interval covers the true median share ~95% and never leaves (0, 1)."""
+    from forcenet.pooling import mean_interval
+
+    rng = np.random.default_rng(5)
+    z0 = np.log(0.98 / 0.02)
+    hit, n = 0, 1000
+    for _ in range(n):
+        y = 1 / (1 + np.exp(-(z0 + rng.normal(0, 0.5, 4))))
+        _, (lo, hi), how = mean_interval(y, fraction=True)
+        assert 0 < lo < hi < 1 and "logit" in how
+        hit += lo <= 0.98 <= hi
+    assert 0.93 <= hit / n <= 0.97, hit / n
+
+
 # ---------------------------------------------------------------------------------------
 # pool_tests: full precision
 # ---------------------------------------------------------------------------------------

@@ -345,8 +345,12 @@ def test_pooled_interval_of_a_share_stays_in_its_range():
     r = pool_level(vals, bounds=(0.0, 1.0))
     assert r["ci_hi"] == 1.0 and r["ci_lo"] == free["ci_lo"] and r["estimate"] == free["estimate"]
     assert r["method"].endswith("CI clipped to the range [0, 1]")
-    # inside the range: untouched
-    inside = pool_level([0.4, 0.5, 0.45, 0.55], bounds=(0.0, 1.0))
-    assert inside == pool_level([0.4, 0.5, 0.45, 0.55])
+    # strictly inside (0, 1): the t interval of the mean logit, inside the range by
+    # construction, centred on the logit scale (asymmetric near 0 or 1)
+    inside = pool_level([0.97, 0.99, 0.98, 0.995], bounds=(0.0, 1.0))
+    assert inside["method"] == "mean over seeds, t CI on the logit scale"
+    assert 0 < inside["ci_lo"] < inside["estimate"] < inside["ci_hi"] < 1
+    plain = pool_level([0.97, 0.99, 0.98, 0.995])
+    assert inside["ci_hi"] - inside["estimate"] < plain["ci_hi"] - plain["estimate"]
     assert METRICS["persisting_fraction"].bounds == (0.0, 1.0)
     assert METRICS["elastic_share"].bounds[1] == 1.0

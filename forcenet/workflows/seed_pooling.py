@@ -132,25 +132,11 @@ def _bounded(claim: Mapping) -> bool:
 
 
 def _mean_interval(y: np.ndarray, *, bounded: bool) -> tuple[list, str]:
-    """95% t interval (k - 1 dof) of the mean over seeds; for a fraction on the logit
-    scale (so it stays inside (0, 1)), or [min, 1] / [0, max] clipped if a seed gave
-    exactly 0 or 1 and the logit is undefined."""
-    from scipy import stats
+    """95% t interval of the mean over seeds (:func:`forcenet.pooling.mean_interval`)."""
+    from forcenet.pooling import mean_interval
 
-    k = y.size
-    t = stats.t.ppf(0.975, k - 1)
-    if bounded and np.all((y > 0) & (y < 1)):
-        z = np.log(y / (1 - y))
-        half = t * float(np.std(z, ddof=1)) / math.sqrt(k)
-        lo, hi = (1 / (1 + math.exp(-(float(np.mean(z)) + s * half))) for s in (-1, 1))
-        return _ci((lo, hi)), "t interval of the mean logit over seeds, back-transformed"
-    half = t * float(np.std(y, ddof=1)) / math.sqrt(k)
-    lo, hi = float(np.mean(y)) - half, float(np.mean(y)) + half
-    if bounded:
-        return _ci(
-            (max(lo, 0.0), min(hi, 1.0))
-        ), "t interval of the mean over seeds, clipped to [0, 1] (a seed at 0 or 1)"
-    return _ci((lo, hi)), "t interval of the mean over seeds"
+    _, ci, how = mean_interval(y, fraction=bounded)
+    return _ci(ci), how.replace("members", "seeds")
 
 
 def _ci(ci):

@@ -25,10 +25,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
 
 from forcenet.errors import DegenerateDataError, InputError
-from forcenet.pooling import pool, se_from_ci
+from forcenet.pooling import mean_interval, pool, se_from_ci
 from forcenet.workflows.study.metrics import METRICS, extract
 
 __all__ = ["StudyTable", "pool_level", "study_table", "write_table", "COLUMNS"]
@@ -83,7 +82,7 @@ def pool_level(
     >>> r["method"], round(r["estimate"], 3), r["k"]
     ('mean over seeds, t CI', 1.05, 4)
     """
-    out = _pool_unbounded(values, cis, alpha, categorical)
+    out = _pool_unbounded(values, cis, alpha, categorical, fraction=_is_unit(bounds))
     if bounds is not None and out["ci_lo"] is not None:
         lo, hi = (float(b) for b in bounds)
         if out["ci_lo"] < lo or out["ci_hi"] > hi:
@@ -93,7 +92,11 @@ def pool_level(
     return out
 
 
-def _pool_unbounded(values, cis, alpha, categorical) -> dict:
+def _is_unit(bounds) -> bool:
+    return bounds is not None and tuple(float(b) for b in bounds) == (0.0, 1.0)
+
+
+def _pool_unbounded(values, cis, alpha, categorical, fraction=False) -> dict:
     vals = list(values)
     k = len(vals)
     out = {
@@ -129,7 +132,9 @@ def _pool_unbounded(values, cis, alpha, categorical) -> dict:
     if all(ci is not None for ci in cis):
         try:
             ses = [se_from_ci(ci, alpha) for ci in cis]
-            r = pool(y, ses, alpha=alpha)
+            # modified HKSJ: with 4 seeds whose estimates happen to agree, plain HKSJ can
+            # be narrower than the fixed-effect interval (Roever, Knapp & Friede 2015)
+            r = pool(y, ses, alpha=alpha, ci="modified-hksj")
         except (DegenerateDataError, InputError):
             pass
         else:
@@ -138,17 +143,17 @@ def _pool_unbounded(values, cis, alpha, categorical) -> dict:
                 ci_lo=r.ci[0],
                 ci_hi=r.ci[1],
                 se=r.se,
-                method="random effects (Paule-Mandel), HKSJ t CI",
+                method="random effects (Paule-Mandel), modified HKSJ t CI",
                 tau2=r.tau2,
                 i2=r.i2,
             )
             return out
-    m = float(y.mean())
     se = float(y.std(ddof=1) / math.sqrt(k))
-    t = float(stats.t.ppf(1 - alpha / 2, k - 1))
-    out.update(
-        estimate=m, ci_lo=m - t * se, ci_hi=m + t * se, se=se, method="mean over seeds, t CI"
-    )
+    m, (lo, hi), how = mean_interval(y, alpha=alpha, fraction=fraction)
+    method = "mean over seeds, t CI"
+    if "logit" in how:
+        method = "mean over seeds, t CI on the logit scale"
+    out.update(estimate=m, ci_lo=lo, ci_hi=hi, se=se, method=method)
     return out
 
 
