@@ -153,6 +153,8 @@ def _pool_unbounded(values, cis, alpha, categorical, fraction=False) -> dict:
     method = "mean over seeds, t CI"
     if "logit" in how:
         method = "mean over seeds, t CI on the logit scale"
+    elif "clipped" in how:  # a seed at exactly 0 or 1
+        method = "mean over seeds, t CI; CI clipped to the range [0, 1]"
     out.update(estimate=m, ci_lo=lo, ci_hi=hi, se=se, method=method)
     return out
 
