@@ -12,9 +12,21 @@ from forcenet.core.contacts import prune_rattlers
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import DegenerateDataError, InputError
 from forcenet.network.rigidity import pebble_game, rigid_clusters
-from forcenet.stiffness import contact_law, hexagonal_lattice, incremental_response
+from forcenet.stiffness import (
+    assemble_stiffness,
+    contact_law,
+    hexagonal_lattice,
+    incremental_response,
+)
 
 DATA = Path(__file__).resolve().parent.parent / "data"
+ORDERINGS = ["auto", "geometric", "mmd"]
+try:
+    import pymetis  # noqa: F401
+
+    ORDERINGS.append("metis")
+except ImportError:
+    pass
 
 
 def _triangular(n):
@@ -128,7 +140,7 @@ def packing():
     return forcenet.open(DATA / "quick-isobaric.gsd")[3]
 
 
-def _stiffness_floppy(s, slide):
+def _stiffness_floppy(s, slide, ordering="auto"):
     law = replace(contact_law(s), lever="radius")
     resp = incremental_response(
         s,
@@ -138,6 +150,7 @@ def _stiffness_floppy(s, slide):
         sliding=slide,
         max_slip_iterations=1,
         unilateral=False,
+        ordering=ordering,
     )
     return resp.n_floppy
 
@@ -172,11 +185,40 @@ def test_dem_packing_against_stiffness_and_exact_rank(packing, frac, seed):
     slide = np.random.default_rng(seed).random(len(s.contacts)) < frac
     r = rigid_clusters(s, sliding=slide)
     exact = _exact_floppy(s, slide)
-    assert _stiffness_floppy(s, slide) == exact
+    # under every elimination order (the count of near-zero LU pivots depended on it)
+    counts = {o: _stiffness_floppy(s, slide, o) for o in ORDERINGS}
+    assert all(n == exact for n in counts.values()), (counts, exact)
     assert max(r.n_floppy, r.n_gear) <= exact
     # measured on this packing: every exact mode is a gear mode (at frac 0.7 the
     # generic count finds 59 floppy modes, all among the 137 gear modes)
     assert r.n_gear == exact
+
+
+def test_floppy_count_does_not_depend_on_the_ordering(packing, monkeypatch):
+    # Frame 3, half the contacts sliding (case [0.5-3] above): 25 mechanisms (exact
+    # rank, slow test below). The near-zero LU pivots counted 24 under METIS (one
+    # mechanism's pivot at 8.8e3 eps) and 25 under the geometric and minimum-degree
+    # orders; the count of singular values below 1e3 eps is 25 under every order.
+    import forcenet.stiffness.solve as solve
+
+    s = packing
+    slide = np.random.default_rng(3).random(len(s.contacts)) < 0.5
+    counts = {o: _stiffness_floppy(s, slide, o) for o in ORDERINGS}
+    assert set(counts.values()) == {25}, counts
+    # The gap the count's tolerance sits in, in units of the regularisation eps:
+    # mechanisms at round-off, the next singular value of the block far above.
+    law = replace(contact_law(s), lever="radius")
+    sm = assemble_stiffness(s, law=law, geometric=False, sliding=slide)
+    for o in ORDERINGS:
+        info = {}
+        solve.solve_sliding(sm, [1.0, 1.0], order=solve.particle_order(sm, o), timings=info)
+        assert solve.count_floppy(info) == 25
+        sv = info["floppy_singular_values"] / info["eps"]
+        assert sv[24] < 1.0 and sv[25] > 1e5, (o, sv[20:30])
+    # The pivots only size the search: without any candidate pivot the block grows
+    # until it holds every mechanism, with the same count.
+    monkeypatch.setattr(solve, "_FLOPPY_CANDIDATE", 0.0)
+    assert _stiffness_floppy(s, slide, "metis" if "metis" in ORDERINGS else "auto") == 25
 
 
 def test_dem_packing_with_detected_sliding(packing):

@@ -58,7 +58,12 @@ def _report(seed, slope, se, share, slope2=None):
     return {"claims": [claim, share_claim], "tests": tests}
 
 
-SEEDS = {1: (0.80, 0.01, 0.97), 2: (0.84, 0.012, 0.99), 3: (0.78, 0.009, 0.98), 4: (0.83, 0.01, 0.96)}
+SEEDS = {
+    1: (0.80, 0.01, 0.97),
+    2: (0.84, 0.012, 0.99),
+    3: (0.78, 0.009, 0.98),
+    4: (0.83, 0.01, 0.96),
+}
 
 
 def test_slope_claim_is_the_random_effects_pool_of_the_unrounded_numbers():

@@ -272,12 +272,14 @@ def test_full_matrix_symmetric_psd_on_hydrostatic_lattice():
 # --------------------------------------------------------------------------------------
 # solution properties
 # --------------------------------------------------------------------------------------
-def _dem_states(n, seed, p=200.0, increment=None, tol=1e-9, mu_after=None):
+def _dem_states(n, seed, p=200.0, increment=None, tol=1e-9, mu_after=None, premise=None):
     """A DEM packing in tight static equilibrium at p, and optionally a later state.
 
     ``increment`` = (dsxx, dsyy) relative to p applied as one stress step and relaxed
     again to the same tolerance. ``mu_after`` raises the friction of the static
-    reference state (then no contact sits at the Coulomb limit).
+    reference state (then no contact sits at the Coulomb limit). ``premise``, a
+    predicate of the reference state: when it is false the increment is not run
+    (``(ref, None)`` is returned).
     """
     pytest.importorskip("numba")
     from sims.base import Equilibrium, StressTarget
@@ -297,7 +299,7 @@ def _dem_states(n, seed, p=200.0, increment=None, tol=1e-9, mu_after=None):
         # Raised on the static state: every contact is then strictly inside the cone.
         eng.set_params(mu=mu_after)
     ref = eng.snapshot()
-    if increment is None:
+    if increment is None or (premise is not None and not premise(ref)):
         return ref, None
     eng.set_target(StressTarget(p * (1 + increment[0]), p * (1 + increment[1]), 0.0))
     eng.relax(tight)
@@ -539,14 +541,28 @@ def test_cg_matches_lu():
 # has no room), can slide transiently on the way and then stick, which no quasi-static
 # (linear) answer reproduces. The comparison is therefore made on states where neither
 # happens: friction raised by 10% on the static reference, and a seed whose reference
-# has no weak load-bearing contact (checked). Measured over seeds 1-6 (slow test):
-# 11 of 12 increments agree to < 1e-4; seed 1 hydrostatic, with a weak two-contact
-# bridge, to 1e-2. With contacts on the cone: 1e-5 to 5e-2 (README).
+# has no weak load-bearing contact (checked). Whether a seed gives such a clean
+# reference is a property of its realization, so the slow tests search a bounded set
+# of seeds for it. Measured on the realizations of the regenerated data (N = 100,
+# seeds 1-12): seeds 5 and 7-11 are clean, their 12 increments agree to < 1e-4 but
+# one (seed 11 deviatoric, 1.6e-4); of the others (contacts at the limit after the
+# friction rise, or fn < 1e-6 of the mean) seed 6 deviatoric is off by 0.17 and the
+# response of seed 3 deviatoric opens 38 contacts and collapses. With contacts on the
+# cone: 1e-5 to 5e-2 (README).
 def _clean_reference(ref, response):
     c = ref.contacts
     load_bearing = ~(response.rattler[c.i] | response.rattler[c.j]) & (c.fn > 0)
     weak = load_bearing & (c.fn < 1e-6 * c.fn.mean())
     return response.n_at_limit == 0 and not weak.any()
+
+
+def _clean_state(ref):
+    """:func:`_clean_reference` from the reference alone (its matrix, no response)."""
+    sm = assemble_stiffness(ref)
+    c = ref.contacts
+    load_bearing = ~(sm.rattler[c.i] | sm.rattler[c.j]) & (c.fn > 0)
+    weak = load_bearing & (c.fn < 1e-6 * c.fn.mean())
+    return not sm.sliding.any() and not weak.any()
 
 
 @pytest.fixture(scope="module")
@@ -580,31 +596,60 @@ def test_dem_deviatoric_increment_agrees():
 
 
 @pytest.mark.slow
-def test_dem_agreement_over_seeds():
-    errors, clean = [], 0
-    for seed in range(1, 7):
+def test_dem_agreement_over_seeds(seeds=range(1, 17), wanted=6):
+    # the first `wanted` seeds with a clean reference (the premise, searched for);
+    # every increment of them must agree
+    errors, used = [], []
+    for seed in seeds:
         for inc in ((1e-3, 1e-3), (-1e-3, 1e-3)):
-            ref, later = _dem_states(100, seed=seed, increment=inc, mu_after=0.55)
+            ref, later = _dem_states(
+                100, seed=seed, increment=inc, mu_after=0.55, premise=_clean_state
+            )
+            if later is None:
+                break
             cmp = compare_with_increment(ref, later, which="normal")
+            assert _clean_reference(ref, cmp.response), seed
             errors.append(cmp.rel_error_max)
-            if _clean_reference(ref, cmp.response):
-                clean += 1
-                assert cmp.rel_error_max < 1e-3, (seed, inc, cmp.summary())
-    errors = np.array(errors)
-    # the per-case bound above must have been applied to most cases, not silently none
-    assert clean >= 6, f"only {clean} of 12 reference states are clean"
-    assert np.sum(errors < 1e-3) >= 10 and errors.max() < 0.1, errors
+            assert cmp.rel_error_max < 1e-3, (seed, inc, cmp.summary())
+        else:
+            used.append(seed)
+        if len(used) == wanted:
+            break
+    else:
+        pytest.fail(
+            f"only seeds {used} of {list(seeds)} give a clean reference state "
+            f"(no contact at the Coulomb limit, none with fn < 1e-6 of the mean); "
+            f"{wanted} needed"
+        )
+    assert len(errors) == 2 * wanted and max(errors) < 1e-3, errors
 
 
 @pytest.mark.slow
-def test_dem_larger_packing_agrees():
-    ref, later = _dem_states(400, seed=11, increment=(5e-4, 5e-4), tol=1e-10, mu_after=0.55)
+def test_dem_larger_packing_agrees(seeds=range(11, 19)):
+    # N = 400 at tol 1e-10: the first seed with a clean reference (the premise,
+    # searched for; measured: 12 is, 11 and 13-16 have contacts at the limit or weak)
+    for seed in seeds:
+        ref, later = _dem_states(
+            400,
+            seed=seed,
+            increment=(5e-4, 5e-4),
+            tol=1e-10,
+            mu_after=0.55,
+            premise=_clean_state,
+        )
+        if later is not None:
+            break
+    else:
+        pytest.fail(
+            f"no seed of {list(seeds)} gives a clean N = 400 reference state (no contact "
+            "at the Coulomb limit, none with fn < 1e-6 of the mean)"
+        )
     cmp = compare_with_increment(ref, later, which="normal")
     assert (
         np.median(np.abs(cmp.df_sim - cmp.df_pred)[cmp.elastic]) < 1e-4 * np.abs(cmp.df_sim).max()
     )
-    assert _clean_reference(ref, cmp.response)  # seed 11 is chosen clean: checked
-    assert cmp.rel_error_max < 1e-3, cmp.summary()
+    assert _clean_reference(ref, cmp.response), seed
+    assert cmp.rel_error_max < 1e-3, (seed, cmp.summary())
 
 
 def test_compare_rejects_foreign_response(dem_hydrostatic):

@@ -159,3 +159,32 @@ def test_without_pymetis_auto_falls_back_to_geometric(random_packing, monkeypatc
     assert np.array_equal(particle_order(sm, "auto"), particle_order(sm, "geometric"))
     with pytest.raises(InputError, match="needs the pymetis package"):
         particle_order(sm, "metis")
+
+
+@pytest.mark.parametrize("m", [4, 5, 12, 13, 16])
+@pytest.mark.parametrize("ordering", ORDERINGS)
+def test_floppy_modes_of_a_square_lattice_of_springs(m, ordering, monkeypatch):
+    # Periodic m x m square lattice, no pre-stress, shear strain held (E_xx and E_yy
+    # stretch bonds). Central springs only (frictionless: the spins are not
+    # unknowns): every row of discs slides rigidly along x and every column along y
+    # at zero energy, 2m mechanisms minus the 2 translations of the pinned disc.
+    # With tangential springs one mechanism is left iff m is even (the periodic
+    # lattice is then bipartite): neighbours counter-rotating like gears, no slip.
+    # m = 4, 5 are counted densely (< 200 unknowns), the others by block inverse
+    # iteration.
+    from forcenet.stiffness import square_lattice
+
+    def count(mu):
+        s = square_lattice(m, m, radius=1e-3, sigma=(100.0, 100.0), E=1e9, mu=mu)
+        return incremental_response(s, (1.0, 1.0, None), geometric=False, ordering=ordering)
+
+    r = count(0.0)
+    assert r.n_dofs == 2 * m * m  # 2 m^2 - 2 translations + 2 strains
+    assert r.n_floppy == 2 * m - 2
+    assert count(0.5).n_floppy == (1 if m % 2 == 0 else 0)
+    if m == 16:
+        # the pivots only size the search: without candidates the block doubles
+        import forcenet.stiffness.solve as solve
+
+        monkeypatch.setattr(solve, "_FLOPPY_CANDIDATE", 0.0)
+        assert count(0.0).n_floppy == 2 * m - 2

@@ -104,8 +104,10 @@ class IncrementalResponse:
     rattler : (N,) ndarray of bool
     n_rattlers, n_spin_free, n_dofs : int
     n_floppy : int
-        Near-zero pivots of the particle block (zero-energy mechanisms such as chains
-        of two-contact discs); their amplitude is fixed by a vanishing regularisation.
+        Floppy modes: singular values of the solved matrix below ``1e3`` times its
+        regularisation (zero-energy mechanisms such as chains of two-contact discs,
+        see :func:`~forcenet.stiffness.solve.count_floppy`); their amplitude is fixed
+        by a vanishing regularisation.
     opened : (M,) ndarray of bool
         Load-bearing contacts that open in this finite increment (see ``unilateral``);
         their increment is minus their reference force.

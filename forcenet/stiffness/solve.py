@@ -469,9 +469,10 @@ def solve_sliding(
     """One linear solve with the sliding set of ``sm``; returns raw unknowns.
 
     ``order`` is a disc elimination order (:func:`particle_order`; None: SuperLU's
-    minimum degree). With ``floppy=False`` the count of floppy modes is not taken
-    from the factor (it costs a copy of U) and is returned as None, with the factor
-    in ``timings["factor"]``. ``timings`` (a dict) receives the seconds of the steps.
+    minimum degree). With ``floppy=False`` the floppy modes are not counted (a
+    copy of U and a few block solves with the factor) and None is returned, with
+    the factor in ``timings["factor"]``. ``timings`` (a dict) receives the seconds
+    of the steps.
 
     Parameters
     ----------
@@ -504,8 +505,8 @@ def solve_sliding(
     residual : float
         Relative residual of the reduced system.
     n_floppy : int or None
-        Near-zero pivots of the LU (0 for ``"cg"`` or without a factor; None with
-        ``floppy=False``).
+        Floppy modes, see :func:`count_floppy` (0 for ``"cg"`` or without a
+        factor; None with ``floppy=False``).
 
     Raises
     ------
@@ -585,12 +586,13 @@ def _floppy_subspace(factor, k, d, b, tol, rng):
 def count_floppy(info) -> int:
     """Number of floppy modes (zero-energy mechanisms): the nullity of the matrix.
 
-    The count does not depend on the elimination order of the factor. Small LU
-    pivots only size the search: a null vector with a small component on its
-    pivot column gives a pivot far above the regularisation (measured: 8.8e3
-    ``eps`` for one of 25 mechanisms of a DEM packing with half its contacts
-    sliding, under METIS; below ``eps`` under minimum degree), so counting
-    pivots depends on the ordering. Instead:
+    The count does not depend on the elimination order of the factor, and the
+    matrix need not be symmetric (sliding contacts). Counting small LU pivots
+    does depend on the order: a null vector with a small component on its pivot
+    column gives a pivot far above the regularisation ``eps`` (measured on frame 3
+    of ``data/quick-isobaric.gsd`` with half its contacts sliding, 25 mechanisms:
+    under METIS 24 pivots at 1-113 ``eps`` and the 25th at 8.8e3 ``eps``; under
+    minimum degree all 25 below 50 ``eps``). The pivots only size the search:
 
     1. ``c`` candidates: pivots below ``1e6 eps`` (``eps`` is ``1e-12`` of the
        largest diagonal entry; generous: the largest pivot of a mechanism
@@ -604,20 +606,24 @@ def count_floppy(info) -> int:
        (round-off), above ``1e6 eps``, or above ``1e3 eps`` and no longer falling
        (by half a step).
     3. The floppy modes are the singular values of ``K V`` (``V`` the orthonormal
-       block; ``sigma_i(K V) >= sigma_i(K)``, so a stiff direction is never
-       counted) below ``1e3 eps``: the old pivot threshold, now on singular
-       values. Modes that soft are also the ones the solve cannot resolve (its
-       3 refinement steps shrink their regularisation error by only ``eps /
-       lambda`` each). Gap criterion, measured: mechanisms at ``<= 3e-4 eps``
-       (round-off, ``2e-16`` of the largest singular value), the softest
-       non-null mode at ``8e5 eps`` (DEM packing above, 2851 unknowns, dense
-       SVD), so the cut sits 6 decades above the one and 3 below the other.
+       block) below ``1e3 eps`` (the old pivot threshold, now on singular values).
+       As ``sigma_i(K V) >= sigma_i(K)``, a direction stiffer than that is never
+       counted, whatever the convergence. Modes that soft are also the ones the
+       solve cannot resolve (its 3 refinement steps shrink their regularisation
+       error by only ``eps / lambda`` each). Gap criterion, measured by dense SVD
+       on the packing above (2851 unknowns): mechanisms at ``<= 3e-4 eps``
+       (round-off, ``2e-16`` of the largest singular value; ``<= 0.06 eps`` from
+       the block), the next singular value at ``8e5 eps`` with radius lever arms;
+       with contact lever arms 22 mechanisms, then 3 soft gear modes at ``6e3``,
+       ``3.5e4`` and ``3.5e5 eps`` (not counted).
     4. If fewer than 2 vectors of the block are stiff, the block may be too
-       small: it is doubled and step 2 repeated.
+       small: it is doubled and step 2 repeated (so a mechanism with no small
+       pivot is still found).
 
     Below 200 unknowns the singular values of the dense matrix are counted
-    instead. Cost: ``b`` triangular solves, sparse products and ``O(n b^2)``
-    orthogonalisation per step, beside the copy of U for the pivots.
+    instead. Cost: ``b`` triangular solves (one multi-column solve), a sparse
+    product and ``O(n b^2)`` orthogonalisation per step, beside the copy of U for
+    the pivots; no dense factorisation of ``K``.
 
     Parameters
     ----------
