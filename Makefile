@@ -17,8 +17,8 @@ venv: $(STAMP)
 
 ## demo: set up .venv, reproduce the paper's quick preset, print where the report is
 demo: $(STAMP)
-	$(VENV)/bin/forcenet reproduce --preset quick --out runs/quick
-	@echo "report: $(CURDIR)/runs/quick/report.md"
+	$(VENV)/bin/forcenet reproduce --preset quick --out runs/quick --html
+	@echo "report: $(CURDIR)/runs/quick/report.html (also report.md, report.json)"
 
 ## test: set up .venv and run the whole test suite (slow tests excluded; see test-all),
 ## in TEST_JOBS processes (pytest-xdist; TEST_JOBS=0 runs in this process)

@@ -168,3 +168,10 @@ def test_quick_preset_end_to_end(tmp_path):
     for f in d["figures"]:
         assert (tmp_path / f["file"]).stat().st_size > 10_000
     assert res["stages"]["report"] == "ran"
+
+
+def test_html_run_names_the_html_report_last(tmp_path, fake_engine, capsys):
+    RP.reproduce("quick", tmp_path, seed=3, progress=False, html=True, report_options=FAST)
+    out = capsys.readouterr().out.strip().splitlines()
+    assert out[-1] == f"report: {tmp_path / 'report.html'}"
+    assert (tmp_path / "report.html").exists() and (tmp_path / "report.md").exists()

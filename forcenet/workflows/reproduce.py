@@ -453,7 +453,7 @@ def reproduce(
     say("")
     say(claims_table(claims))
     say("")
-    say(f"report: {out / 'report.md'}")
+    say(f"report: {out / ('report.html' if html else 'report.md')}")
     return {
         "report": out / "report.md",
         "claims": claims,
