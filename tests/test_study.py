@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from scipy import stats
 
 from forcenet.cli import main
 from forcenet.errors import InputError
@@ -354,3 +355,49 @@ def test_pooled_interval_of_a_share_stays_in_its_range():
     assert inside["ci_hi"] - inside["estimate"] < plain["ci_hi"] - plain["estimate"]
     assert METRICS["persisting_fraction"].bounds == (0.0, 1.0)
     assert METRICS["elastic_share"].bounds[1] == 1.0
+
+
+def test_q_values_are_benjamini_hochberg_over_the_predicted_rows():
+    """p from the pooled estimate's t statistic (the one behind its interval) against
+    the metric's prediction; q = Benjamini-Hochberg over the rows that have a p."""
+    from statsmodels.stats.multitest import multipletests
+
+    from forcenet.workflows.study.table import _add_p_and_q
+
+    rows = [
+        {"estimate": 1.0 + d, "se": 0.01, "prediction": 1.0, "k": 4}
+        for d in (0.0, 0.005, 0.03, 0.05, -0.04)
+    ]
+    rows.append({"estimate": "gaussian", "se": None, "prediction": None, "k": 4})
+    rows.append({"estimate": 0.5, "se": 0.01, "prediction": None, "k": 4})
+    _add_p_and_q(rows)
+    p = [2 * stats.t.sf(abs(r["estimate"] - 1.0) / 0.01, 3) for r in rows[:5]]
+    assert [r["p_value"] for r in rows[:5]] == pytest.approx(p)
+    assert [r["q_value"] for r in rows[:5]] == pytest.approx(multipletests(p, method="fdr_bh")[1])
+    assert rows[5]["q_value"] is None and rows[6]["p_value"] is None
+
+
+def test_q_values_control_the_false_discovery_rate_on_a_synthetic_table():
+    """A table of 80 rows at the prediction and 20 off it (4 seeds each, pooled the way
+    the study pools): the share of false calls among rows with q < 0.05, averaged over
+    200 tables, stays at or below 5%, and the rows off by 5 member SEs are found."""
+    from forcenet.workflows.study.table import _add_p_and_q
+
+    rng = np.random.default_rng(3)
+    fdp, power = [], []
+    for _ in range(200):
+        rows, truth = [], []
+        for j in range(100):
+            off = j >= 80
+            y = 1.0 + (0.05 if off else 0.0) + rng.normal(0, 0.01, 4)
+            r = pool_level(list(y), [(v - 0.0196, v + 0.0196) for v in y])
+            rows.append({**r, "prediction": 1.0})
+            truth.append(off)
+        _add_p_and_q(rows)
+        called = [r["q_value"] < 0.05 for r in rows]
+        n_called = sum(called)
+        false = sum(c and not t for c, t in zip(called, truth))
+        fdp.append(false / n_called if n_called else 0.0)
+        power.append(sum(c and t for c, t in zip(called, truth)) / 20)
+    assert np.mean(fdp) <= 0.05 + 0.01, np.mean(fdp)
+    assert np.mean(power) > 0.9, np.mean(power)

@@ -47,6 +47,8 @@ COLUMNS = (
     "tau2",
     "i2",
     "prediction",
+    "p_value",
+    "q_value",
     "failed",
     "counts",
 )
@@ -208,6 +210,8 @@ class StudyTable:
                 est = f"{r['estimate']:.4g}"
             else:
                 est = f"{r['estimate']:.4g} [{r['ci_lo']:.4g}, {r['ci_hi']:.4g}]"
+            if r.get("q_value") is not None:
+                est += f"  vs {r['prediction']:g}: p {r['p_value']:.2g}, BH q {r['q_value']:.2g}"
             lines.append(f"  {r['level']:<28} {r['metric']:<22} k={r['k']:<3} {est}")
         return "\n".join(lines)
 
@@ -304,7 +308,35 @@ def study_table(out, *, alpha: float = 0.05) -> StudyTable:
                     "seeds": [m.seed for m, _ in got],
                 }
             )
+    _add_p_and_q(rows)
     return StudyTable(spec.name, tuple(f.name for f in spec.factors), tuple(rows))
+
+
+def _add_p_and_q(rows: list[dict]) -> None:
+    """Two-sided p-value of each pooled estimate against its metric's prediction (t with
+    k - 1 dof on ``se``, the statistic behind its interval) and the Benjamini-Hochberg
+    q-value over every such row of the table: with about a hundred level x metric
+    verdicts per table, a row is called different from its prediction at false-discovery
+    rate q rather than at a per-comparison 5%."""
+    from scipy import stats
+    from statsmodels.stats.multitest import multipletests
+
+    idx, ps = [], []
+    for i, r in enumerate(rows):
+        r["p_value"], r["q_value"] = None, None
+        est, se, pred, k = r.get("estimate"), r.get("se"), r.get("prediction"), r.get("k", 0)
+        if pred is None or not isinstance(est, (int, float)) or isinstance(est, bool):
+            continue
+        if se is None or not se > 0 or k < 2 or not math.isfinite(est):
+            continue
+        p = float(2.0 * stats.t.sf(abs(est - pred) / se, k - 1))
+        r["p_value"] = p
+        idx.append(i)
+        ps.append(p)
+    if ps:
+        q = multipletests(ps, method="fdr_bh")[1]
+        for i, qv in zip(idx, q):
+            rows[i]["q_value"] = float(qv)
 
 
 def write_table(table: StudyTable, out) -> dict:
