@@ -401,3 +401,25 @@ def test_q_values_control_the_false_discovery_rate_on_a_synthetic_table():
         power.append(sum(c and t for c, t in zip(called, truth)) / 20)
     assert np.mean(fdp) <= 0.05 + 0.01, np.mean(fdp)
     assert np.mean(power) > 0.9, np.mean(power)
+
+
+def test_tail_llr_per_contact_does_not_grow_with_the_sample():
+    """Vuong's z grows as sqrt(n) at a fixed per-contact preference; R / n with SE
+    |R| / (|z| n) does not: exponential samples of 500 and 20 000 tail forces, fitted by
+    forcenet.tails, give z far apart and per-contact ratios that agree within their CIs."""
+    from forcenet import tails
+    from forcenet.workflows.study.metrics import extract
+
+    rng = np.random.default_rng(0)
+    got = {}
+    for n in (500, 20000):
+        res = tails.analyze_tails(1.0 + rng.exponential(1.0, n), xmin=1.0)
+        lr = res.comparison("exponential", "power_law")
+        test = {"name": "force_tail", "status": "ok", "estimate": lr.statistic,
+                "details": {"R": lr.R, "n_tail": res.n_tail}}  # fmt: skip
+        got[n] = (lr.statistic, extract([test], "tail_llr_per_contact"))
+    (z1, (m1, c1)), (z2, (m2, c2)) = got[500], got[20000]
+    assert z2 / z1 > 3  # sqrt(40) = 6.3 in expectation
+    se1, se2 = (c1[1] - c1[0]) / 3.92, (c2[1] - c2[0]) / 3.92
+    assert abs(m1 - m2) < 1.96 * np.hypot(se1, se2)  # the same effect at both sizes
+    assert se2 < se1 / 3  # known better with more contacts, as an estimate should be

@@ -15,7 +15,10 @@ tests (``report.json`` form), with its 95% CI where the analysis gives one:
 - ``sliding_share``, ``contact_change_share``: sliding contacts and contact changes
   over the last increment of the path (``growth_path``, last pair);
 - ``persisting_fraction``: contacts persisting over the hydrostatic path;
-- ``tail_vuong_z`` (number) and ``tail_family`` (the best-fitting family, categorical).
+- ``tail_vuong_z`` (number; grows as sqrt(n)), ``tail_llr_per_contact`` (Vuong's
+  log-likelihood ratio per tail contact with its CI: the size-free effect),
+  ``tail_beta`` (stretched-exponential shape, 1 = the paper's exponential) and
+  ``tail_family`` (the best-fitting family, categorical).
 
 A metric without a CI is pooled over seeds by the mean and its t interval
 (see :mod:`forcenet.workflows.study.table`).
@@ -70,6 +73,25 @@ def _estimate(t: dict):
     if ci is not None and (None in ci or not ci[1] > ci[0]):
         ci = None
     return est, ci
+
+
+def _llr_per_contact(t: dict):
+    """Vuong's log-likelihood ratio per tail contact, R / n, with its normal 95% CI.
+
+    Vuong's z = R / (sqrt(n) s) grows as sqrt(n) at a fixed per-contact preference, so
+    pooling z over members of different sizes (or calling a z a strength of evidence
+    across N) mixes sample size with effect; the mean log-likelihood ratio per contact
+    R / n has standard error s / sqrt(n) = |R| / (|z| n) and does not grow with n.
+    """
+    d = t.get("details") or {}
+    exact = t.get("exact") or {}
+    z = exact.get("estimate", t.get("estimate"))
+    R, n = d.get("R"), d.get("n_tail")
+    if R is None or not n or z is None or z == 0:
+        return None
+    m = R / n
+    se = abs(R) / (abs(z) * n)
+    return m, (m - 1.959963984540054 * se, m + 1.959963984540054 * se)
 
 
 def _detail(key: str):
@@ -162,6 +184,16 @@ METRICS: dict[str, Metric] = {
             bounds=(0.0, 1.0),
         ),
         Metric("tail_vuong_z", "force_tail", "tail Vuong z (exp. vs power law)", None, _estimate),
+        Metric(
+            "tail_llr_per_contact",
+            "force_tail",
+            "tail log-likelihood ratio per contact (exp. vs power law)",
+            None,
+            _llr_per_contact,
+        ),
+        Metric(
+            "tail_beta", "force_tail_shape", "tail shape beta (1 = exponential)", 1.0, _estimate
+        ),
         Metric("tail_family", "force_tail", "best tail family", None, _family, categorical=True),
     )
 }
