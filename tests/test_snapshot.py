@@ -226,3 +226,15 @@ def test_bad_from_arrays(change, match):
     )
     with pytest.raises(InputError, match=match):
         Snapshot.from_arrays(**{**kw, **change})
+
+
+def test_repr_is_a_summary_not_the_arrays():
+    """A notebook cell showing a 5000-disc Snapshot prints one line (the dataclass repr
+    was tens of thousands of characters); Jupyter's HTML view is a small table."""
+    from forcenet.io.synthetic import make_packing
+
+    snap = make_packing(n=5000, seed=1)
+    assert len(repr(snap)) < 300 and repr(snap) == snap.summary()
+    assert len(repr(snap.contacts)) < 120 and "contacts" in repr(snap.contacts)
+    html = snap._repr_html_()
+    assert html.startswith("<table>") and "N/m" in html and len(html) < 2000

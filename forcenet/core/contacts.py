@@ -69,6 +69,17 @@ class ContactSet:
     sliding: np.ndarray | None = None
     spring: np.ndarray | None = None
 
+    def __repr__(self) -> str:
+        # counts and force scale, not every array (notebooks print the repr)
+        n = len(self)
+        if n == 0:
+            return "ContactSet(0 contacts)"
+        mag = self.magnitude()
+        return (
+            f"ContactSet({n} contacts, mean |f| {float(mag.mean()):.4g} N, "
+            f"max {float(mag.max()):.4g} N)"
+        )
+
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
         i = _validate.array(self.i, "contacts.i", (None,), np.int64)

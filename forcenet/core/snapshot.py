@@ -406,6 +406,28 @@ class Snapshot:
         """
         return replace(self, **changes)
 
+    def __repr__(self) -> str:
+        # the summary, not every array (a dataclass repr of a 5000-disc packing is
+        # tens of thousands of characters in a notebook cell)
+        return self.summary()
+
+    def _repr_html_(self) -> str:
+        """A small HTML table for notebooks (Jupyter calls this to show a Snapshot)."""
+        from html import escape
+
+        s = self.stress
+        rows = [
+            ("particles", f"{self.n_particles}"),
+            ("contacts", f"{len(self.contacts)}"),
+            ("step", f"{self.step}"),
+            ("pressure", f"{self.pressure:.6g} N/m"),
+            ("stress xx, yy, xy", f"{s[0, 0]:.6g}, {s[1, 1]:.6g}, {s[0, 1]:.6g} N/m"),
+            ("porosity", f"{self.porosity:.4f}"),
+            ("cell", f"{self.box.Lx:.6g} x {self.box.Ly:.6g} m (tilt {self.box.xy:.3g} m)"),
+        ]
+        body = "".join(f"<tr><th>{escape(k)}</th><td>{escape(v)}</td></tr>" for k, v in rows)
+        return f"<table><caption>forcenet Snapshot</caption>{body}</table>"
+
     def summary(self) -> str:
         """A short text summary (the numbers, the interval, the verdict).
 
