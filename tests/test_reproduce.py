@@ -175,3 +175,34 @@ def test_html_run_names_the_html_report_last(tmp_path, fake_engine, capsys):
     out = capsys.readouterr().out.strip().splitlines()
     assert out[-1] == f"report: {tmp_path / 'report.html'}"
     assert (tmp_path / "report.html").exists() and (tmp_path / "report.md").exists()
+
+
+def test_a_users_report_in_out_is_not_replaced_without_force(tmp_path, fake_engine, capsys):
+    """Issue #32 D1: a report.json / report.md the user has in --out survives; nothing
+    runs; --force replaces it; a rerun over our own report needs no --force."""
+    from forcenet.cli import main
+    from forcenet.errors import OutputExistsError
+
+    out = tmp_path / "rp2"
+    out.mkdir()
+    (out / "report.json").write_text('{"mine": 1}')
+    (out / "report.md").write_text("my notes")
+    with pytest.raises(OutputExistsError, match="did not write"):
+        RP.reproduce("quick", out, progress=False, report_options=FAST)
+    assert (out / "report.json").read_text() == '{"mine": 1}'
+    assert fake_engine == [] and not (out / "reproduce.json").exists()
+    assert main(["reproduce", "--out", str(out), "--no-progress"]) == 2
+    assert "did not write" in capsys.readouterr().err
+    RP.reproduce("quick", out, progress=False, force=True, report_options=FAST)
+    assert json.loads((out / "report.json").read_text())["claims"]
+    RP.reproduce("quick", out, progress=False, report_options=FAST)  # ours now: no refusal
+
+
+def test_a_users_claims_file_is_not_replaced_without_force(tmp_path):
+    from forcenet.errors import OutputExistsError
+    from forcenet.workflows.seed_pooling import reproduce_seeds
+
+    (tmp_path / "claims.json").write_text('{"mine": 1}')
+    with pytest.raises(OutputExistsError, match="did not write"):
+        reproduce_seeds("quick", tmp_path, [1, 2], progress=False, echo=None)
+    assert (tmp_path / "claims.json").read_text() == '{"mine": 1}'

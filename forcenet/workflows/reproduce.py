@@ -420,6 +420,7 @@ def reproduce(
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {str(out)!r} exists and is not a directory")
     make_dirs(out)  # one line naming it on a read-only file system, not [Errno 30]
+    _refuse_foreign_report(out, force)
     ledger = _start_ledger(out, preset, seed, force, say)
     paths = {kind: out / f"{preset}-{kind}.gsd" for kind in KINDS}
     done_now: dict[str, str] = {}
@@ -460,6 +461,27 @@ def reproduce(
         "trajectories": {k: str(p) for k, p in paths.items()},
         "stages": done_now,
     }
+
+
+def _refuse_foreign_report(out: Path, force: bool) -> None:
+    """Refuse, before anything runs, to replace a report this reproduction did not write.
+
+    A ``report.md``, ``report.json`` or ``report.html`` in ``out`` is ours when the
+    ledger records a report written there; anything else is the user's and is replaced
+    only with ``force``.
+    """
+    from forcenet.errors import OutputExistsError
+
+    if force:
+        return
+    ledger = _load_ledger(out)
+    ours = ledger.get("report_written") or "report" in (ledger.get("stages") or {})
+    found = [n for n in ("report.md", "report.json", "report.html") if (out / n).exists()]
+    if found and not ours:
+        raise OutputExistsError(
+            f"{out}: holds {', '.join(found)} that forcenet reproduce did not write there; "
+            "use --force to replace them, or another --out"
+        )
 
 
 def _start_ledger(out: Path, preset: str, seed: int, force: bool, say) -> dict:
@@ -541,5 +563,6 @@ def _report_stage(out, ledger, paths, preset, seed, html, progress, report_optio
     )
     write_report(rep, out, html=html)
     stages["report"] = {"done": True, "inputs": inputs, "html": bool(html)}
+    ledger["report_written"] = True  # kept when a rerun of a simulation drops the stage
     _save_ledger(out, ledger)
     return json.loads(rj.read_text())["claims"], "ran"

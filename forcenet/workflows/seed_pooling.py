@@ -288,6 +288,27 @@ def _markdown(preset: str, seeds: Sequence[int], claims: list[dict]) -> str:
     )
 
 
+def _refuse_foreign_claims(out: Path, force: bool) -> None:
+    """Refuse to replace a ``claims.json`` / ``claims.md`` this command did not write."""
+    from forcenet.errors import OutputExistsError
+
+    if force:
+        return
+    jpath = out / "claims.json"
+    ours = False
+    if jpath.exists():
+        try:
+            ours = json.loads(jpath.read_text()).get("schema") == SCHEMA
+        except (ValueError, AttributeError, OSError):
+            ours = False
+    found = [n for n in ("claims.json", "claims.md") if (out / n).exists()]
+    if found and not ours:
+        raise OutputExistsError(
+            f"{out}: holds {', '.join(found)} that forcenet reproduce --seeds did not write; "
+            "use --force to replace them, or another --out"
+        )
+
+
 def reproduce_seeds(
     preset: str = "quick",
     out="runs/quick-seeds",
@@ -337,6 +358,7 @@ def reproduce_seeds(
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {str(out)!r} exists and is not a directory")
     make_dirs(out)
+    _refuse_foreign_claims(out, force)
     reports, digests = {}, {}
     for seed in seeds:
         say(f"== seed {seed} ==")
