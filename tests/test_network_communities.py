@@ -1,5 +1,7 @@
 """Communities: geographical and Newman-Girvan modularity vs brute force, planted structure."""
 
+from pathlib import Path
+
 import networkx as nx
 import numpy as np
 import pytest
@@ -148,3 +150,22 @@ def test_bad_input():
     )
     with pytest.raises(DegenerateDataError, match="0 edges"):
         find_communities(s)
+
+
+def test_restarts_record_the_spread_of_nearly_equal_partitions():
+    """Issue #28 item 10: Leiden runs of nearly equal Q can differ in shape; every run's
+    Q and mean chain-likeness are kept, the best Q is the one reported."""
+    import forcenet
+    from forcenet.network.communities import find_communities
+
+    data = Path(__file__).resolve().parents[1] / "data"
+    with forcenet.open(data / "quick-isobaric.gsd") as traj:
+        snap = traj[11]
+    c = find_communities(snap, n_restarts=6, rng=0)
+    qs = [r["quality"] for r in c.restarts]
+    chains = [r["mean_chain"] for r in c.restarts]
+    assert len(c.restarts) == 6 and c.quality == max(qs)
+    assert c.seed == c.restarts[int(np.argmax(qs))]["seed"]
+    assert max(qs) - min(qs) < 0.01 * max(qs)  # nearly equal modularity ...
+    assert max(chains) - min(chains) > 0.05  # ... but other shapes
+    assert "over 6 optimiser runs" in c.summary() and len(c.to_dict()["restarts"]) == 6

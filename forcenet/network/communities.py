@@ -166,6 +166,11 @@ class Communities:
         Empty share of the convex hull of the community's discs.
     seed : int
         Seed given to the Leiden optimiser.
+    restarts : tuple of dict
+        Every optimisation run (``n_restarts`` of :func:`find_communities`): its
+        ``seed``, ``quality`` and, for a Snapshot, ``mean_chain`` and ``mean_gap``.
+        Partitions of nearly equal Q can differ in shape, so a community shape is a
+        statement about this spread, not about one optimiser run.
     """
 
     membership: np.ndarray
@@ -178,6 +183,7 @@ class Communities:
     chain: np.ndarray | None
     gap: np.ndarray | None
     seed: int
+    restarts: tuple = ()
 
     @property
     def n_communities(self) -> int:
@@ -232,11 +238,18 @@ class Communities:
             if st["mean_chain"] is not None
             else ""
         )
+        spread = ""
+        if len(self.restarts) > 1:
+            qs = [r["quality"] for r in self.restarts]
+            spread = f"; over {len(qs)} optimiser runs Q {min(qs):.4f}-{max(qs):.4f}"
+            ch = [r["mean_chain"] for r in self.restarts if r.get("mean_chain") is not None]
+            if ch:
+                spread += f", chain-likeness {min(ch):.3f}-{max(ch):.3f}"
         return (
             f"communities ({self.null} null model, gamma = {self.gamma:g}, Leiden): "
             f"Q = {self.quality:.4f}, {self.n_communities} communities, {st['n_large']} with "
             f">= 3 nodes holding {100 * st['fraction_in_large']:.1f}% of the nodes, largest "
-            f"{st['largest']}{shape}"
+            f"{st['largest']}{shape}{spread}"
         )
 
     def to_dict(self) -> dict:
@@ -256,6 +269,7 @@ class Communities:
             "seed": self.seed,
             "size_hist": np.bincount(self.sizes).tolist(),
             **self.stats(),
+            "restarts": [dict(r) for r in self.restarts],
         }
 
 
@@ -314,6 +328,7 @@ def find_communities(
     graph = igraph.Graph(n=e.n, edges=np.column_stack([e.i, e.j]).tolist())
     rho = float(e.w.mean())
     best = None
+    runs: list[dict] = []
     for _ in range(max(int(n_restarts), 1)):
         seed = int(rng.integers(2**31 - 1))
         if null == "geographical":
@@ -328,6 +343,7 @@ def find_communities(
         opt.set_rng_seed(seed)
         opt.optimise_partition(part, n_iterations=-1)
         q = modularity(e, np.asarray(part.membership), null=null, gamma=g)
+        runs.append({"seed": seed, "quality": float(q), **_mean_shapes(G, part.membership)})
         if best is None or q > best[0]:
             best = (q, np.asarray(part.membership, np.int64), seed)
     q, memb, seed = best
@@ -338,7 +354,22 @@ def find_communities(
     chain = gap = None
     if isinstance(G, Snapshot):
         chain, gap = _shapes(G, memb, sizes.size)
-    return Communities(memb, null, g, rho, q, sizes, strength, chain, gap, seed)
+    return Communities(memb, null, g, rho, q, sizes, strength, chain, gap, seed, tuple(runs))
+
+
+def _mean_shapes(G, membership, min_size: int = 3) -> dict:
+    """Size-weighted chain-likeness and gap of one partition (a Snapshot only)."""
+    if not isinstance(G, Snapshot):
+        return {}
+    memb = _by_size(np.asarray(membership, np.int64))
+    sizes = np.bincount(memb)
+    chain, gap = _shapes(G, memb, sizes.size)
+    big = sizes >= min_size
+    out = {}
+    for name, a in (("mean_chain", chain), ("mean_gap", gap)):
+        ok = big & np.isfinite(a)
+        out[name] = float(np.average(a[ok], weights=sizes[ok])) if ok.any() else None
+    return out
 
 
 def _by_size(memb: np.ndarray) -> np.ndarray:
