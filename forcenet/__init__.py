@@ -11,7 +11,9 @@ from forcenet.core.contacts import ContactSet
 from forcenet.core.snapshot import Snapshot, love_weber_stress
 from forcenet.io.gsd import open_trajectory
 
-__all__ = ["Box", "ContactSet", "Snapshot", "love_weber_stress", "open", "__version__"]
+# `open` is public as `forcenet.open` but left out of __all__: `from forcenet import *`
+# must not replace the built-in open
+__all__ = ["Box", "ContactSet", "Snapshot", "love_weber_stress", "__version__"]
 
 
 def open(path, mode: str = "r"):  # noqa: A001 - mirrors gsd.hoomd.open

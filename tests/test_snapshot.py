@@ -238,3 +238,12 @@ def test_repr_is_a_summary_not_the_arrays():
     assert len(repr(snap.contacts)) < 120 and "contacts" in repr(snap.contacts)
     html = snap._repr_html_()
     assert html.startswith("<table>") and "N/m" in html and len(html) < 2000
+
+
+def test_star_import_keeps_the_builtin_open():
+    ns: dict = {}
+    exec("from forcenet import *", ns)
+    assert "open" not in ns and "Snapshot" in ns
+    import forcenet
+
+    assert callable(forcenet.open)
