@@ -27,7 +27,7 @@ from scipy import stats
 
 from forcenet.errors import DegenerateDataError, InputError
 
-__all__ = ["PooledResult", "pool", "se_from_ci", "mean_interval"]
+__all__ = ["PooledResult", "pool", "se_from_ci", "mean_interval", "paired_equivalence"]
 
 
 @dataclass(frozen=True)
@@ -378,6 +378,89 @@ def mean_interval(values, *, alpha: float = 0.05, fraction: bool = False) -> tup
             "t interval of the mean over members, clipped to [0, 1] (a member at 0 or 1)",
         )
     return mean, (lo, hi), "t interval of the mean over members"
+
+
+def paired_equivalence(a, b, *, margin: float, alpha: float = 0.05) -> dict:
+    """Is ``b`` equivalent to ``a`` within ``margin``? Paired by member (TOST).
+
+    Two one-sided t tests (Schuirmann) on the per-member differences ``d = b - a``
+    (members paired, e.g. two levels of a loading factor run on the same seed's
+    preparation, which pairing uses rather than ignores): equivalence is shown at level
+    ``alpha`` when the ``1 - 2 alpha`` t interval of the mean difference lies inside
+    ``(-margin, margin)``. Overlapping confidence intervals are not evidence that
+    nothing changes; this is.
+
+    Parameters
+    ----------
+    a, b : (k,) array_like
+        The same quantity at the reference and the compared condition, member by member
+        (k >= 2).
+    margin : float
+        The largest difference that counts as no difference (> 0), in the units of the
+        quantity; state why it is the practical one.
+    alpha : float
+        Level of each one-sided test.
+
+    Returns
+    -------
+    dict
+        ``k``, ``difference`` (mean of ``b - a``), ``ci`` (its ``1 - 2 alpha`` t
+        interval), ``p`` (TOST p-value: the larger one-sided p), ``margin``,
+        ``equivalent`` (bool), ``verdict``.
+
+    Raises
+    ------
+    InputError
+        Unequal lengths, ``margin <= 0`` or ``alpha`` outside (0, 0.5).
+    DegenerateDataError
+        Fewer than 2 pairs.
+
+    Examples
+    --------
+    >>> r = paired_equivalence([0.72, 0.74, 0.70, 0.73], [0.721, 0.742, 0.699, 0.733],
+    ...                        margin=0.02)
+    >>> r["equivalent"], round(r["difference"], 4)
+    (True, 0.0013)
+    """
+    x = np.asarray(a, dtype=np.float64).ravel()
+    y = np.asarray(b, dtype=np.float64).ravel()
+    if x.size != y.size:
+        raise InputError(f"paired_equivalence needs pairs: got {x.size} and {y.size} values")
+    if not margin > 0:
+        raise InputError(f"margin must be > 0, got {margin!r}")
+    if not 0 < alpha < 0.5:
+        raise InputError(f"alpha must lie in (0, 0.5), got {alpha!r}")
+    d = y - x
+    k = d.size
+    if k < 2:
+        raise DegenerateDataError(f"an equivalence test needs at least 2 pairs, got {k}")
+    m = float(d.mean())
+    se = float(d.std(ddof=1) / math.sqrt(k))
+    t = float(stats.t.ppf(1 - alpha, k - 1))
+    ci = (m - t * se, m + t * se)
+    if se == 0.0:
+        p = 0.0 if abs(m) < margin else 1.0
+    else:
+        p_lo = float(stats.t.sf((m + margin) / se, k - 1))  # H0: d <= -margin
+        p_hi = float(stats.t.cdf((m - margin) / se, k - 1))  # H0: d >= +margin
+        p = max(p_lo, p_hi)
+    eq = p < alpha
+    verdict = (
+        f"equivalent within +/- {margin:g} (TOST p = {p:.3g}; {100 * (1 - 2 * alpha):.0f}% "
+        f"CI of the paired difference [{ci[0]:.4g}, {ci[1]:.4g}])"
+        if eq
+        else f"equivalence within +/- {margin:g} not shown (TOST p = {p:.3g}; "
+        f"{100 * (1 - 2 * alpha):.0f}% CI [{ci[0]:.4g}, {ci[1]:.4g}])"
+    )
+    return {
+        "k": k,
+        "difference": m,
+        "ci": ci,
+        "p": p,
+        "margin": float(margin),
+        "equivalent": bool(eq),
+        "verdict": verdict,
+    }
 
 
 def _member_numbers(t) -> dict:

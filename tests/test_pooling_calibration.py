@@ -277,3 +277,36 @@ def test_pool_tests_skips_tests_that_did_not_run(status):
     d[0]["status"] = status
     (r,) = pool_tests(d)
     assert r.k == 2
+
+
+def test_paired_equivalence_size_and_power():
+    """TOST at 5% with 4 paired seeds: a true difference at the margin is called
+    equivalent in at most 5% of 2000 trials (its size); a true difference of 0 with a
+    pair scatter of a quarter of the margin is called equivalent in most trials, and
+    pairing removes the between-seed spread that unpaired intervals carry."""
+    from forcenet.pooling import paired_equivalence
+
+    rng = np.random.default_rng(9)
+    margin, n = 0.02, 2000
+    at_margin = power = 0
+    for _ in range(n):
+        seed_effect = rng.normal(0.75, 0.03, 4)  # packings differ far more than 0.02
+        a = seed_effect + rng.normal(0, 0.005, 4)
+        at_margin += paired_equivalence(a, a + margin + rng.normal(0, 0.005, 4), margin=margin)[
+            "equivalent"
+        ]
+        power += paired_equivalence(a, seed_effect + rng.normal(0, 0.005, 4), margin=margin)[
+            "equivalent"
+        ]
+    assert at_margin / n <= 0.05 + 0.01, at_margin / n
+    assert power / n > 0.6, power / n
+
+
+def test_paired_equivalence_refuses_bad_input():
+    from forcenet.errors import InputError
+    from forcenet.pooling import paired_equivalence
+
+    with pytest.raises(InputError, match="pairs"):
+        paired_equivalence([1, 2], [1, 2, 3], margin=0.1)
+    with pytest.raises(InputError, match="margin"):
+        paired_equivalence([1, 2], [1, 2], margin=0)

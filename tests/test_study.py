@@ -423,3 +423,28 @@ def test_tail_llr_per_contact_does_not_grow_with_the_sample():
     se1, se2 = (c1[1] - c1[0]) / 3.92, (c2[1] - c2[0]) / 3.92
     assert abs(m1 - m2) < 1.96 * np.hypot(se1, se2)  # the same effect at both sizes
     assert se2 < se1 / 3  # known better with more contacts, as an estimate should be
+
+
+def test_levels_are_compared_with_the_first_by_a_paired_tost():
+    from forcenet.pooling import paired_equivalence
+    from forcenet.workflows.study.table import TOST_MARGIN, _add_paired_equivalence
+
+    base = {"metric": "eq6_x", "prediction": 1.0, "seeds": [1, 2, 3, 4]}
+    rows = [
+        {**base, "level_index": 0, "values": [0.72, 0.75, 0.70, 0.73]},
+        {**base, "level_index": 1, "values": [0.721, 0.751, 0.702, 0.731]},
+        {**base, "level_index": 2, "values": [0.80, 0.84, 0.77, 0.82], "seeds": [1, 2, 3, 4]},
+        {
+            "metric": "sliding_share",
+            "prediction": None,
+            "level_index": 1,
+            "seeds": [1, 2],
+            "values": [0.1, 0.2],
+        },  # fmt: skip
+    ]
+    _add_paired_equivalence(rows)
+    want = paired_equivalence(rows[0]["values"], rows[1]["values"], margin=TOST_MARGIN)
+    assert rows[1]["tost_p"] == pytest.approx(want["p"]) and rows[1]["tost_p"] < 0.05
+    assert rows[1]["diff_ci_lo"] < rows[1]["diff_vs_first"] < rows[1]["diff_ci_hi"]
+    assert rows[2]["tost_p"] > 0.5  # a real change is not called equivalent
+    assert rows[0]["tost_p"] is None and rows[3]["tost_p"] is None

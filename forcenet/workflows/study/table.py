@@ -49,6 +49,11 @@ COLUMNS = (
     "prediction",
     "p_value",
     "q_value",
+    "diff_vs_first",
+    "diff_ci_lo",
+    "diff_ci_hi",
+    "tost_margin",
+    "tost_p",
     "failed",
     "counts",
 )
@@ -309,7 +314,46 @@ def study_table(out, *, alpha: float = 0.05) -> StudyTable:
                 }
             )
     _add_p_and_q(rows)
+    _add_paired_equivalence(rows)
     return StudyTable(spec.name, tuple(f.name for f in spec.factors), tuple(rows))
+
+
+#: Equivalence margin of the paired TOST against the first level, for metrics that are
+#: slopes or exponents with prediction 1 (a 2% change of a growth slope: finer than the
+#: paper's own Eq. 6 uncertainties, +/- 0.028 and +/- 0.066).
+TOST_MARGIN = 0.02
+
+
+def _add_paired_equivalence(rows: list[dict]) -> None:
+    """Each level's paired difference from the first level, seed by seed, and the TOST
+    p-value for equivalence within :data:`TOST_MARGIN` (slope-like metrics only): the
+    test behind "no difference" claims, which overlapping intervals are not."""
+    from forcenet.pooling import paired_equivalence
+
+    first = {r["metric"]: r for r in rows if r.get("level_index") == 0}
+    for r in rows:
+        for key in ("diff_vs_first", "diff_ci_lo", "diff_ci_hi", "tost_margin", "tost_p"):
+            r.setdefault(key, None)
+        ref = first.get(r["metric"])
+        if ref is None or r is ref or r.get("prediction") != 1.0:
+            continue
+        a = dict(zip(ref.get("seeds") or [], ref.get("values") or []))
+        b = dict(zip(r.get("seeds") or [], r.get("values") or []))
+        shared = [s for s in a if s in b]
+        vals = [(a[s], b[s]) for s in shared]
+        if len(vals) < 2 or not all(isinstance(v, (int, float)) for pair in vals for v in pair):
+            continue
+        try:
+            e = paired_equivalence([x for x, _ in vals], [y for _, y in vals], margin=TOST_MARGIN)
+        except (DegenerateDataError, InputError):
+            continue
+        r.update(
+            diff_vs_first=e["difference"],
+            diff_ci_lo=e["ci"][0],
+            diff_ci_hi=e["ci"][1],
+            tost_margin=TOST_MARGIN,
+            tost_p=e["p"],
+        )
 
 
 def _add_p_and_q(rows: list[dict]) -> None:
