@@ -138,18 +138,38 @@ def _summary(per_seed: dict, seeds: list[int]) -> list[dict]:
             )
     if "cycle loading (dp > 0)" in means:
         d = means["cycle unloading (dp < 0)"] - means["cycle loading (dp > 0)"]
-        half = stats.t.ppf(0.975, len(d) - 1) * d.std(ddof=1) / math.sqrt(len(d))
+        rows.append(_t_row("cycle unloading - loading", d))
+        # The null a hysteresis claim must beat: the slope is a property of the reference
+        # state and rises with its p. An unloading pair takes the higher-p state of its
+        # interval as reference, a loading pair the lower one, so a p-dependent slope
+        # alone separates them by (dslope/dp) x step. Per seed: the loading slopes'
+        # straight line in p_ref, evaluated at each unloading pair's p_ref; the mean
+        # residual of the unloading pairs is the part no p-dependence explains.
+        beyond, gradient = [], []
+        for sd in seeds:
+            grp = _groups("cycle", per_seed["cycle"][sd])
+            load, unload = grp["cycle loading (dp > 0)"], grp["cycle unloading (dp < 0)"]
+            b1, b0 = np.polyfit([p.p for p in load], [p.slope for p in load], 1)  # p: reference p
+            gradient.append(b1 * 1000.0)  # per kN/m
+            beyond.append(float(np.mean([p.slope - (b0 + b1 * p.p) for p in unload])))
+        rows.append(_t_row("cycle loading slope gradient in p_ref (per kN/m)", np.array(gradient)))
         rows.append(
-            {
-                "group": "cycle unloading - loading",
-                "estimate": float(d.mean()),
-                "ci": [float(d.mean() - half), float(d.mean() + half)],
-                "k": len(d),
-                "i2": None,
-                "seed_means": d.tolist(),
-            }
+            _t_row("cycle unloading - loading beyond a p-dependent slope", np.array(beyond))
         )
     return rows
+
+
+def _t_row(group: str, d: np.ndarray) -> dict:
+    """Mean over seeds with its t interval (k - 1 dof)."""
+    half = stats.t.ppf(0.975, len(d) - 1) * d.std(ddof=1) / math.sqrt(len(d))
+    return {
+        "group": group,
+        "estimate": float(d.mean()),
+        "ci": [float(d.mean() - half), float(d.mean() + half)],
+        "k": len(d),
+        "i2": None,
+        "seed_means": d.tolist(),
+    }
 
 
 def _figure(pairs: dict, path: Path) -> None:

@@ -415,3 +415,21 @@ def test_contact_law_pair_tables_match_the_shipped_json():
     altered = shown[:-1] + str((int(shown[-1]) + 1) % 10)
     lines[lineno - 1] = lines[lineno - 1].replace(f"| {shown} [", f"| {altered} [", 1)
     assert check_law_doc("".join(lines))
+
+
+def test_general_loading_table_is_the_shipped_summary():
+    """Section 6's table: each group's pooled slope and CI as in the shipped summary of
+    examples/general_loading.py (4 significant digits)."""
+    import json
+    import re
+
+    root = Path(__file__).resolve().parents[1]
+    doc = json.loads((root / "docs" / "data" / "general-loading.summary.json").read_text())
+    text = (root / "docs" / "preferential-growth-conditions.md").read_text()
+    section = text[text.index("## 6. General loading") : text.index("## 7.")]
+    rows = [line for line in section.splitlines() if re.match(r"^\| (rotation|cycle)", line)]
+    assert len(rows) == len(doc["summary"]) == 6
+    for line, r in zip(rows, doc["summary"]):
+        cell = line.split("|")[2].strip()
+        want = f"{r['estimate']:.4g} [{r['ci'][0]:.4g}, {r['ci'][1]:.4g}]"
+        assert cell == want, (line, want)

@@ -57,3 +57,22 @@ def test_unloading_minus_loading_is_the_mean_of_the_seeds_differences(result):
     assert row["estimate"] == pytest.approx(np.mean(diffs), rel=1e-12)
     half = 12.7062047361747 * np.std(diffs, ddof=1) / np.sqrt(2)  # t(0.975, 1 dof)
     assert row["ci"] == pytest.approx([np.mean(diffs) - half, np.mean(diffs) + half], rel=1e-9)
+
+
+def test_hysteresis_beyond_a_p_dependent_slope_is_recomputed_from_the_points(result):
+    """Issue #28 item 2: the unloading pairs' residual from the loading slopes' line in
+    p_ref (per seed), the part of the unloading - loading difference that a slope rising
+    with p does not explain."""
+    _, doc = result
+    beyond = []
+    for s in (1, 2):
+        pts = _tested(doc["per_seed"][f"cycle/seed{s}"]["points"])
+        load = [p for p in pts if p["dp_over_p"] > 0]
+        unload = [p for p in pts if p["dp_over_p"] < 0]
+        b1, b0 = np.polyfit([p["p"] for p in load], [p["slope"] for p in load], 1)
+        beyond.append(np.mean([p["slope"] - (b0 + b1 * p["p"]) for p in unload]))
+    row = {r["group"]: r for r in doc["summary"]}[
+        "cycle unloading - loading beyond a p-dependent slope"
+    ]
+    assert row["estimate"] == pytest.approx(np.mean(beyond), rel=1e-9, abs=1e-12)
+    assert row["k"] == 2
