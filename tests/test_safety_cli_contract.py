@@ -249,7 +249,13 @@ def test_item3_sigkilled_export_leftover_is_removed(tmp_path):
     staged = []
     deadline = time.time() + 30
     while time.time() < deadline and p.poll() is None:
-        staged = [n for n in os.listdir(tmp_path) if n.startswith(".")]  # the staging folder
+        # the staging folder (the transient writability probe, .forcenet-probe-*, made
+        # and removed before staging starts, is not it: polling could see it first)
+        staged = [
+            n
+            for n in os.listdir(tmp_path)
+            if n.startswith(".") and not n.startswith(".forcenet-probe-")
+        ]
         if staged:
             break
         time.sleep(0.005)
