@@ -13,6 +13,7 @@ import subprocess
 import sys
 import tempfile
 import textwrap
+from pathlib import Path
 
 import pytest
 
@@ -322,3 +323,26 @@ def test_failed_stage_changes_nothing(tmp_path):
     assert _visible(tmp_path) == OLD
     assert len(os.listdir(tmp_path / ".sets")) == 1
     assert not (tmp_path / ".forcenet.lock").exists()
+
+
+def test_an_atomic_write_sweeps_its_outputs_stale_temporaries(tmp_path):
+    """Issue #32 L1: a checkpoint (written atomically at every frame, never through the
+    output checks) left ``.m.gsd.ckpt.npz.<pid>.<rand>.tmp.npz`` behind when its
+    simulation was killed; the next write of the same checkpoint removes it."""
+    dead = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    ckpt = tmp_path / "m.gsd.ckpt.npz"
+    stale = tmp_path / f".m.gsd.ckpt.npz.{int(dead.stdout)}.k2j4.tmp.npz"
+    stale.write_bytes(b"PK")
+    live = tmp_path / f".m.gsd.ckpt.npz.{os.getpid()}.zz9.tmp.npz"
+    live.write_bytes(b"PK")
+    other = tmp_path / f".m.gsd.{int(dead.stdout)}.aa.tmp.gsd"  # another output's
+    other.write_bytes(b"x")
+    with S.atomic_path(ckpt) as tmp:
+        Path(tmp).write_bytes(b"new")
+    assert ckpt.read_bytes() == b"new"
+    assert not stale.exists() and live.exists() and other.exists()

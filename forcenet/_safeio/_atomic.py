@@ -100,7 +100,8 @@ def atomic_path(path, *, fsync: bool = True) -> Iterator[str]:
     The caller writes the temporary file completely inside the ``with`` block. On
     normal exit it is synced, given ``0o666 & ~umask`` permissions and renamed onto
     ``path`` (an existing ``path`` is replaced in one step). On any exception the
-    temporary file is removed and ``path`` is untouched.
+    temporary file is removed and ``path`` is untouched. Temporaries of ``path`` left
+    by dead processes are removed first.
 
     Parameters
     ----------
@@ -131,6 +132,9 @@ def atomic_path(path, *, fsync: bool = True) -> Iterator[str]:
     if isinstance(p, bytes):
         p = os.fsdecode(p)
     parent = os.path.dirname(os.path.abspath(p)) or "."
+    # temporaries of this same output left by killed processes (a checkpoint written at
+    # every frame by a run that was killed, then resumed) go before a new one is made
+    _remove_stale_temps(p)
     try:
         # keep the extension last: writers that infer the format (matplotlib) still work
         fd, tmp = tempfile.mkstemp(
