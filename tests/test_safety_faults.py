@@ -382,3 +382,24 @@ def test_item07_disk_full_json_leaves_nothing(tmp_path):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "o.json: write failed: file too large" in lines[0]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t.gsd"]
+
+
+def test_l2_failed_split_report_leaves_no_empty_directory(tmp_path):
+    """Issue #32 L2: `ensemble report --split` under a file-size limit fails with exit 2
+    and removes the (empty) output directories it created."""
+    ens = tmp_path / "ens"
+    ens.mkdir()
+    for k, mu in enumerate(["0.3", "0.3", "0.5", "0.5"]):
+        name = f"quick-hydrostatic_mu{mu}_s{k}"
+        member = {"name": name, "preset": "quick-hydrostatic", "seed": k, "n": None,
+                  "overrides": {"mu": mu}}  # fmt: skip
+        _fake_finished(ens, name, member)
+    lim = 30 * 1024
+    r = subprocess.run(
+        [*F, "ensemble", "report", str(ens), "--out", str(tmp_path / "er2"), "--split",
+         "--no-progress"],
+        capture_output=True, text=True,
+        preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (lim, lim)),
+    )  # fmt: skip
+    assert r.returncode == 2, r.stderr[-500:]
+    assert not (tmp_path / "er2").exists(), sorted(p.name for p in (tmp_path / "er2").rglob("*"))

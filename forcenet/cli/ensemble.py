@@ -122,9 +122,6 @@ def _refuse_run_dir(out: Path) -> None:
 
 def _report(args) -> int:
     from forcenet.errors import OutputExistsError
-    from forcenet.pooling import pool_tests
-    from forcenet.report import build_report, write_report
-    from forcenet.report.pooled import write_pooled
 
     src = Path(args.directory)
     if not src.is_dir():
@@ -146,6 +143,7 @@ def _report(args) -> int:
             f"{src} holds {len(groups)} different configurations ({desc}); pooling mixes "
             "them: use --split to pool each configuration on its own"
         )
+    created = [d for d in (out,) if not d.exists()]
     jobs = []
     for k, (tag, group) in enumerate(sorted(groups.items())):
         dest = out if len(groups) == 1 else out / f"config-{k + 1}"
@@ -153,6 +151,44 @@ def _report(args) -> int:
         if (dest / "report.json").exists() and not args.force:
             raise OutputExistsError(f"{dest}: already holds a report; use --force to replace it")
         jobs.append((tag, group, dest))
+        if not dest.exists():
+            created.append(dest)
+    try:
+        _write_reports(jobs, args)
+    except BaseException:
+        _remove_if_empty(created)  # a failed run leaves no empty directory it made
+        raise
+    return 0
+
+
+def _remove_if_empty(dirs) -> None:
+    """Remove each directory that holds nothing but empty directories (deepest first)."""
+    import os
+
+    for d in sorted({Path(x) for x in dirs}, key=lambda p: len(p.parts), reverse=True):
+        if not d.is_dir() or d.is_symlink():
+            continue
+        for root, subdirs, files in os.walk(d, topdown=False):
+            if files:
+                break
+            for sd in subdirs:
+                try:
+                    (Path(root) / sd).rmdir()
+                except OSError:
+                    pass
+        else:
+            try:
+                d.rmdir()
+            except OSError:
+                pass
+
+
+def _write_reports(jobs, args) -> None:
+    """Build, pool and write each configuration's report."""
+    from forcenet.pooling import pool_tests
+    from forcenet.report import build_report, write_report
+    from forcenet.report.pooled import write_pooled
+
     for tag, group, dest in jobs:
         if len(group) < 2:
             print(f"{_describe(tag)}: only {len(group)} member, not pooled")
@@ -175,7 +211,6 @@ def _report(args) -> int:
             f"pooled {len(pooled)} tests over {len(group)} members ({_describe(tag)}): "
             f"{files['markdown']}"
         )
-    return 0
 
 
 def register(subparsers) -> None:
