@@ -36,16 +36,6 @@ from forcenet.errors import InputError
 __all__ = ["make_packing", "scaled_sequence", "make_scaled_trajectory"]
 
 
-def _mat2(a, b) -> np.ndarray:
-    """``a @ b`` for 2x2 matrices, written out (the same bits on every CPU)."""
-    return np.array(
-        [
-            [a[0, 0] * b[0, 0] + a[0, 1] * b[1, 0], a[0, 0] * b[0, 1] + a[0, 1] * b[1, 1]],
-            [a[1, 0] * b[0, 0] + a[1, 1] * b[1, 0], a[1, 0] * b[0, 1] + a[1, 1] * b[1, 1]],
-        ]
-    )
-
-
 def _lattice_shape(n: int, aspect: float) -> tuple[int, int]:
     """Columns and (even) rows of a triangular lattice with at least n sites."""
     # A row holds nx sites spaced a; rows are a*sqrt(3)/2 apart, so Lx/Ly = aspect needs
@@ -348,7 +338,7 @@ def scaled_sequence(snapshot: Snapshot, pressures, *, noise: float = 0.0, rng=No
                 step=k,
                 time=float(k),
                 contacts=contacts,
-                stress=_mat2(m, snapshot.stress),
+                stress=vec2.transform(m, snapshot.stress.T).T,  # m @ stress
                 target_stress=target_stress,
                 diagnostics=diagnostics,
             )

@@ -214,14 +214,7 @@ class Communities:
             "mean_size_large": float(self.sizes[big].mean()) if big.any() else 0.0,
             "largest": int(self.sizes[0]) if self.sizes.size else 0,
         }
-        for name in ("chain", "gap"):
-            a = getattr(self, name)
-            ok = big & np.isfinite(a) if a is not None else None
-            out[f"mean_{name}"] = (
-                float(np.average(a[ok], weights=self.sizes[ok]))
-                if a is not None and ok.any()
-                else None
-            )
+        out.update(_weighted_shapes(self.sizes, self.chain, self.gap, min_size))
         return out
 
     def summary(self) -> str:
@@ -357,19 +350,26 @@ def find_communities(
     return Communities(memb, null, g, rho, q, sizes, strength, chain, gap, seed, tuple(runs))
 
 
+def _weighted_shapes(sizes, chain, gap, min_size: int = 3) -> dict:
+    """``mean_chain`` and ``mean_gap``: size-weighted over communities of at least
+    ``min_size`` nodes (None without positions or without such a community)."""
+    big = sizes >= min_size
+    out = {}
+    for name, a in (("mean_chain", chain), ("mean_gap", gap)):
+        ok = big & np.isfinite(a) if a is not None else None
+        out[name] = (
+            float(np.average(a[ok], weights=sizes[ok])) if a is not None and ok.any() else None
+        )
+    return out
+
+
 def _mean_shapes(G, membership, min_size: int = 3) -> dict:
-    """Size-weighted chain-likeness and gap of one partition (a Snapshot only)."""
+    """:func:`_weighted_shapes` of one partition (a Snapshot only)."""
     if not isinstance(G, Snapshot):
         return {}
     memb = _by_size(np.asarray(membership, np.int64))
     sizes = np.bincount(memb)
-    chain, gap = _shapes(G, memb, sizes.size)
-    big = sizes >= min_size
-    out = {}
-    for name, a in (("mean_chain", chain), ("mean_gap", gap)):
-        ok = big & np.isfinite(a)
-        out[name] = float(np.average(a[ok], weights=sizes[ok])) if ok.any() else None
-    return out
+    return _weighted_shapes(sizes, *_shapes(G, memb, sizes.size), min_size)
 
 
 def _by_size(memb: np.ndarray) -> np.ndarray:

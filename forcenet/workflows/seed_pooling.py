@@ -67,11 +67,11 @@ def _column(claim_rows: Sequence[dict], reports: Sequence[Mapping], seeds, readi
     from forcenet.report._format import _num
 
     ours_key, ci_key = _RUNS[reading]
+    run = claim_rows[0]["run"] if reading == "1" else "isobaric-compressed"
     rows = []
     for seed, c, rep in zip(seeds, claim_rows, reports):
         if ours_key not in c or c.get(ours_key) is None:
             continue
-        run = c["run"] if reading == "1" else "isobaric-compressed"
         t = _test_numbers(rep, c.get("test"), run)
         est, ci, se = c[ours_key], c.get(ci_key), None
         if ci is not None and t is not None and t["ci"] is not None:
@@ -83,7 +83,7 @@ def _column(claim_rows: Sequence[dict], reports: Sequence[Mapping], seeds, readi
     y = np.array([float(r["ours"]) for r in rows])
     k = len(rows)
     col: dict[str, Any] = {
-        "run": claim_rows[0]["run"] if reading == "1" else "isobaric-compressed",
+        "run": run,
         "k": k,
         "seeds": [{"seed": r["seed"], "ours": _num(r["ours"]), "ci": _ci(r["ci"])} for r in rows],
         "mean": _num(float(np.mean(y))),

@@ -159,7 +159,6 @@ def _record_shape(ctx: _Context, res, fit, caveats, k: int) -> None:
         n=res.n_tail,
         estimate=beta,
         ci=ci,
-        se=(ci[1] - ci[0]) / (2 * 1.959963984540054),
         p_value=nested.p,
         verdict=verdict,
         caveats=list(caveats),
@@ -172,6 +171,5 @@ def _record_shape(ctx: _Context, res, fit, caveats, k: int) -> None:
             if "exponential" in res.fits
             else None,
             "loglik_stretched_exponential": fit.loglik,
-            "se_note": "se = CI half-width / 1.96 (the profile interval is near symmetric)",
         },
     )
