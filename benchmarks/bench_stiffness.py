@@ -183,7 +183,7 @@ def _bench_one(kind: str, n: int, repeat: int, orderings, data=_DATA) -> dict:
             n_floppy=r.n_floppy,
         )
     first = out["orderings"][orderings[0]]
-    # Headline fields (medians, default ordering), as in earlier versions of this file.
+    # Headline fields of the JSON: medians of the default ordering.
     out["assembly_seconds"] = first["assembly_seconds"]
     out["solve_seconds"] = first["one_solve_seconds"]
     out["response_seconds"] = first["response_seconds"]

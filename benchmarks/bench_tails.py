@@ -60,7 +60,7 @@ def ours(x):
     fits = {}
     for f in SHARED:
         try:
-            fits[f] = tails.fit_family(x, f, scan.xmin, level=None)
+            fits[f] = tails.fit_family(x, f, scan.xmin, alpha=None)
         except DegenerateDataError:  # at a nested family's limit (reported as such)
             fits[f] = None
     t2 = _clock()

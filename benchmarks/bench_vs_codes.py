@@ -65,7 +65,7 @@ try:
 except ImportError:  # imported as ``benchmarks.<module>``, not run as a script
     from benchmarks._machine import machine_info
 
-TARGETS = {"lammps": 2.0, "yade": 15.0}  # issue #20: forcenet 1 thread per CPU-second
+TARGETS = {"lammps": 2.0, "yade": 15.0}  # forcenet 1 thread, per CPU-second
 
 
 # -- the packing ---------------------------------------------------------------------------

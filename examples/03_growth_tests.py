@@ -82,7 +82,7 @@ def main(argv=None) -> int:
     results["strength_growth"] = st.to_dict()
 
     later = [k for k in range(len(frames)) if frames[k].pressure >= frames[a].pressure]
-    col = growth.collapse([frames[k] for k in later], ref=0)  # Eq. 5: f = f0 p/p0
+    col = growth.collapse([frames[k] for k in later], ref_frame=0)  # Eq. 5: f = f0 p/p0
     print(col.summary())
     results["collapse"] = col.to_dict()
     plot.save(plot.collapse_cloud(col), out / "fig3.png")

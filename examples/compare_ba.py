@@ -99,8 +99,8 @@ def main(argv=None) -> int:
     systems = {
         "contact network": net,
         f"BA (n={n_model}, m={m})": models.barabasi_albert(n_model, m, rng=s1),
-        f"nonlinear PA alpha=0.5 (m={m})": models.nonlinear_pa(n_model, m, 0.5, rng=s2),
-        f"nonlinear PA alpha=1.5 (m={m})": models.nonlinear_pa(n_model, m, 1.5, rng=s3),
+        f"nonlinear PA alpha=0.5 (m={m})": models.nonlinear_preferential_attachment(n_model, m, 0.5, rng=s2),
+        f"nonlinear PA alpha=1.5 (m={m})": models.nonlinear_preferential_attachment(n_model, m, 1.5, rng=s3),
     }
     truth = {"contact network": None}
     truth.update({k: v for k, v in zip(list(systems)[1:], (1.0, 0.5, 1.5))})
@@ -119,13 +119,13 @@ def main(argv=None) -> int:
         rows.append(
             {
                 "system": name,
-                "alpha": fit.alpha,
+                "alpha": fit.exponent,
                 "ci": list(fit.ci),
                 "se": fit.se,
                 "true_alpha": truth[name],
                 "covers_truth": None if truth[name] is None else fit.covers(truth[name]),
-                "jnb_alpha": _num(attachment.jnb_kernel(data).alpha),
-                "newman_alpha": _num(ests[name].alpha),
+                "jnb_alpha": _num(attachment.jnb_kernel(data).exponent),
+                "newman_alpha": _num(ests[name].exponent),
                 "n_events": fit.n_events,
                 "mean_degree": dists[name].mean,
                 "k_max": int(dists[name].k[-1]),
@@ -142,7 +142,7 @@ def main(argv=None) -> int:
     ax[0, 1].set_ylabel("A(k), relative (arbitrary offset per system)")
     ax[0, 1].legend(fontsize=5, frameon=False, loc="lower right")
     names = list(fits)
-    a = np.array([fits[n].alpha for n in names])
+    a = np.array([fits[n].exponent for n in names])
     ci = np.array([fits[n].ci for n in names])
     y = np.arange(len(names))
     ax[1, 0].errorbar(a, y, xerr=[a - ci[:, 0], ci[:, 1] - a], fmt="o", capsize=3)

@@ -71,7 +71,7 @@ def main(argv=None) -> int:
     frames, label = load(args)
     rng = np.random.default_rng(args.seed)
     s_cmp, s_yule, s_polya = rng.spawn(3)
-    table = compare.compare(
+    table = compare.compare_with_models(
         frames, models=("yule", "polya", "force-urn", "force-urn-noisy"), rng=s_cmp
     )
 

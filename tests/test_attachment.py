@@ -25,21 +25,21 @@ def test_kernel_exponent_of_barabasi_albert_is_one(ba):
     assert fit.ci[1] - fit.ci[0] < 0.1  # n = 5000 pins alpha to about +/- 0.02
     wald = at.fit_kernel(ba, ci="wald")
     assert wald.covers(1.0)
-    assert_allclose(wald.alpha, fit.alpha, rtol=1e-12, atol=0)
+    assert_allclose(wald.exponent, fit.exponent, rtol=1e-12, atol=0)
     assert fit.p_uniform < 1e-10
     json.dumps(fit.to_dict())
 
 
 @pytest.mark.parametrize("alpha", [0.5, 1.5])
 def test_kernel_exponent_of_nonlinear_pa(alpha):
-    h = models.nonlinear_pa(5000, 2, alpha, rng=int(alpha * 10))
+    h = models.nonlinear_preferential_attachment(5000, 2, alpha, rng=int(alpha * 10))
     fit = at.fit_kernel(h)
     assert fit.covers(alpha), fit.summary()
     assert fit.ci[1] - fit.ci[0] < 0.1
 
 
 def test_uniform_attachment_is_not_preferential():
-    fit = at.fit_kernel(models.nonlinear_pa(3000, 2, 0.0, rng=5))
+    fit = at.fit_kernel(models.nonlinear_preferential_attachment(3000, 2, 0.0, rng=5))
     assert fit.covers(0.0)
     assert fit.p_uniform > 0.01
 
@@ -49,13 +49,16 @@ def test_strength_driven_kernel_of_weighted_growth():
     fit = at.fit_kernel(h, "strength")
     assert fit.covers(1.0), fit.summary()
     # degree is only a proxy of strength there: the degree kernel is not linear
-    assert at.fit_kernel(h, "degree").alpha > 1.05
+    assert at.fit_kernel(h, "degree").exponent > 1.05
 
 
-def _coverage(n_runs, n_nodes, alpha, level=0.95):
+def _coverage(n_runs, n_nodes, alpha, alpha_sig=0.05):
     hits = 0
     for seed in range(n_runs):
-        fit = at.fit_kernel(models.nonlinear_pa(n_nodes, 1, alpha, rng=1000 + seed), level=level)
+        fit = at.fit_kernel(
+            models.nonlinear_preferential_attachment(n_nodes, 1, alpha, rng=1000 + seed),
+            alpha=alpha_sig,
+        )
         hits += fit.covers(alpha)
     return hits / n_runs
 
@@ -79,7 +82,7 @@ def test_mle_matches_the_closed_form_two_node_case():
     # P(deg 2) = 2^a / (1 + 2^a) = 4/5 -> a = log2(4) = 2
     d = AttachmentData.from_groups([([1, 2], [1, 4])])
     fit = at.fit_kernel(d, ci="wald")
-    assert_allclose(fit.alpha, 2.0, rtol=0, atol=1e-8)
+    assert_allclose(fit.exponent, 2.0, rtol=0, atol=1e-8)
     p = 0.8
     assert_allclose(fit.se, 1 / (np.log(2) * np.sqrt(5 * p * (1 - p))), rtol=1e-6, atol=0)
     # profile bounds sit where the likelihood ratio reaches the chi2 quantile
@@ -132,17 +135,17 @@ def test_trajectory_events_are_contact_births():
     assert_allclose(d.at_risk[rows], np.bincount(k0)[d.value[rows].astype(int)], rtol=0, atol=0)
     fit = at.fit_kernel(traj)
     # the lattice saturates at 6 neighbours: crowded particles gain fewer contacts
-    assert fit.alpha < 0
+    assert fit.exponent < 0
     s_fit = at.fit_kernel(net, "strength")
-    assert np.isfinite(s_fit.alpha)
+    assert np.isfinite(s_fit.exponent)
     assert "A(s)" in s_fit.summary()
 
 
 def test_nonparametric_kernels_on_barabasi_albert(ba):
     j = at.jnb_kernel(ba)
     n = at.newman_kernel(ba)
-    assert abs(j.alpha - 1) < 0.2
-    assert abs(n.alpha - 1) < 0.1
+    assert abs(j.exponent - 1) < 0.2
+    assert abs(n.exponent - 1) < 0.1
     assert_allclose(np.nansum(n.A * n.events) / n.events.sum(), 1.0, rtol=1e-12, atol=0)
     assert np.all(np.diff(j.cumulative) >= 0)
     json.dumps(j.to_dict())
@@ -151,8 +154,8 @@ def test_nonparametric_kernels_on_barabasi_albert(ba):
 
 def test_nonparametric_strength_kernel_of_weighted_growth():
     h = models.weighted_growth(1500, 2, 1.0, rng=9)
-    assert abs(at.newman_kernel(h, "strength").alpha - 1) < 0.25
-    assert abs(at.jnb_kernel(h, "strength").alpha - 1) < 0.3
+    assert abs(at.newman_kernel(h, "strength").exponent - 1) < 0.25
+    assert abs(at.jnb_kernel(h, "strength").exponent - 1) < 0.3
 
 
 # -- errors --------------------------------------------------------------------------------
@@ -166,8 +169,8 @@ def test_bad_input_gives_clear_errors(ba):
         at.fit_kernel(make_scaled_trajectory([1.0, 2.0], n=50, seed=2))
     with pytest.raises(DegenerateDataError, match="records no strengths"):
         at.fit_kernel(ba, "strength")
-    with pytest.raises(InputError, match="level"):
-        at.fit_kernel(ba, level=1.5)
+    with pytest.raises(InputError, match="alpha"):
+        at.fit_kernel(ba, alpha=1.5)
     with pytest.raises(InputError, match="by must be"):
         at.fit_kernel(ba, "betweenness")
     with pytest.raises(InputError, match="ci must be"):
@@ -183,8 +186,8 @@ def test_bad_input_gives_clear_errors(ba):
     "make,truth,by",
     [
         (lambda s: models.barabasi_albert(5000, 2, rng=s), 1.0, "degree"),
-        (lambda s: models.nonlinear_pa(5000, 2, 0.5, rng=s), 0.5, "degree"),
-        (lambda s: models.nonlinear_pa(5000, 2, 1.5, rng=s), 1.5, "degree"),
+        (lambda s: models.nonlinear_preferential_attachment(5000, 2, 0.5, rng=s), 0.5, "degree"),
+        (lambda s: models.nonlinear_preferential_attachment(5000, 2, 1.5, rng=s), 1.5, "degree"),
         (lambda s: models.weighted_growth(2000, 2, 1.0, rng=s), 1.0, "strength"),
     ],
     ids=["BA", "NLPA-0.5", "NLPA-1.5", "BBV-strength"],
@@ -195,7 +198,7 @@ def test_acceptance_coverage_over_seeds(make, truth, by):
     covered = sum(f.covers(truth) for f in fits)
     # P(covered <= 16 | 95% coverage, 20 runs) = 0.016
     assert covered >= 17, [f.ci for f in fits]
-    assert abs(np.mean([f.alpha for f in fits]) - truth) < 0.01
+    assert abs(np.mean([f.exponent for f in fits]) - truth) < 0.01
 
 
 def test_cli_analyze_attachment(tmp_path, capsys):
@@ -212,10 +215,10 @@ def test_cli_analyze_attachment(tmp_path, capsys):
     png = tmp_path / "a.png"
     assert main(["analyze", "attachment", str(path), "--json", str(out), "--plot", str(png)]) == 0
     text = capsys.readouterr().out
-    assert "A(k) ~ k^alpha" in text and "A(s) ~ s^alpha" in text
+    assert "A(k) ~ k^a: a = " in text and "A(s) ~ s^a: a = " in text
     res = json.loads(out.read_text())
     direct = at.fit_kernel(frames)
-    assert_allclose(res["degree"]["ml"]["alpha"], direct.alpha, rtol=1e-9, atol=0)
+    assert_allclose(res["degree"]["ml"]["exponent"], direct.exponent, rtol=1e-9, atol=0)
     assert res["degree"]["ml"]["n_events"] == direct.n_events
     assert png.read_bytes()[:4] == b"\x89PNG"
     # one frame selected: a one-line error and exit status 2
@@ -234,7 +237,7 @@ def test_row_order_does_not_matter():
         by="degree",
         n_groups=d.n_groups,
     )
-    assert_allclose(at.fit_kernel(shuffled).alpha, at.fit_kernel(d).alpha, rtol=1e-10, atol=0)
+    assert_allclose(at.fit_kernel(shuffled).exponent, at.fit_kernel(d).exponent, rtol=1e-10, atol=0)
 
 
 def test_empty_attachment_data_summary_says_so():

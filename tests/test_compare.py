@@ -16,11 +16,11 @@ def test_gini_and_cv_known_values():
     rng = np.random.default_rng(1)
     x = rng.exponential(size=200_000)
     assert_allclose(compare.gini(x), 0.5, rtol=0, atol=0.01)  # Gini of Exp is 1/2
-    assert_allclose(compare.cv(x), 1.0, rtol=0, atol=0.01)
+    assert_allclose(compare.coefficient_of_variation(x), 1.0, rtol=0, atol=0.01)
     with pytest.raises(InputError):
         compare.gini([-1.0, 2.0])
     with pytest.raises(InputError):
-        compare.cv([0.0, 0.0])
+        compare.coefficient_of_variation([0.0, 0.0])
 
 
 def test_tail_type_classifies():
@@ -57,7 +57,7 @@ def loading_with_births():
 
 
 def test_compare_table_on_a_trajectory(loading_with_births):
-    tab = compare.compare(loading_with_births, rng=1)
+    tab = compare.compare_with_models(loading_with_births, rng=1)
     systems = [r["system"] for r in tab.rows]
     assert systems[0] == "contact network"
     assert len(tab.rows) == 1 + len(compare.MODELS)
@@ -84,7 +84,7 @@ def test_compare_table_on_a_trajectory(loading_with_births):
 
 def test_compare_subset_and_missing_births():
     traj = make_scaled_trajectory([100.0, 150.0, 200.0], n=150, noise=0.02, seed=4)
-    tab = compare.compare(traj, models=("force-urn", "yule"), rng=2)
+    tab = compare.compare_with_models(traj, models=("force-urn", "yule"), rng=2)
     assert [r["system"] for r in tab.rows][0] == "contact network"
     assert len(tab.rows) == 3
     row = tab.row("contact network")
@@ -94,6 +94,6 @@ def test_compare_subset_and_missing_births():
 
 def test_compare_bad_input(loading_with_births):
     with pytest.raises(InputError, match="unknown model"):
-        compare.compare(loading_with_births, models=("erdos-renyi",))
+        compare.compare_with_models(loading_with_births, models=("erdos-renyi",))
     with pytest.raises(DegenerateDataError, match="two frames"):
-        compare.compare(loading_with_births[:1])
+        compare.compare_with_models(loading_with_births[:1])

@@ -1,4 +1,4 @@
-"""numpydoc validation of forcenet's public API (issue #16).
+"""numpydoc validation of forcenet's public API.
 
 Every public function, class and method of every public ``forcenet`` module (and the
 public names that private modules export through ``__all__``) is checked with

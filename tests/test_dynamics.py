@@ -125,7 +125,7 @@ def test_lifetimes_and_reborn_contacts():
 def test_persistence_curves():
     frames, m = _blinking()
     net = dynamics.DynamicNetwork(frames)
-    pc = net.persistence(ref=0)
+    pc = net.persistence(ref_frame=0)
     lost1 = 1 + m // 10
     lost2 = lost1 + m // 10
     assert_allclose(pc.fraction, [1.0, (m - lost1) / m, (m - lost2) / m], rtol=1e-12, atol=0)
@@ -167,4 +167,4 @@ def test_bad_input():
         dynamics.DynamicNetwork([s, make_packing(60, seed=1)])
     net = dynamics.DynamicNetwork([s, s])
     with pytest.raises(InputError, match="ref"):
-        net.persistence(ref=5)
+        net.persistence(ref_frame=5)

@@ -29,8 +29,8 @@ def _members(seeds):
 
 def test_local_pool_and_dask_cluster_agree(tmp_path):
     distributed = pytest.importorskip("distributed")
-    # two members on two workers: both run at once on either scheduler (issue #20: four
-    # members took 100 s of the default suite, checking nothing two do not)
+    # two members on two workers: both run at once on either scheduler (more members
+    # would check nothing two do not, at many times the cost)
     members = _members([1, 2])
     local = run_ensemble(members, tmp_path / "local", workers=2, progress=False)
     assert local["failed"] == [] and local["done"] == 2

@@ -98,7 +98,7 @@ def _reference_growth(out: Path):
     later = [k for k in range(len(frames)) if frames[k].pressure >= frames[a].pressure]
     return (
         growth.hydrostatic_growth(frames[a], frames[b]),
-        growth.collapse([frames[k] for k in later], ref=0),
+        growth.collapse([frames[k] for k in later], ref_frame=0),
     )
 
 

@@ -206,7 +206,7 @@ def test_principal_frame_isotropic_falls_back_to_increment():
 
 def test_collapse_exact_and_persisting_fraction():
     traj = make_scaled_trajectory([200.0, 400.0, 600.0, 800.0, 1000.0], n=300, seed=4)
-    r = collapse(traj, ref=0)
+    r = collapse(traj, ref_frame=0)
     assert len(r.states) == 4
     for s in r.states:
         assert_allclose([s.ratio_median, s.ratio_q25, s.ratio_q75], 1.0, rtol=0, atol=1e-12)
@@ -245,7 +245,7 @@ def test_collapse_counts_lost_contacts_per_state():
 
 def test_collapse_reference_in_the_middle():
     traj = make_scaled_trajectory([200.0, 400.0, 600.0], n=200, seed=8)
-    r = collapse(traj, ref=1)
+    r = collapse(traj, ref_frame=1)
     assert r.p0 == pytest.approx(400.0, rel=1e-12)
     assert [s.index for s in r.states] == [0, 2]
     assert_allclose([s.p_ratio for s in r.states], [0.5, 1.5], rtol=1e-12, atol=0)

@@ -6,7 +6,8 @@ from scipy import stats
 
 from forcenet.errors import DegenerateDataError, InputError
 from forcenet.network import models
-from forcenet.network.comparison import cv, growth_slope
+from forcenet.network.comparison import coefficient_of_variation as cv
+from forcenet.network.comparison import growth_slope
 
 
 # -- growing graphs ----------------------------------------------------------------------
@@ -33,7 +34,7 @@ def test_barabasi_albert_is_networkx_with_a_consistent_history():
 
 
 def test_nonlinear_pa_history_and_degrees():
-    h = models.nonlinear_pa(500, 2, 1.5, rng=1)
+    h = models.nonlinear_preferential_attachment(500, 2, 1.5, rng=1)
     assert len(h.edges) == 3 + 2 * (500 - 3)
     assert h.degrees().sum() == 2 * len(h.edges)
     assert np.all(h.degrees() >= 2)
@@ -69,10 +70,10 @@ def test_degree_series_of_ba_grows_as_sqrt():
     assert abs(growth_slope(ser).slope - 0.5) < 0.08
 
 
-@pytest.mark.parametrize("alpha", [-0.1, 3.5, float("nan"), "one"])
-def test_alpha_out_of_range(alpha):
-    with pytest.raises(InputError, match="alpha"):
-        models.nonlinear_pa(50, 1, alpha)
+@pytest.mark.parametrize("exponent", [-0.1, 3.5, float("nan"), "one"])
+def test_attachment_exponent_out_of_range(exponent):
+    with pytest.raises(InputError, match="exponent"):
+        models.nonlinear_preferential_attachment(50, 1, exponent)
 
 
 def test_growth_arguments_checked():
@@ -193,8 +194,8 @@ def test_value_series_checks_shapes():
 
 
 def test_models_are_reproducible():
-    a = models.nonlinear_pa(200, 2, 0.7, rng=5)
-    b = models.nonlinear_pa(200, 2, 0.7, rng=5)
+    a = models.nonlinear_preferential_attachment(200, 2, 0.7, rng=5)
+    b = models.nonlinear_preferential_attachment(200, 2, 0.7, rng=5)
     assert_array_equal(a.edges, b.edges)
     assert_array_equal(
         models.yule_process(1000, 0.4, rng=3).sizes, models.yule_process(1000, 0.4, rng=3).sizes

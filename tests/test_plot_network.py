@@ -25,13 +25,13 @@ def test_degree_distributions_one_curve_per_graph():
 
 
 def test_attachment_kernel_line_has_the_ml_slope():
-    h = models.nonlinear_pa(1500, 2, 0.5, rng=2)
+    h = models.nonlinear_preferential_attachment(1500, 2, 0.5, rng=2)
     fit = attachment.fit_kernel(h)
     ax = plot.attachment_kernel(attachment.newman_kernel(h), fit)
     line = ax.get_lines()[1]
     x, y = line.get_xdata(), line.get_ydata()
     slope = np.polyfit(np.log(x), np.log(y), 1)[0]
-    assert_allclose(slope, fit.alpha, rtol=1e-9, atol=0)
+    assert_allclose(slope, fit.exponent, rtol=1e-9, atol=0)
 
 
 def test_heterogeneity_curves_and_kernel_exponents():
@@ -44,7 +44,7 @@ def test_heterogeneity_curves_and_kernel_exponents():
         make_packing(200, seed=5, compression=c, pressure=1000.0 * (1 + 10 * c))
         for c in (0.02, 0.04, 0.06)
     ]
-    tab = compare.compare(traj, models=("barabasi-albert",), rng=1)
+    tab = compare.compare_with_models(traj, models=("barabasi-albert",), rng=1)
     ax = plot.kernel_exponents(tab)
     assert len(ax.get_yticklabels()) == 2
 

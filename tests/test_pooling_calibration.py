@@ -157,7 +157,7 @@ def test_modified_hksj_coverage_at_four_seeds(tau):
     """The interval the studies and the pooled claims use: at k = 4 with and without
     heterogeneity it covers at least nominally (1000 trials, binomial sd 0.007) and is
     never narrower than the fixed-effect interval; plain HKSJ is, in a share of trials
-    (the case issue #28 found: Eq. 6 y at jam ratio 1, +/- 0.013 vs +/- 0.020)."""
+    (as for Eq. 6 y at jam ratio 1 in the jam-ratio study: +/- 0.013 vs +/- 0.020)."""
     cov_m, narrow_m = _coverage_k4(tau, "modified-hksj")
     cov_h, narrow_h = _coverage_k4(tau, "hksj")
     assert cov_m >= 0.935, cov_m

@@ -209,7 +209,7 @@ def test_presets_follow_the_paper():
         "paper-isobaric",
         "quick-hydrostatic",
         "quick-isobaric",
-        # issue #15: the second reading of the isobaric preparation, general loading
+        # the second reading of the isobaric preparation, general loading
         "paper-isobaric-compressed",
         "quick-isobaric-compressed",
         "quick-rotation",

@@ -42,16 +42,16 @@ def _trial(family, params, seed, n=5000, level=0.01):
     that family and skipped.
     """
     x = T.sample_family(family, params, n, 1.0, rng=seed)
-    gen = T.fit_family(x, family, 1.0, level=0.95)
+    gen = T.fit_family(x, family, 1.0, alpha=0.05)
     wins = True
     for other in T.FAMILIES:
         if other == family:
             continue
         try:
-            fo = T.fit_family(x, other, 1.0, level=None)
+            fo = T.fit_family(x, other, 1.0, alpha=None)
         except DegenerateDataError:
             continue
-        if T.compare(x, gen, fo).preferred(level) == other:
+        if T.compare_families(x, gen, fo).preferred(level) == other:
             wins = False
     covered = all(gen.ci[k][0] <= v <= gen.ci[k][1] for k, v in zip(gen.params, params))
     return wins, covered
@@ -173,7 +173,7 @@ def test_xmin_scan_recovers_threshold_and_ties():
 def test_vuong_and_nested_p_values():
     x = T.sample_family("exponential", (1.5,), 3000, 1.0, rng=11)
     fe, fp = T.fit_family(x, "exponential", 1.0), T.fit_family(x, "power_law", 1.0)
-    c = T.compare(x, fe, fp)
+    c = T.compare_families(x, fe, fp)
     le, lp = fe.logpdf(x), fp.logpdf(x)
     d = le - lp
     z = d.sum() / (math.sqrt(d.size) * d.std())
@@ -184,22 +184,22 @@ def test_vuong_and_nested_p_values():
     # nested, boundary: power law (lam = 0) inside the truncated power law
     y = T.sample_family("power_law", (2.5,), 3000, 1.0, rng=12)
     fpl, ftp = T.fit_family(y, "power_law", 1.0), T.fit_family(y, "truncated_power_law", 1.0)
-    cn = T.compare(y, fpl, ftp)
+    cn = T.compare_families(y, fpl, ftp)
     assert cn.method == "wilks-boundary" and cn.nested == "power_law"
     lr = 2 * (ftp.loglik - fpl.loglik)
     assert lr >= 0
     assert_allclose(cn.statistic, lr, rtol=1e-10, atol=1e-12)
     # its p-value is the seeded parametric bootstrap (reproducible), chi2(1) without it
-    assert cn.n_sim > 0 and T.compare(y, fpl, ftp) == cn
-    assert T.compare(y, fpl, ftp, seed=1).p != cn.p
-    c0 = T.compare(y, fpl, ftp, n_boot=0)
+    assert cn.n_sim > 0 and T.compare_families(y, fpl, ftp) == cn
+    assert T.compare_families(y, fpl, ftp, seed=1).p != cn.p
+    c0 = T.compare_families(y, fpl, ftp, n_boot=0)
     assert c0.n_sim == 0
     assert_allclose(c0.p, stats.chi2.sf(lr, 1) if lr > 0 else 1.0, rtol=1e-10, atol=0)
     with pytest.raises(InputError, match="n_boot"):
-        T.compare(y, fpl, ftp, n_boot=-1)
+        T.compare_families(y, fpl, ftp, n_boot=-1)
     # nested, interior: exponential = stretched exponential with beta = 1
     fw = T.fit_family(x, "stretched_exponential", 1.0)
-    ci = T.compare(x, fe, fw)
+    ci = T.compare_families(x, fe, fw)
     assert ci.method == "wilks"
     assert_allclose(ci.p, stats.chi2.sf(2 * (fw.loglik - fe.loglik), 1), rtol=1e-10, atol=0)
 
@@ -210,10 +210,10 @@ def test_wilks_p_uniform_under_nested_null():
     for s in range(150):
         x = T.sample_family("exponential", (1.0,), 400, 1.0, rng=s)
         ps.append(
-            T.compare(
+            T.compare_families(
                 x,
-                T.fit_family(x, "exponential", 1.0, level=None),
-                T.fit_family(x, "stretched_exponential", 1.0, level=None),
+                T.fit_family(x, "exponential", 1.0, alpha=None),
+                T.fit_family(x, "stretched_exponential", 1.0, alpha=None),
             ).p
         )
     assert stats.kstest(ps, "uniform").pvalue > 0.01
@@ -347,7 +347,7 @@ def test_cross_check_with_powerlaw_package():
         ]
     )
     powerlaw, pf = _powerlaw_fit(x, 1.0)
-    res = T.analyze_tails(x, xmin=1.0, normalise=False, weak=False, level=None)
+    res = T.analyze_tails(x, xmin=1.0, normalise=False, weak=False, alpha=None)
     F = res.fits
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -423,7 +423,7 @@ def test_powerlaw_package_differences_are_documented():
     # missing the lower limits, so its "KS distance" understates the sup distance
     # and its xmin can differ from the minimum-KS one; at its own xmin our (exact)
     # distance is >= its D, and our scan's minimum is <= the exact D at its xmin.
-    at_theirs = T.fit_family(x, "power_law", float(pf.xmin), level=None)
+    at_theirs = T.fit_family(x, "power_law", float(pf.xmin), alpha=None)
     assert_allclose(at_theirs.params["alpha"], pf.power_law.alpha, rtol=1e-10, atol=0)
     assert pf.power_law.D <= at_theirs.ks + 1e-12
     assert s.ks <= at_theirs.ks + 1e-12
@@ -485,7 +485,7 @@ def test_results_serialise_and_are_frozen():
     f = T.q_model(1024, 100, rng=2)
     res = T.analyze_tails(f, n_boot=20, rng=3)
     d = json.loads(json.dumps(res.to_dict(), allow_nan=False))
-    f0 = T.fit_family(f, "truncated_power_law", 1.0, level=None)
+    f0 = T.fit_family(f, "truncated_power_law", 1.0, alpha=None)
     assert json.loads(json.dumps(f0.to_dict(), allow_nan=False))["ci"]["lam"] == [None, None]
     assert d["xmin"] == res.xmin and set(d["fits"]) == set(res.fits)
     assert d["gof"]["n_boot"] == 20 and 0 <= d["gof"]["p"] <= 1

@@ -29,13 +29,13 @@ def _null_p_values(gen, params, small, large, n, trials, seed, n_boot):
         warnings.simplefilter("ignore")
         for s in range(trials):
             x = T.sample_family(gen, params, n, 1.0, rng=seed + s)
-            fs = T.fit_family(x, small, 1.0, level=None)
+            fs = T.fit_family(x, small, 1.0, alpha=None)
             try:
-                fl = T.fit_family(x, large, 1.0, level=None)
+                fl = T.fit_family(x, large, 1.0, alpha=None)
             except DegenerateDataError:  # at its limit: analyze_tails keeps the smaller
                 lr, p = 0.0, 1.0
             else:
-                c = T.compare(x, fs, fl, n_boot=n_boot)
+                c = T.compare_families(x, fs, fl, n_boot=n_boot)
                 lr, p = c.statistic, c.p
             pb.append(p)
             pm.append(0.5 * stats.chi2.sf(lr, 1) if lr > 0 else 1.0)

@@ -130,9 +130,9 @@ def test_dem_from_yade_state_reproduces_yade_increment(yade):
 
 
 # -- forcenet's isobaric increment, redone by YADE on the same packing ---------------------
-# YADE was given frame 10 of data/quick-isobaric.gsd as shipped before the CPU-independent
-# regeneration (git blob 65aabb6d, commit b7f845f): the shipped file now holds another
-# packing, so the state YADE started from is stored with its output, as start.gsd
+# YADE was given frame 10 of another realization of data/quick-isobaric.gsd (git blob
+# 65aabb6d, a packing the shipped file no longer holds), so the state YADE started from
+# is stored with its output, as start.gsd
 # (that frame, bitwise, written by forcenet.io.gsd; tests/reference/yade/README.md).
 QI = Path(__file__).parent / "reference" / "yade" / "quick-isobaric"
 
@@ -231,7 +231,7 @@ def test_isobaric_increment_eq6_slopes_agree_with_yade():
     -d sigma_x = 10 N/m against forcenet's continuation of the imported start state
     along the same path (sims.continuation, what `forcenet simulate --from FILE --path
     isobaric:10` runs): the Eq. 6 slopes of the two codes' increments must have
-    overlapping 95 % CIs (acceptance of issue 17); measured in docs/validation.md."""
+    overlapping 95 % CIs; measured in docs/validation.md."""
     from forcenet.growth.twostate import deviatoric_growth
     from sims.continuation import continue_packing
 

@@ -9,6 +9,8 @@ and Newman nonparametric estimates beside it.
 
 from __future__ import annotations
 
+import sys
+
 from forcenet.cli._common import add_force, check_outputs, save_figure, write_json
 
 
@@ -31,7 +33,13 @@ def register_analyze(subparsers) -> None:
     p.add_argument("--start", type=int, default=None, help="first frame index")
     p.add_argument("--stop", type=int, default=None, help="stop before this frame index")
     p.add_argument("--step", type=int, default=None, help="use every STEP-th frame")
-    p.add_argument("--level", type=float, default=0.95, help="confidence level (0.95)")
+    p.add_argument("--alpha", type=float, default=0.05, help="1 - confidence level (0.05)")
+    p.add_argument(
+        "--level",
+        type=float,
+        default=None,
+        help="deprecated: confidence level; use --alpha (= 1 - level)",
+    )
     p.add_argument(
         "--normal-only",
         action="store_true",
@@ -51,8 +59,13 @@ def run(args) -> int:
 
     if args.step is not None and args.step < 1:
         raise InputError(f"--step must be >= 1, got {args.step}")
-    if not 0 < args.level < 1:
-        raise InputError(f"--level must lie in (0, 1), got {args.level!r}")
+    if args.level is not None:
+        if not 0 < args.level < 1:
+            raise InputError(f"--level must lie in (0, 1), got {args.level!r}")
+        print("forcenet: --level is deprecated; use --alpha (= 1 - level)", file=sys.stderr)
+        args.alpha = 1.0 - args.level
+    if not 0 < args.alpha < 1:
+        raise InputError(f"--alpha must lie in (0, 1), got {args.alpha!r}")
     check_outputs(args, [args.file], "json", "plot")  # before any computation
     which = "normal" if args.normal_only else "total"
     with forcenet.open(args.file) as traj:
@@ -75,7 +88,7 @@ def run(args) -> int:
     for by in bys:
         data = attachment.attachment_data(net, by, which=which)
         try:
-            fit = attachment.fit_kernel(data, by, level=args.level)
+            fit = attachment.fit_kernel(data, by, alpha=args.alpha)
         except DegenerateDataError as exc:
             lines.append(f"{by}: kernel not identified ({exc})")
             out[by] = {"error": str(exc)}

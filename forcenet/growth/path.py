@@ -20,6 +20,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 from scipy import stats
 
+from forcenet._deprecate import renamed_parameter
 from forcenet.core.matching import check_same_system, match_contacts
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import DegenerateDataError, InputError
@@ -372,10 +373,11 @@ class _Collapse(_TrajectoryAnalysis):
         )
 
 
+@renamed_parameter("ref", "ref_frame")
 def collapse(
     traj,
     *,
-    ref: int = 0,
+    ref_frame: int = 0,
     start=None,
     stop=None,
     step=None,
@@ -385,14 +387,14 @@ def collapse(
 ) -> CollapseResult:
     """Eq. 5 of the paper, ``f(p) = f0 p / p0``, over a sequence of states.
 
-    Every selected state is matched against the reference state ``traj[ref]``
+    Every selected state is matched against the reference state ``traj[ref_frame]``
     directly (a contact lost and re-formed in between counts as persisting).
 
     Parameters
     ----------
     traj : sequence of Snapshot
         E.g. ``forcenet.open(path)`` or a list.
-    ref : int
+    ref_frame : int
         Index of the reference state (p0, f0).
     start, stop, step : int, optional
         Slice of the states compared with the reference (default all).
@@ -408,7 +410,7 @@ def collapse(
     Raises
     ------
     InputError
-        If ``traj`` is a single Snapshot, ``ref`` indexes no state, ``which`` or
+        If ``traj`` is a single Snapshot, ``ref_frame`` indexes no state, ``which`` or
         ``alpha`` is invalid, or two selected states are not of one packing
         (:func:`forcenet.core.matching.check_same_system`).
     DegenerateDataError
@@ -428,9 +430,9 @@ def collapse(
     alpha = _check_alpha(alpha)
     traj = _frames(traj)
     n = len(traj)
-    ref = int(ref)
+    ref = int(ref_frame)
     if not -n <= ref < n:
-        raise InputError(f"ref must index one of the {n} states, got {ref}")
+        raise InputError(f"ref_frame must index one of the {n} states, got {ref}")
     ref %= n
     idx = [k for k in _indices(n, start, stop, step) if k != ref]
     if not idx:

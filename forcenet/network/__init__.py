@@ -29,13 +29,17 @@ from forcenet.network.comparison import (
     ComparisonTable,
     HeterogeneityCurve,
     TailType,
-    compare,
-    cv,
+    coefficient_of_variation,
+    compare_with_models,
     gini,
     growth_slope,
     heterogeneity,
     tail_type,
 )
+from forcenet.network.comparison import (
+    compare as compare,  # deprecated alias of compare_with_models
+)
+from forcenet.network.comparison import cv as cv  # deprecated alias of coefficient_of_variation
 from forcenet.network.distributions import (
     DegreeDistribution,
     StrengthDistribution,
@@ -68,14 +72,14 @@ from forcenet.network.graph import (
     weighted_clustering,
 )
 from forcenet.network.models import (
-    GoFResult,
+    ChiSquareGoodnessOfFit,
     GrowthHistory,
     PolyaResult,
     ValueSeries,
     YuleResult,
     barabasi_albert,
     force_urn,
-    nonlinear_pa,
+    nonlinear_preferential_attachment,
     polya_urn,
     weighted_growth,
     yule_process,
@@ -121,22 +125,29 @@ __all__ = [
     "ValueSeries",
     "GrowthHistory",
     "barabasi_albert",
-    "nonlinear_pa",
+    "nonlinear_preferential_attachment",
     "weighted_growth",
-    "GoFResult",
+    "ChiSquareGoodnessOfFit",
     "YuleResult",
     "yule_process",
     "PolyaResult",
     "polya_urn",
     "force_urn",
     "gini",
-    "cv",
+    "coefficient_of_variation",
     "HeterogeneityCurve",
     "heterogeneity",
     "TailType",
     "tail_type",
     "growth_slope",
     "ComparisonTable",
-    "compare",
+    "compare_with_models",
     "MODELS",
 ]
+
+
+def __getattr__(name):
+    """Deprecated names of :mod:`forcenet.network.models`, still importable with a warning."""
+    if name in models._RENAMED:
+        return getattr(models, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -86,7 +86,7 @@ def _check(null: str, gamma) -> float:
 
 def _edges(G, weight):
     e = edge_arrays(G, weight)
-    if e.m == 0:
+    if e.n_edges == 0:
         raise DegenerateDataError("community detection needs a graph with contacts, got 0 edges")
     if not np.any(e.w > 0):
         raise DegenerateDataError("community detection needs a positive total weight, got 0")

@@ -22,19 +22,20 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import stats
 
+from forcenet._deprecate import renamed_function, significance_to_alpha
 from forcenet.errors import DegenerateDataError, ForcenetError, InputError
 from forcenet.network.models import ValueSeries
 
 __all__ = [
     "gini",
-    "cv",
+    "coefficient_of_variation",
     "HeterogeneityCurve",
     "heterogeneity",
     "TailType",
     "tail_type",
     "growth_slope",
     "ComparisonTable",
-    "compare",
+    "compare_with_models",
     "MODELS",
 ]
 
@@ -83,7 +84,7 @@ def gini(x) -> float:
     return float((2 * np.arange(1, n + 1) - n - 1) @ v / (n * tot))
 
 
-def cv(x) -> float:
+def coefficient_of_variation(x) -> float:
     """Coefficient of variation ``std / mean`` (population std).
 
     Parameters
@@ -104,7 +105,7 @@ def cv(x) -> float:
 
     Examples
     --------
-    >>> round(cv([1.0, 3.0]), 6)
+    >>> round(coefficient_of_variation([1.0, 3.0]), 6)
     0.5
     """
     v = np.asarray(x, dtype=np.float64).ravel()
@@ -196,7 +197,7 @@ def heterogeneity(series: ValueSeries, name: str | None = None) -> Heterogeneity
     if np.any(V < 0):
         raise InputError("heterogeneity needs values >= 0 (magnitudes, counts, weights)")
     g = np.array([gini(v) for v in V])
-    c = np.array([cv(v) if v.mean() > 0 else np.nan for v in V])
+    c = np.array([coefficient_of_variation(v) if v.mean() > 0 else np.nan for v in V])
     p = series.load
     return HeterogeneityCurve(
         load=p, relative_load=p / p[0] if p[0] else p, gini=g, cv=c, name=name or series.name
@@ -256,7 +257,8 @@ class TailType:
         return dict(self.__dict__)
 
 
-def tail_type(x, *, level: float = 0.05) -> TailType:
+@significance_to_alpha
+def tail_type(x, *, alpha: float = 0.05) -> TailType:
     """Classify the upper tail of positive values as exponential or power law.
 
     Values are normalised by their mean; above ``xmin`` = the median, a shifted
@@ -269,7 +271,7 @@ def tail_type(x, *, level: float = 0.05) -> TailType:
     ----------
     x : (n,) array_like of float
         Positive values (any unit; normalised by their mean).
-    level : float
+    alpha : float
         Significance level of the Vuong test.
 
     Returns
@@ -310,7 +312,7 @@ def tail_type(x, *, level: float = 0.05) -> TailType:
     R = float(d.sum())
     sd = float(d.std())
     p = float(2 * stats.norm.sf(abs(R) / (math.sqrt(n) * sd))) if sd > 0 else 1.0
-    kind = "undecided" if p >= level else ("power-law" if R > 0 else "exponential")
+    kind = "undecided" if p >= alpha else ("power-law" if R > 0 else "exponential")
     return TailType(
         kind=kind, xmin=xmin, n_tail=int(n), rate=float(lam), exponent=float(a), llr=R, p_value=p
     )
@@ -489,7 +491,7 @@ def _row(
     note = [] if note is None else note
     r = {"system": system, "n_nodes": n_nodes, "n_items": n_items, "n_events": n_events}
     for key, fit in (("alpha_k", kernel_k), ("alpha_s", kernel_s)):
-        r[key] = None if fit is None else fit.alpha
+        r[key] = None if fit is None else fit.exponent
         r[key + "_ci"] = None if fit is None else tuple(fit.ci)
     if kernel_k is not None and table is not None:
         table["kernels"][system] = kernel_k
@@ -517,7 +519,7 @@ def _row(
     return r
 
 
-def compare(
+def compare_with_models(
     trajectory, *, models=MODELS, rng=None, which: str = "total", name: str = "contact network"
 ) -> ComparisonTable:
     """Run the same statistics on a trajectory and on models matched to it.
@@ -629,7 +631,7 @@ def _data_row(net, which, name, table) -> dict:
         "M": M,
         "m_edges": m_edges,
         "n_nodes": max(N, m_edges + 2),
-        "alpha_hat": 1.0 if kk is None else float(np.clip(kk.alpha, *mdl.ALPHA_RANGE)),
+        "alpha_hat": 1.0 if kk is None else float(np.clip(kk.exponent, *mdl.EXPONENT_RANGE)),
     }
     if series is not None:
         f0 = series.values[0]
@@ -671,7 +673,7 @@ def _graph_model_row(model, seed, data, table) -> dict:
         h = mdl.barabasi_albert(n_nodes, m_edges, rng=seed)
         label = f"Barabasi-Albert (m={m_edges})"
     elif model == "nonlinear-pa":
-        h = mdl.nonlinear_pa(n_nodes, m_edges, alpha_hat, rng=seed)
+        h = mdl.nonlinear_preferential_attachment(n_nodes, m_edges, alpha_hat, rng=seed)
         label = f"nonlinear PA (alpha={alpha_hat:.2f})"
     else:
         h = mdl.weighted_growth(n_nodes, m_edges, 1.0, rng=seed)
@@ -762,3 +764,7 @@ def _urn_row(model, seed, data, table) -> dict:
         note=[],
         table=table,
     )
+
+
+compare = renamed_function(compare_with_models, "compare")
+cv = renamed_function(coefficient_of_variation, "cv")

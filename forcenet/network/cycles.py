@@ -145,7 +145,7 @@ def cycle_counts(G, weight="total") -> CycleCounts:
     (4, 3, 1.0)
     """
     e = edge_arrays(G, weight)
-    if e.m == 0:
+    if e.n_edges == 0:
         raise DegenerateDataError("cycle_counts needs a graph with edges, got 0")
     a, si, sj = _simple(e)
     k = np.asarray(a.sum(axis=1)).ravel()

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from forcenet._deprecate import renamed_parameter
 from forcenet.core.matching import match_contacts
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import DegenerateDataError, InputError
@@ -396,20 +397,21 @@ class DynamicNetwork:
             n_frames=T,
         )
 
-    def persistence(self, ref: int | None = None) -> PersistenceCurve:
+    @renamed_parameter("ref", "ref_frame")
+    def persistence(self, ref_frame: int | None = None) -> PersistenceCurve:
         """Share of contacts persisting after a lag.
 
         Parameters
         ----------
-        ref : int, optional
-            Reference frame; by default the curve is averaged over all reference
+        ref_frame : int, optional
+            Reference frame index; by default the curve is averaged over all reference
             frames with at least one contact (lag up to T - 1 - t0 for each).
 
         Returns
         -------
         PersistenceCurve
             Share of the reference contacts whose track lasts at least each lag
-            (frames); ``load`` holds the pressures from ``ref`` on (NaN when averaged).
+            (frames); ``load`` holds the pressures from ``ref_frame`` on (NaN when averaged).
 
         Raises
         ------
@@ -422,10 +424,10 @@ class DynamicNetwork:
         """
         T = self.n_frames
         lt = self.lifetimes()
-        if ref is not None:
-            ref = int(ref)
+        if ref_frame is not None:
+            ref = int(ref_frame)
             if not 0 <= ref < T:
-                raise InputError(f"ref must lie in [0, {T}), got {ref}")
+                raise InputError(f"ref_frame must lie in [0, {T}), got {ref}")
             tr = self.track[ref]
             if tr.size == 0:
                 raise DegenerateDataError(f"frame {ref} has no contacts")
@@ -526,22 +528,23 @@ def dynamic_network(trajectory, *, which: str = "total") -> DynamicNetwork:
     return DynamicNetwork(trajectory, which=which)
 
 
-def persistence_curve(trajectory, ref: int | None = None) -> PersistenceCurve:
+@renamed_parameter("ref", "ref_frame")
+def persistence_curve(trajectory, ref_frame: int | None = None) -> PersistenceCurve:
     """Share of contacts persisting after a lag (see :meth:`DynamicNetwork.persistence`).
 
     Parameters
     ----------
     trajectory : sequence of Snapshot or DynamicNetwork
         Frames of one packing (>= 2), or a network built from them.
-    ref : int, optional
-        Reference frame; every frame as reference (averaged) when None.
+    ref_frame : int, optional
+        Reference frame index; every frame as reference (averaged) when None.
 
     Returns
     -------
     PersistenceCurve
         Share of contacts still present after each lag.
     """
-    return dynamic_network(trajectory).persistence(ref)
+    return dynamic_network(trajectory).persistence(ref_frame)
 
 
 def degree_series(trajectory) -> np.ndarray:

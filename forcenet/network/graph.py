@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from forcenet._deprecate import warn_renamed_attribute
 from forcenet.core.contacts import ContactSet, prune_rattlers
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import DegenerateDataError, InputError
@@ -77,9 +78,20 @@ class EdgeArrays:
     nodes: list | None = None
 
     @property
-    def m(self) -> int:
-        """Number of edges."""
+    def n_nodes(self) -> int:
+        """Number of nodes (the same as :attr:`n`)."""
+        return int(self.n)
+
+    @property
+    def n_edges(self) -> int:
+        """Number of edges M."""
         return int(self.i.size)
+
+    @property
+    def m(self) -> int:
+        """Deprecated name of :attr:`n_edges`."""
+        warn_renamed_attribute("EdgeArrays", "m", "n_edges")
+        return self.n_edges
 
 
 def _is_nx(G) -> bool:
@@ -338,7 +350,7 @@ def adjacency_matrix(G) -> sp.csr_array:
     [[0.0, 1.0, 0.0], [1.0, 0.0, 1.0], [0.0, 1.0, 0.0]]
     """
     e = edge_arrays(G, None)
-    return _sparse(e, np.ones(e.m))
+    return _sparse(e, np.ones(e.n_edges))
 
 
 def weight_matrix(G, weight="total") -> sp.csr_array:
@@ -511,7 +523,7 @@ def assortativity(G, by: str = "degree", weight="total") -> float:
         x = np.bincount(e.i, e.w, e.n) + np.bincount(e.j, e.w, e.n)
     else:
         raise InputError(f"by must be 'degree' or 'strength', got {by!r}")
-    if e.m == 0:
+    if e.n_edges == 0:
         raise DegenerateDataError("assortativity needs at least one edge, got 0")
     a = np.concatenate([x[e.i], x[e.j]])
     b = np.concatenate([x[e.j], x[e.i]])
@@ -622,7 +634,7 @@ def strong_weak(G, weight="total") -> tuple[np.ndarray, np.ndarray]:
     [[False, True], [True, False]]
     """
     e = edge_arrays(G, weight)
-    if e.m == 0:
+    if e.n_edges == 0:
         raise DegenerateDataError("strong_weak needs at least one contact, got 0")
     strong = e.w > e.w.mean()
     return strong, ~strong

@@ -197,7 +197,7 @@ def force_persistence(G, *, weight="total", normalise: bool = True) -> Persisten
     if weight is None:
         raise InputError("force_persistence needs a force weight ('total' or 'normal'), got None")
     e = edge_arrays(G, weight)
-    if e.m == 0:
+    if e.n_edges == 0:
         raise DegenerateDataError("force_persistence needs a network with contacts, got 0")
     # simple graph, larger force of duplicate pairs
     key = e.i * e.n + e.j

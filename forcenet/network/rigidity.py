@@ -254,18 +254,18 @@ def pebble_game(G, *, bars=1, dofs=2) -> PebbleGame:
     from forcenet.network import _pebble  # compiles the numba kernels on first use
 
     e = edge_arrays(G, None)
-    b = _int_array(bars, e.m, "bars", (1, 2, 3))
+    b = _int_array(bars, e.n_edges, "bars", (1, 2, 3))
     k = _int_array(dofs, e.n, "dofs", (2, 3))
     # repeat each edge once per bar; consecutive copies keep a cluster together
-    rep = np.repeat(np.arange(e.m), b)
+    rep = np.repeat(np.arange(e.n_edges), b)
     eu = np.ascontiguousarray(e.i[rep])
     ev = np.ascontiguousarray(e.j[rep])
     indep, free, out, cnt = _pebble.play(e.n, k, eu, ev, _ELL)
     indptr, nbr, nbr_edge = _adjacency(e.n, eu, ev)
     lab_bar = _pebble.clusters(e.n, k, eu, ev, _ELL, free, out, cnt, indptr, nbr, nbr_edge)
-    first = np.concatenate([[0], np.cumsum(b)[:-1]]) if e.m else np.zeros(0, np.int64)
-    label = _relabel(lab_bar[first] if e.m else np.zeros(0, np.int64))
-    independent = np.bincount(rep, weights=indep, minlength=e.m).astype(np.int64)
+    first = np.concatenate([[0], np.cumsum(b)[:-1]]) if e.n_edges else np.zeros(0, np.int64)
+    label = _relabel(lab_bar[first] if e.n_edges else np.zeros(0, np.int64))
+    independent = np.bincount(rep, weights=indep, minlength=e.n_edges).astype(np.int64)
     return PebbleGame(
         n_nodes=e.n,
         dofs=k,

@@ -26,7 +26,7 @@ import numpy as np
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import DegenerateDataError, InputError
 from forcenet.network.communities import find_communities
-from forcenet.network.comparison import cv, gini
+from forcenet.network.comparison import coefficient_of_variation, gini
 from forcenet.network.cycles import cycle_counts, face_cycles
 from forcenet.network.graph import EdgeArrays, edge_arrays
 from forcenet.network.homology import diagram_distance, force_persistence
@@ -99,7 +99,7 @@ def mesoscale_measures(snapshot: Snapshot, *, gamma: float = 1.0, rng=None) -> d
         "pressure": float(snapshot.pressure),
         "n_contacts": int(len(f)),
         "gini": gini(f),
-        "cv": cv(f),
+        "cv": coefficient_of_variation(f),
         "modularity": com.quality,
         "n_communities_large": st["n_large"],
         "fraction_in_large": st["fraction_in_large"],
@@ -147,7 +147,7 @@ def shuffled_measures(snapshot: Snapshot, *, gamma: float = 1.0, n_shuffles: int
     """
     rng = np.random.default_rng(rng)
     e = edge_arrays(snapshot, "total")
-    if e.m == 0:
+    if e.n_edges == 0:
         raise DegenerateDataError("network measures need a snapshot with contacts, got 0")
     acc: dict = {}
     for _ in range(max(int(n_shuffles), 1)):

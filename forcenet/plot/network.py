@@ -121,15 +121,15 @@ def attachment_kernel(
         lx = np.log(estimate.x[ok])
         ly = np.log(y[ok])
         cx = float(np.average(lx, weights=w))
-        cy = float(np.average(ly - fit.alpha * lx, weights=w)) + fit.alpha * cx
+        cy = float(np.average(ly - fit.exponent * lx, weights=w)) + fit.exponent * cx
         xx = np.exp(np.linspace(lx.min(), lx.max(), 50))
         ax.plot(
             xx,
-            np.exp(cy + fit.alpha * (np.log(xx) - cx)),
+            np.exp(cy + fit.exponent * (np.log(xx) - cx)),
             "-",
             lw=1.0,
             color=pts.get_color(),
-            label=rf"ML $\alpha$ = {fit.alpha:.2f} [{fit.ci[0]:.2f}, {fit.ci[1]:.2f}]",
+            label=rf"ML $\alpha$ = {fit.exponent:.2f} [{fit.ci[0]:.2f}, {fit.ci[1]:.2f}]",
         )
     ax.set_xscale("log")
     ax.set_yscale("log")

@@ -10,9 +10,10 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from forcenet.core.contacts import prune_rattlers
 from forcenet.core.snapshot import Snapshot, love_weber_stress
 from forcenet.errors import DegenerateDataError, InputError
-from forcenet.stiffness.law import ContactLaw, contact_law, find_rattlers
+from forcenet.stiffness.law import ContactLaw, contact_law
 from forcenet.stiffness.solve import particle_order, solve_sliding
 
 
@@ -236,7 +237,7 @@ class StiffnessMatrix:
 def _load_bearing_contacts(c, n, min_contacts, open_contacts):
     """Rattlers, active contacts and released contacts ``(rattler, active, released)``."""
     m_all = len(c)
-    rattler0, active0 = find_rattlers(c, n, int(min_contacts))
+    rattler0, active0 = prune_rattlers(c.i, c.j, n, int(min_contacts), keep=c.fn > 0)
     if open_contacts is None:
         return rattler0, active0, np.zeros(m_all, bool)
     opened = np.array(open_contacts, dtype=bool)
@@ -244,7 +245,7 @@ def _load_bearing_contacts(c, n, min_contacts, open_contacts):
         raise InputError(f"open_contacts must have shape ({m_all},), got {opened.shape}")
     reduced = c.select(~opened) if opened.any() else c
     keep = np.flatnonzero(~opened)
-    rattler, act_r = find_rattlers(reduced, n, int(min_contacts))
+    rattler, act_r = prune_rattlers(reduced.i, reduced.j, n, int(min_contacts), keep=reduced.fn > 0)
     active = np.zeros(m_all, bool)
     active[keep[act_r]] = True
     # Forces that were carried in the reference state and no longer are.

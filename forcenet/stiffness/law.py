@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -307,7 +308,10 @@ def contact_law(
 # rattlers
 # ---------------------------------------------------------------------------------
 def find_rattlers(contacts: ContactSet, n_particles: int, min_contacts: int = 2):
-    """Iteratively remove discs with fewer than ``min_contacts`` force-bearing contacts.
+    """Deprecated: ``forcenet.core.prune_rattlers(c.i, c.j, n, m, keep=c.fn > 0)``.
+
+    forcenet has one rattler rule: :func:`forcenet.core.prune_rattlers` on arrays, and
+    :func:`forcenet.network.rattlers` on a Snapshot or graph (threshold from the friction).
 
     Parameters
     ----------
@@ -324,4 +328,10 @@ def find_rattlers(contacts: ContactSet, n_particles: int, min_contacts: int = 2)
     active_contact : (M,) ndarray of bool
         Contacts with ``fn > 0`` between two non-rattlers.
     """
+    warnings.warn(
+        "forcenet.stiffness.find_rattlers is deprecated; use forcenet.core.prune_rattlers"
+        "(c.i, c.j, n, min_contacts, keep=c.fn > 0)",
+        DeprecationWarning,
+        stacklevel=2,
+    )
     return prune_rattlers(contacts.i, contacts.j, n_particles, min_contacts, keep=contacts.fn > 0)

@@ -56,7 +56,8 @@ from forcenet.tails.comparison import (  # noqa: F401 - constants
     BOUNDARY_BOOT,
     BOUNDARY_SEED,
     NESTED,
-    compare,
+    compare,  # deprecated alias of compare_families
+    compare_families,
 )
 from forcenet.tails.fit import SCAN_FAMILIES, find_xmin, fit_family  # noqa: F401 - constant
 from forcenet.tails.generators import q_model, sample_family
@@ -81,7 +82,7 @@ __all__ = [
     "TailAnalysis",
     "find_xmin",
     "fit_family",
-    "compare",
+    "compare_families",
     "goodness_of_fit",
     "weak_force_exponent",
     "analyze_tails",

@@ -7,6 +7,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from forcenet._deprecate import check_alpha, confidence_to_alpha
 from forcenet.errors import DegenerateDataError, InputError
 from forcenet.tails._common import BOUNDARY_BOOT, BOUNDARY_SEED, _fit_sorted_tail, _lr
 from forcenet.tails._validate import (
@@ -25,6 +26,7 @@ from forcenet.tails.scaling import rescale_analysis
 from forcenet.tails.weak import weak_force_exponent
 
 
+@confidence_to_alpha
 def analyze_tails(
     forces,
     *,
@@ -33,7 +35,7 @@ def analyze_tails(
     families=FAMILIES,
     scan_family: str = "power_law",
     min_tail: int = 50,
-    level: float = 0.95,
+    alpha: float | None = 0.05,
     n_boot: int = 0,
     gof_family: str | None = None,
     weak: bool = True,
@@ -63,8 +65,9 @@ def analyze_tails(
     min_tail : int
         Fewest points at or above a candidate xmin in the scan (and in the
         bootstrap's re-scans).
-    level : float
-        Confidence level of the parameter CIs.
+    alpha : float or None
+        Significance level: the parameter CIs have confidence ``1 - alpha``; None
+        skips them.
     n_boot : int
         Resamples of the bootstrap goodness-of-fit test of ``gof_family``; 0 skips it.
     gof_family : str, optional
@@ -78,10 +81,10 @@ def analyze_tails(
     lr_boot : int
         Most parametric-bootstrap replicates of each boundary-nested likelihood
         ratio (power law in truncated power law / lognormal, exponential in Gaussian
-        tail; see :func:`~forcenet.tails.compare`); 0 uses the chi2(1) reference.
+        tail; see :func:`~forcenet.tails.compare_families`); 0 uses the chi2(1) reference.
     lr_seed : int or None
         Seed of that bootstrap, separate from ``rng`` (fixed by default, so the
-        comparisons are reproducible and equal those of ``compare``).
+        comparisons are reproducible and equal those of ``compare_families``).
 
     Returns
     -------
@@ -104,6 +107,7 @@ def analyze_tails(
     if isinstance(n_boot, bool) or not isinstance(n_boot, int | np.integer) or n_boot < 0:
         raise InputError(f"n_boot must be an integer >= 0 (bootstrap resamples), got {n_boot!r}")
     _check_n_boot(lr_boot, "lr_boot")
+    level = None if alpha is None else 1.0 - check_alpha(alpha)
     rng = np.random.default_rng(rng)
     xs = _nonzero_forces(forces)
     mean = float(np.mean(xs))
@@ -117,7 +121,7 @@ def analyze_tails(
             families=families,
             scan_family=scan_family,
             min_tail=min_tail,
-            level=level,
+            alpha=alpha,
             n_boot=n_boot,
             gof_family=gof_family,
             weak=weak,

@@ -3,6 +3,7 @@ the chi-bar-square boundary case) for nested ones."""
 
 from __future__ import annotations
 
+from forcenet._deprecate import renamed_function
 from forcenet.errors import InputError
 from forcenet.tails._common import (  # noqa: F401 - NESTED: public constant of this module
     BOUNDARY_BOOT,
@@ -16,7 +17,7 @@ from forcenet.tails.results import LikelihoodRatio, TailFit
 
 # (smaller, larger) -> "interior" | "boundary": the smaller family is the larger one
 # with one parameter fixed, inside its parameter space or on its boundary.
-def compare(
+def compare_families(
     x,
     fit1: TailFit,
     fit2: TailFit,
@@ -78,3 +79,6 @@ def compare(
         n_boot=n_boot,
         seed=seed,
     )
+
+
+compare = renamed_function(compare_families, "compare")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from forcenet._deprecate import check_alpha, confidence_to_alpha
 from forcenet.errors import DegenerateDataError, InputError
 from forcenet.tails._common import _fit_sorted_tail, _tie_bounds
 from forcenet.tails._validate import MIN_TAIL, _as_positive, _check_family, _tail_of
@@ -214,12 +215,13 @@ def _minimum_ks(scan: _KSScan) -> tuple[int, float, int]:
 # ====================================================================================
 
 
+@confidence_to_alpha
 def fit_family(
     x,
     family: str,
     xmin: float | None = None,
     *,
-    level: float | None = 0.95,
+    alpha: float | None = 0.05,
     min_tail: int = MIN_TAIL,
 ) -> TailFit:
     """Maximum-likelihood fit of one family to the data at or above ``xmin``.
@@ -232,8 +234,9 @@ def fit_family(
         One of :data:`FAMILIES`.
     xmin : float, optional
         Threshold (unit of ``x``); default the smallest value (fit everything).
-    level : float or None
-        Confidence level of the parameter intervals; None skips them.
+    alpha : float or None
+        Significance level: the parameter intervals have confidence ``1 - alpha``;
+        None skips them.
     min_tail : int
         Fewest points at or above xmin.
 
@@ -255,4 +258,5 @@ def fit_family(
     _check_family(family)
     xmin = float(xs[0]) if xmin is None else float(xmin)
     tail = _tail_of(xs, xmin, max(int(min_tail), MIN_TAIL))
+    level = None if alpha is None else 1.0 - check_alpha(alpha)
     return _fit_sorted_tail(tail, family, xmin, level)

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from forcenet._deprecate import check_alpha, significance_to_alpha
 from forcenet.errors import InputError
 from forcenet.tails._families import _FAM
 
@@ -233,27 +234,28 @@ class LikelihoodRatio:
     n: int
     n_sim: int = 0
 
-    def preferred(self, level: float = 0.05) -> str | None:
-        """Family favoured at significance ``level``, or None if undecided.
+    @significance_to_alpha
+    def preferred(self, alpha: float = 0.05) -> str | None:
+        """Family favoured at significance ``alpha``, or None if undecided.
 
         Nested: the larger family if the smaller one is rejected, else the smaller
-        (parsimony). Non-nested: the family with higher likelihood if p < level.
+        (parsimony). Non-nested: the family with higher likelihood if p < alpha.
 
         Parameters
         ----------
-        level : float
-            Significance level, in (0, 1); ``p < level`` decides.
+        alpha : float
+            Significance level, in (0, 1); ``p < alpha`` decides.
 
         Returns
         -------
         str or None
             The favoured family name; None only for a non-nested pair with
-            ``p >= level`` (a nested pair always names one family).
+            ``p >= alpha`` (a nested pair always names one family).
         """
         if self.nested is not None:
             larger = self.second if self.nested == self.first else self.first
-            return larger if self.p < level else self.nested
-        if self.p < level:
+            return larger if self.p < alpha else self.nested
+        if self.p < alpha:
             return self.first if self.R > 0 else self.second
         return None
 
@@ -326,6 +328,26 @@ class GoodnessOfFit:
             f"goodness of fit ({self.family}): KS D = {self.ks:.4f}, bootstrap p = "
             f"{self.p:.3f} ({self.n_boot} resamples, {how}); p < 0.1 rules the family out"
         )
+
+    @property
+    def p_value(self) -> float:
+        """The bootstrap p-value (:attr:`p`), under the name every forcenet test uses."""
+        return self.p
+
+    def rejected(self, alpha: float = 0.1) -> bool:
+        """Whether the family is ruled out at significance ``alpha``.
+
+        Parameters
+        ----------
+        alpha : float, optional
+            Significance level; default 0.1 (Clauset, Shalizi and Newman's convention).
+
+        Returns
+        -------
+        bool
+            ``p < alpha``.
+        """
+        return self.p < check_alpha(alpha)
 
     def to_dict(self) -> dict[str, Any]:
         """The result as a JSON-ready dict (nested results as dicts, arrays as lists).
@@ -475,8 +497,9 @@ class TailAnalysis:
                 )
         raise InputError(f"no comparison of {a!r} with {b!r} in this analysis")
 
-    def best(self, level: float = 0.05) -> str:
-        """The preferred family at significance ``level``.
+    @significance_to_alpha
+    def best(self, alpha: float = 0.05) -> str:
+        """The preferred family at significance ``alpha``.
 
         Among the families no other family beats significantly (non-nested pairs by
         Vuong's test; nested pairs by the nested test, which keeps the smaller family
@@ -486,7 +509,7 @@ class TailAnalysis:
 
         Parameters
         ----------
-        level : float
+        alpha : float
             Significance level of the pairwise tests, in (0, 1).
 
         Returns
@@ -499,7 +522,7 @@ class TailAnalysis:
         for a in names:
             beaten = False
             for b in names:
-                if a != b and self.comparison(a, b).preferred(level) == b:
+                if a != b and self.comparison(a, b).preferred(alpha) == b:
                     beaten = True
             if not beaten:
                 unbeaten.append(a)

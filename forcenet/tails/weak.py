@@ -7,18 +7,20 @@ import math
 import numpy as np
 from scipy import optimize, stats
 
+from forcenet._deprecate import check_alpha, confidence_to_alpha
 from forcenet.errors import DegenerateDataError, InputError
 from forcenet.tails._families import _profile_ci
 from forcenet.tails._validate import MIN_TAIL, _as_positive
 from forcenet.tails.results import WeakForceExponent
 
 
+@confidence_to_alpha
 def weak_force_exponent(
     x,
     upper: float | None = None,
     lower: float = 0.0,
     *,
-    level: float = 0.95,
+    alpha: float = 0.05,
     min_points: int = MIN_TAIL,
 ) -> WeakForceExponent:
     """Exponent ``theta`` of ``P(f) ~ f**theta`` in the weak-force range.
@@ -40,8 +42,8 @@ def weak_force_exponent(
         Upper end of the range, unit of ``x`` (default the mean of ``x``).
     lower : float
         Lower end, unit of ``x``.
-    level : float
-        Confidence level.
+    alpha : float
+        Significance level: the interval has confidence ``1 - alpha``.
     min_points : int
 
     Returns
@@ -66,6 +68,7 @@ def weak_force_exponent(
     >>> bool(w.ci[0] < 1.0 < w.ci[1])
     True
     """
+    level = 1.0 - check_alpha(alpha)
     xs = _as_positive(x)
     up = float(np.mean(xs)) if upper is None else float(upper)
     lo = float(lower)

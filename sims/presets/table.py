@@ -103,7 +103,7 @@ PRESETS: dict[str, dict] = {
         "isobaric": {"p": 1000.0, "q_over_p": 0.1, "dsigma": 10.0, "n_ramp": 10, "n_increments": 1},
     },
 }
-# General loading directions (issue #15): the quick-isobaric sample, then principal axes
+# General loading directions: the quick-isobaric sample, then principal axes
 # rotating by 90 degrees in 5-degree steps at fixed p and q/p = 0.1 (stage "rotate"),
 # or a closed hydrostatic load-unload cycle 1 -> 1.1 -> 1 kN/m in 5 + 5 steps.
 PRESETS["quick-rotation"] = {

@@ -1,11 +1,11 @@
-"""Maximum-likelihood exponent of the attachment kernel ``A(k) = k^alpha``.
+"""Maximum-likelihood exponent of the attachment kernel ``A(k) = k^a``.
 
 :func:`fit_kernel` follows the PAFit idea (Pham, Sheridan and Shimodaira, PLoS ONE
 10, e0137796 (2015)): each event chooses node ``i`` among the nodes present with
 probability ``A(k_i) / sum_j A(k_j)``. This is a conditional logit in ``log k``
 (:class:`_Logit`); the log-likelihood is concave, maximised by Newton's method, with a
 profile-likelihood (default) or Wald interval, and a likelihood-ratio test of
-``alpha = 0``. Nodes with value 0 get their own free weight ``A(0)`` (the power law is
+``a = 0``. Nodes with value 0 get their own free weight ``A(0)`` (the power law is
 0 there); if no event ever chose a value-0 node the MLE of ``A(0)`` is 0 and those
 nodes drop out. Several events of one group are treated as independent draws (with
 replacement), as in PAFit. The result is a :class:`KernelFit`.
@@ -19,30 +19,23 @@ import numpy as np
 from scipy import stats
 from scipy.optimize import brentq
 
+from forcenet._deprecate import check_alpha, confidence_to_alpha, warn_renamed_attribute
 from forcenet.errors import DegenerateDataError, InputError
 from forcenet.network.attachment.events import AttachmentData, attachment_data
 
 __all__ = ["KernelFit", "fit_kernel"]
 
 
-def _check_level(level) -> float:
-    """``level`` as a float if it lies in (0, 1), else an InputError."""
-    lv = float(level)
-    if not 0.0 < lv < 1.0:
-        raise InputError(f"level must lie in (0, 1), got {level!r}")
-    return lv
-
-
 @dataclass(frozen=True, eq=False)
 class KernelFit:
-    """Maximum-likelihood power-law attachment kernel ``A(x) = x^alpha``.
+    """Maximum-likelihood power-law attachment kernel ``A(x) = x^a``.
 
     Attributes
     ----------
-    alpha : float
-        Exponent (1: linear preferential attachment, 0: uniform).
+    exponent : float
+        The kernel exponent ``a`` (1: linear preferential attachment, 0: uniform).
     ci : (float, float)
-        Interval for ``alpha`` at ``level``.
+        Interval for the exponent at confidence ``level``.
     se : float
         Wald standard error from the observed information.
     log_a0 : float or None
@@ -52,19 +45,20 @@ class KernelFit:
     loglik : float
         Maximised log-likelihood.
     loglik_uniform : float
-        Log-likelihood of ``alpha = 0`` (no preference), with ``A(0)`` re-fitted.
+        Log-likelihood of ``a = 0`` (no preference), with ``A(0)`` re-fitted.
     p_uniform : float
-        Likelihood-ratio p-value of ``alpha = 0``.
+        Likelihood-ratio p-value of ``a = 0``.
     n_events, n_groups : int
     n_zero_dropped : float
         Node-group entries with value 0 left out (never chosen).
     by : {"degree", "strength"}
     level : float
+        Confidence level of ``ci`` (``1 - alpha`` of :func:`fit_kernel`).
     method : str
     source : str
     """
 
-    alpha: float
+    exponent: float
     ci: tuple[float, float]
     se: float
     log_a0: float | None
@@ -94,6 +88,12 @@ class KernelFit:
         """
         return self.ci[0] <= value <= self.ci[1]
 
+    @property
+    def alpha(self) -> float:
+        """Deprecated name of :attr:`exponent`."""
+        warn_renamed_attribute("KernelFit", "alpha", "exponent")
+        return self.exponent
+
     def summary(self) -> str:
         """A short text summary (the numbers, the interval, the verdict).
 
@@ -105,10 +105,10 @@ class KernelFit:
         a0 = "" if self.log_a0 is None else f", log A(0) = {self.log_a0:.3g}"
         return (
             f"attachment kernel A({'k' if self.by == 'degree' else 's'}) ~ "
-            f"{'k' if self.by == 'degree' else 's'}^alpha: alpha = {self.alpha:.4g} "
+            f"{'k' if self.by == 'degree' else 's'}^a: a = {self.exponent:.4g} "
             f"({100 * self.level:g}% {self.method} CI [{self.ci[0]:.4g}, {self.ci[1]:.4g}], "
             f"Wald se {self.se:.3g}){a0}; {self.n_events} events in {self.n_groups} groups; "
-            f"LR test of alpha = 0: p = {self.p_uniform:.3g}"
+            f"LR test of a = 0: p = {self.p_uniform:.3g}"
         )
 
     def to_dict(self) -> dict:
@@ -120,7 +120,7 @@ class KernelFit:
             Plain Python types only, as written to JSON files.
         """
         return {
-            "alpha": self.alpha,
+            "exponent": self.exponent,
             "ci": list(self.ci),
             "se": self.se,
             "log_a0": self.log_a0,
@@ -244,10 +244,11 @@ class _Logit:
         return theta, f
 
 
+@confidence_to_alpha
 def fit_kernel(
-    obj, by: str = "degree", *, level: float = 0.95, ci: str = "profile", which: str = "total"
+    obj, by: str = "degree", *, alpha: float = 0.05, ci: str = "profile", which: str = "total"
 ) -> KernelFit:
-    """Maximum-likelihood exponent of the attachment kernel ``A(k) = k^alpha``.
+    """Maximum-likelihood exponent of the attachment kernel ``A(k) = k^a``.
 
     Parameters
     ----------
@@ -255,11 +256,11 @@ def fit_kernel(
         See :func:`attachment_data`.
     by : {"degree", "strength"}
         Degree-driven ``A(k)`` or strength-driven ``A(s)`` attachment.
-    level : float
-        Confidence level of the interval, in (0, 1).
+    alpha : float
+        Significance level, in (0, 1): the interval has confidence ``1 - alpha``.
     ci : {"profile", "wald"}
-        Profile-likelihood interval (``2 (l_max - l_p(alpha)) <= chi2_1(level)``) or
-        Wald interval ``alpha +/- z se``.
+        Profile-likelihood interval (``2 (l_max - l_p(a)) <= chi2_1(1 - alpha)``) or
+        Wald interval ``a +/- z se``.
     which : {"total", "normal"}
         Force magnitude for strengths of a trajectory.
 
@@ -279,7 +280,7 @@ def fit_kernel(
     >>> fit.covers(1.0)
     True
     """
-    level = _check_level(level)
+    level = 1.0 - check_alpha(alpha)
     if ci not in ("profile", "wald"):
         raise InputError(f"ci must be 'profile' or 'wald', got {ci!r}")
     d = attachment_data(obj, by, which=which)
@@ -294,11 +295,11 @@ def fit_kernel(
         se = float(np.sqrt(max(cov[0, 0], 0.0)))
     except np.linalg.LinAlgError:
         se = float("inf")
-    alpha = float(theta[0])
+    a_hat = float(theta[0])
     crit = float(stats.chi2.ppf(level, 1))
     if ci == "wald":
         z = float(stats.norm.ppf(0.5 + level / 2))
-        interval = (alpha - z * se, alpha + z * se)
+        interval = (a_hat - z * se, a_hat + z * se)
     else:
 
         def prof(a):
@@ -307,19 +308,19 @@ def fit_kernel(
         step = max(3.0 * se, 1e-3) if np.isfinite(se) else 0.5
         bounds = []
         for sign in (-1.0, 1.0):
-            b = alpha + sign * step
+            b = a_hat + sign * step
             for _ in range(60):
                 if prof(b) > 0:
                     break
-                b = alpha + sign * (abs(b - alpha) * 2)
+                b = a_hat + sign * (abs(b - a_hat) * 2)
             else:
-                raise DegenerateDataError("profile likelihood does not drop: alpha unbounded")
-            bounds.append(brentq(prof, min(alpha, b), max(alpha, b), xtol=1e-8))
+                raise DegenerateDataError("profile likelihood does not drop: exponent unbounded")
+            bounds.append(brentq(prof, min(a_hat, b), max(a_hat, b), xtol=1e-8))
         interval = (float(bounds[0]), float(bounds[1]))
     l0 = lik.maximise(np.r_[0.0, theta[1:]], fixed_alpha=0.0)[1]
     p0 = float(stats.chi2.sf(max(2.0 * (lmax - l0), 0.0), 1))
     return KernelFit(
-        alpha=alpha,
+        exponent=a_hat,
         ci=interval,
         se=se,
         log_a0=float(theta[1]) if lik.has_zero else None,

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from forcenet._deprecate import warn_renamed_attribute
 from forcenet.errors import DegenerateDataError
 from forcenet.network.attachment.events import AttachmentData, attachment_data
 
@@ -43,9 +44,9 @@ class KernelEstimate:
         Events behind each point.
     cumulative : (K,) ndarray of float64
         ``kappa(x) = sum_{x' < x} A(x')`` (JNB; NaN for Newman).
-    alpha : float
+    exponent : float
         Exponent from the log-log fit (see ``method``); no calibrated interval.
-    alpha_se : float
+    exponent_se : float
         Least-squares standard error of that slope (indicative only: points are
         correlated).
     by, method : str
@@ -55,10 +56,16 @@ class KernelEstimate:
     A: np.ndarray
     events: np.ndarray
     cumulative: np.ndarray
-    alpha: float
-    alpha_se: float
+    exponent: float
+    exponent_se: float
     by: str
     method: str
+
+    @property
+    def alpha(self) -> float:
+        """Deprecated name of :attr:`exponent`."""
+        warn_renamed_attribute("KernelEstimate", "alpha", "exponent")
+        return self.exponent
 
     def summary(self) -> str:
         """A short text summary (the numbers, the interval, the verdict).
@@ -70,11 +77,11 @@ class KernelEstimate:
         """
         note = ""
         if self.method.startswith("Jeong"):
-            note = "; the cumulative fit is meaningful only for alpha > -1"
-        a = "undefined" if not np.isfinite(self.alpha) else f"~ {self.alpha:.3g}"
+            note = "; the cumulative fit is meaningful only for a > -1"
+        a = "undefined" if not np.isfinite(self.exponent) else f"~ {self.exponent:.3g}"
         return (
-            f"{self.method} attachment kernel ({self.by}): alpha {a} "
-            f"(+/- {self.alpha_se:.2g}, LS), {self.x.size} points, "
+            f"{self.method} attachment kernel ({self.by}): A ~ x^a, a {a} "
+            f"(+/- {self.exponent_se:.2g}, LS), {self.x.size} points, "
             f"{int(self.events.sum())} events{note}"
         )
 
@@ -91,8 +98,8 @@ class KernelEstimate:
             "A": self.A.tolist(),
             "events": self.events.tolist(),
             "cumulative": [None if not np.isfinite(v) else float(v) for v in self.cumulative],
-            "alpha": _finite_or_none(self.alpha),
-            "alpha_se": _finite_or_none(self.alpha_se),
+            "exponent": _finite_or_none(self.exponent),
+            "exponent_se": _finite_or_none(self.exponent_se),
             "by": self.by,
             "method": self.method,
         }
@@ -235,7 +242,7 @@ def jnb_kernel(
     --------
     >>> from forcenet.network.models import barabasi_albert
     >>> est = jnb_kernel(barabasi_albert(3000, 3, rng=2))
-    >>> round(est.alpha, 2), est.method
+    >>> round(est.exponent, 2), est.method
     (0.95, 'Jeong-Neda-Barabasi (cumulative kernel)')
     """
     d = _prepare(obj, by, which)
@@ -267,8 +274,8 @@ def jnb_kernel(
         A=A,
         events=ev,
         cumulative=kappa,
-        alpha=slope - 1.0,
-        alpha_se=se,
+        exponent=slope - 1.0,
+        exponent_se=se,
         by=d.by,
         method="Jeong-Neda-Barabasi (cumulative kernel)",
     )
@@ -323,7 +330,7 @@ def newman_kernel(
     Examples
     --------
     >>> from forcenet.network.models import barabasi_albert
-    >>> round(newman_kernel(barabasi_albert(3000, 3, rng=2)).alpha, 1)
+    >>> round(newman_kernel(barabasi_albert(3000, 3, rng=2)).exponent, 1)
     1.0
     """
     d = _prepare(obj, by, which)
@@ -353,8 +360,8 @@ def newman_kernel(
         A=A,
         events=ev,
         cumulative=np.full(xs.size, np.nan),
-        alpha=slope,
-        alpha_se=se,
+        exponent=slope,
+        exponent_se=se,
         by=d.by,
         method="Newman (2001)",
     )

@@ -3,7 +3,7 @@
 Every model is seeded through ``rng`` and returns objects the analyses accept
 unchanged:
 
-- growing graphs (:func:`barabasi_albert`, :func:`nonlinear_pa`,
+- growing graphs (:func:`barabasi_albert`, :func:`nonlinear_preferential_attachment`,
   :func:`weighted_growth`) return a :class:`GrowthHistory`: the final graph
   (``.graph()`` for the :mod:`forcenet.network.graph` statistics), the attachment events
   (``.attachment(by)`` for :mod:`forcenet.network.attachment`) and value series over the
@@ -23,12 +23,12 @@ Modules: :mod:`~forcenet.network.models.values` (:class:`ValueSeries`),
 :mod:`~forcenet.network.models.gof` (goodness of fit).
 """
 
-from forcenet.network.models.gof import GoFResult, chisquare_discrete
+from forcenet.network.models.gof import ChiSquareGoodnessOfFit, chisquare_discrete
 from forcenet.network.models.growing import (
-    ALPHA_RANGE,
+    EXPONENT_RANGE,
     GrowthHistory,
     barabasi_albert,
-    nonlinear_pa,
+    nonlinear_preferential_attachment,
     weighted_growth,
 )
 from forcenet.network.models.urns import (
@@ -43,11 +43,11 @@ from forcenet.network.models.values import ValueSeries
 __all__ = [
     "ValueSeries",
     "GrowthHistory",
-    "ALPHA_RANGE",
+    "EXPONENT_RANGE",
     "barabasi_albert",
-    "nonlinear_pa",
+    "nonlinear_preferential_attachment",
     "weighted_growth",
-    "GoFResult",
+    "ChiSquareGoodnessOfFit",
     "chisquare_discrete",
     "YuleResult",
     "yule_process",
@@ -55,3 +55,25 @@ __all__ = [
     "polya_urn",
     "force_urn",
 ]
+
+
+_RENAMED = {
+    "nonlinear_pa": "nonlinear_preferential_attachment",
+    "ALPHA_RANGE": "EXPONENT_RANGE",
+    "GoFResult": "ChiSquareGoodnessOfFit",
+}
+
+
+def __getattr__(name):
+    """Old names, still importable with a DeprecationWarning."""
+    if name in _RENAMED:
+        import warnings
+
+        new = _RENAMED[name]
+        warnings.warn(
+            f"forcenet.network.models.{name} is deprecated; use {new}",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return globals()[new]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -7,13 +7,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
+from forcenet._deprecate import significance_to_alpha
 from forcenet.errors import DegenerateDataError
 
-__all__ = ["GoFResult", "chisquare_discrete"]
+__all__ = ["ChiSquareGoodnessOfFit", "chisquare_discrete"]
 
 
 @dataclass(frozen=True, eq=False)
-class GoFResult:
+class ChiSquareGoodnessOfFit:
     """Pearson chi-square goodness-of-fit test of counts against a distribution.
 
     Attributes
@@ -38,20 +39,21 @@ class GoFResult:
     expected: np.ndarray
     distribution: str
 
-    def rejected(self, level: float = 0.01) -> bool:
-        """Whether the fit is rejected at ``level``.
+    @significance_to_alpha
+    def rejected(self, alpha: float = 0.01) -> bool:
+        """Whether the fit is rejected at significance ``alpha``.
 
         Parameters
         ----------
-        level : float, optional
+        alpha : float, optional
             Significance level; default 0.01.
 
         Returns
         -------
         bool
-            ``p_value < level``.
+            ``p_value < alpha``.
         """
-        return self.p_value < level
+        return self.p_value < alpha
 
     def summary(self) -> str:
         """A short text summary (the numbers, the interval, the verdict).
@@ -95,7 +97,7 @@ def chisquare_discrete(
     min_expected: float = 5.0,
     n_params: int = 0,
     name: str = "",
-) -> GoFResult:
+) -> ChiSquareGoodnessOfFit:
     """Chi-square test of an integer sample against a frozen scipy discrete distribution.
 
     Bins are the integers from ``support_min`` up; bins are merged from the tail (and
@@ -119,7 +121,7 @@ def chisquare_discrete(
 
     Returns
     -------
-    GoFResult
+    ChiSquareGoodnessOfFit
         Statistic, degrees of freedom ``bins - 1 - n_params``, p-value and the bins.
 
     Raises
@@ -167,7 +169,7 @@ def chisquare_discrete(
             "too few bins with enough expected counts for a chi-square test; use a larger sample"
         )
     stat = float(np.sum((obs - exp) ** 2 / exp))
-    return GoFResult(
+    return ChiSquareGoodnessOfFit(
         statistic=stat,
         dof=int(dof),
         p_value=float(stats.chi2.sf(stat, dof)),

@@ -8,15 +8,22 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from forcenet._deprecate import renamed_parameter
 from forcenet.errors import DegenerateDataError, InputError
 from forcenet.network.attachment import AttachmentData, AttachmentRecorder
 from forcenet.network.models._common import _int, _seed_int
 from forcenet.network.models.values import ValueSeries
 
-__all__ = ["ALPHA_RANGE", "GrowthHistory", "barabasi_albert", "nonlinear_pa", "weighted_growth"]
+__all__ = [
+    "EXPONENT_RANGE",
+    "GrowthHistory",
+    "barabasi_albert",
+    "nonlinear_preferential_attachment",
+    "weighted_growth",
+]
 
 
-ALPHA_RANGE = (0.0, 3.0)
+EXPONENT_RANGE = (0.0, 3.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -320,16 +327,16 @@ def barabasi_albert(n: int, m: int, *, rng=None) -> GrowthHistory:
     )
 
 
-def _check_pa_exponent(alpha) -> float:
+def _check_pa_exponent(exponent) -> float:
     try:
-        a = float(alpha)
+        a = float(exponent)
     except (TypeError, ValueError):
-        raise InputError(f"alpha must be a real number, got {alpha!r}") from None
-    lo, hi = ALPHA_RANGE
+        raise InputError(f"exponent must be a real number, got {exponent!r}") from None
+    lo, hi = EXPONENT_RANGE
     if not (np.isfinite(a) and lo <= a <= hi):
         raise InputError(
-            f"alpha must lie in [{lo}, {hi}] (A(k) = k^alpha; beyond {hi} one "
-            f"hub takes essentially every edge), got {alpha!r}"
+            f"exponent must lie in [{lo}, {hi}] (A(k) = k^exponent; beyond {hi} one "
+            f"hub takes essentially every edge), got {exponent!r}"
         )
     return a
 
@@ -349,21 +356,24 @@ def _draw_distinct(rng, weights, m):
     return out
 
 
-def nonlinear_pa(n: int, m: int, alpha: float, *, rng=None) -> GrowthHistory:
-    """Nonlinear preferential attachment ``A(k) = k^alpha`` with its history.
+@renamed_parameter("alpha", "exponent")
+def nonlinear_preferential_attachment(
+    n: int, m: int, exponent: float, *, rng=None
+) -> GrowthHistory:
+    """Nonlinear preferential attachment ``A(k) = k^exponent`` with its history.
 
     Starts from a complete graph on ``m + 1`` nodes; node ``t`` joins ``m`` distinct
-    earlier nodes drawn one after the other with probability ``k^alpha`` (P. L.
+    earlier nodes drawn one after the other with probability ``k^exponent`` (P. L.
     Krapivsky, S. Redner, F. Leyvraz, Phys. Rev. Lett. 85, 4629 (2000)). Each draw
     is recorded as its own event group with the nodes already drawn removed, so the
     likelihood of :func:`forcenet.network.attachment.fit_kernel` is exact.
-    ``alpha > 1`` condenses the edges onto a few hubs.
+    ``exponent > 1`` condenses the edges onto a few hubs.
 
     Parameters
     ----------
     n, m : int
-    alpha : float
-        In [0, 3].
+    exponent : float
+        In :data:`EXPONENT_RANGE` ([0, 3]).
     rng : int, numpy.random.Generator or None
 
     Returns
@@ -372,12 +382,12 @@ def nonlinear_pa(n: int, m: int, alpha: float, *, rng=None) -> GrowthHistory:
 
     Examples
     --------
-    >>> h = nonlinear_pa(200, 1, 0.5, rng=3)
+    >>> h = nonlinear_preferential_attachment(200, 1, 0.5, rng=3)
     >>> len(h.edges), h.degree_data.n_events
     (199, 198)
     """
     n, m = _check_growth(n, m)
-    alpha = _check_pa_exponent(alpha)
+    exponent = _check_pa_exponent(exponent)
     rng = np.random.default_rng(rng)
     m0 = m + 1
     init = [(u, v) for u in range(m0) for v in range(u + 1, m0)]
@@ -386,12 +396,12 @@ def nonlinear_pa(n: int, m: int, alpha: float, *, rng=None) -> GrowthHistory:
     step = np.full(edges.shape[0], -1, np.int64)
     deg = np.zeros(n, np.int64)
     deg[:m0] = m
-    rec = AttachmentRecorder("degree", f"nonlinear PA n={n}, m={m}, alpha={alpha:g}")
+    rec = AttachmentRecorder("degree", f"nonlinear PA n={n}, m={m}, exponent={exponent:g}")
     hist = _DegreeHist(rec, 4 * m + 4)
     hist.add(m, m0)
     pos = len(init)
     for t in range(m0, n):
-        w = deg[:t].astype(float) ** alpha
+        w = deg[:t].astype(float) ** exponent
         targets = _draw_distinct(rng, w, m)
         hist.draw_groups([int(deg[u]) for u in targets])
         for u in targets:
@@ -404,7 +414,7 @@ def nonlinear_pa(n: int, m: int, alpha: float, *, rng=None) -> GrowthHistory:
         hist.add(m)
     return GrowthHistory(
         model="nonlinear-pa",
-        params={"n": n, "m": m, "alpha": alpha},
+        params={"n": n, "m": m, "exponent": exponent},
         n_nodes=n,
         edges=edges,
         edge_step=step,

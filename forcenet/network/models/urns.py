@@ -11,7 +11,7 @@ from scipy import stats
 
 from forcenet.errors import InputError
 from forcenet.network.models._common import _int
-from forcenet.network.models.gof import GoFResult, chisquare_discrete
+from forcenet.network.models.gof import ChiSquareGoodnessOfFit, chisquare_discrete
 from forcenet.network.models.values import ValueSeries
 
 __all__ = ["YuleResult", "yule_process", "PolyaResult", "polya_urn", "force_urn"]
@@ -53,7 +53,7 @@ class YuleResult:
         """
         return stats.yulesimon(self.rho)
 
-    def gof(self, *, exclude_first: int = 0) -> GoFResult:
+    def gof(self, *, exclude_first: int = 0) -> ChiSquareGoodnessOfFit:
         """Chi-square test of the genus sizes against ``yulesimon(rho)``.
 
         ``exclude_first`` leaves out the oldest genera (finite-time effects).
@@ -65,7 +65,7 @@ class YuleResult:
 
         Returns
         -------
-        GoFResult
+        ChiSquareGoodnessOfFit
             See :func:`forcenet.network.models.gof.chisquare_discrete`.
         """
         return chisquare_discrete(
@@ -260,7 +260,7 @@ class PolyaResult:
         a = self.initial[colour] / self.add
         return stats.beta(a, self.initial.sum() / self.add - a)
 
-    def gof(self, colour: int = 0) -> GoFResult:
+    def gof(self, colour: int = 0) -> ChiSquareGoodnessOfFit:
         """Chi-square test of the urns' draw counts against the beta-binomial law.
 
         Parameters
@@ -270,7 +270,7 @@ class PolyaResult:
 
         Returns
         -------
-        GoFResult
+        ChiSquareGoodnessOfFit
             See :func:`forcenet.network.models.gof.chisquare_discrete`.
         """
         return chisquare_discrete(
