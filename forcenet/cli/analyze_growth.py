@@ -80,6 +80,21 @@ def register_analyze(subparsers) -> None:
         help="refuse --ref-p/--to-p when the nearest frame's p is more than R*P away "
         f"(default {P_TOL})",
     )
+    p.add_argument(
+        "--method",
+        choices=("ols", "deming", "simex"),
+        default="ols",
+        help="Eq. 4 slope for noisy forces: ols (default), or an errors-in-variables fit "
+        "(deming: Deming regression of f1 on f0 with the noise-variance ratio; simex: "
+        "SIMEX on f0), reported beside OLS; needs --noise",
+    )
+    p.add_argument(
+        "--noise",
+        metavar="SD",
+        help="force measurement noise for --method deming/simex: an SD in N for both "
+        "states, SD_REF,SD_CUR, or 'pegs' (each PeGS contact's two-sided scatter)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of SIMEX's added noise (default 0)")
     p.add_argument("--json", metavar="OUT", help="write the results as JSON to OUT")
     p.add_argument(
         "--plot",
@@ -186,9 +201,34 @@ def run(args) -> int:
         raise InputError(f"--p-tol must be a finite number > 0, got {args.p_tol!r}")
     if args.bins < 1:
         raise InputError(f"--bins must be >= 1, got {args.bins}")
+    args.noise_value = _parse_noise(args)
+    if args.method != "ols" and (args.path or args.test in ("collapse", "deviatoric")):
+        what = "--path" if args.path else f"--test {args.test}"
+        raise InputError(f"--method {args.method} applies to the Eq. 4 test only, not {what}")
     check_outputs(args, [args.file], "json", "plot")  # before any computation
     with plain_numbers():  # messages show 8.99, not np.float64(8.99)
         return _run(args, which)
+
+
+def _parse_noise(args):
+    """``--noise`` as :func:`hydrostatic_growth` takes it (None, an SD, a pair or 'pegs')."""
+    if args.method == "ols":
+        if args.noise is not None:
+            raise InputError(f"--noise {args.noise} needs --method deming or simex")
+        return None
+    if args.noise is None:
+        raise InputError(f"--method {args.method} needs --noise (SD in N, SD_REF,SD_CUR or pegs)")
+    if args.noise == "pegs":
+        return "pegs"
+    try:
+        sd = [float(v) for v in args.noise.split(",")]
+    except ValueError:
+        sd = []
+    if len(sd) not in (1, 2) or not all(np.isfinite(v) and v >= 0 for v in sd):
+        raise InputError(
+            f"--noise must be an SD >= 0 in N, SD_REF,SD_CUR or 'pegs', got {args.noise!r}"
+        )
+    return sd[0] if len(sd) == 1 else tuple(sd)
 
 
 def _run(args, which: str) -> int:
@@ -215,7 +255,7 @@ def _run(args, which: str) -> int:
                 figure = ("path", r)
             if args.test == "collapse":
                 r = growth.collapse(
-                    traj, ref=k0, start=lo, stop=hi + 1, which=which, alpha=args.alpha
+                    traj, ref_frame=k0, start=lo, stop=hi + 1, which=which, alpha=args.alpha
                 )
                 res["collapse"] = r.to_dict()
                 texts.append(r.summary())
@@ -228,10 +268,18 @@ def _run(args, which: str) -> int:
                 texts.append(f"WARNING: {warning}")
             test = _kind(a, b) if args.test == "auto" else args.test
             out["test"] = test
+            if args.method != "ols" and test != "hydrostatic":
+                raise InputError(
+                    f"--method {args.method} applies to the Eq. 4 (hydrostatic) test; frames "
+                    f"{k0} -> {k1} run the {test} test"
+                )
             if test == "hydrostatic":
                 m = match_contacts(a, b)
+                eiv = {}
+                if args.method != "ols":
+                    eiv = dict(method=args.method, noise=args.noise_value, rng=args.seed)
                 r = growth.hydrostatic_growth(
-                    a, b, which=which, n_bins=args.bins, alpha=args.alpha, match=m
+                    a, b, which=which, n_bins=args.bins, alpha=args.alpha, match=m, **eiv
                 )
                 res["eq4"] = r.to_dict()
                 texts.append(r.summary())

@@ -17,6 +17,8 @@ current value. Made testable:
   along a trajectory, with the shares of sliding contacts and of contact changes.
 - :func:`fit_collapse_weighted` - the force-weighted Eq. 5 slope (``f`` on ``f0 p/p0``
   through the origin, contact-clustered CI), the headline of :func:`collapse`.
+- :func:`fit_deming_growth` / :func:`fit_simex_growth` - errors-in-variables Eq. 4
+  slopes for noisy measured forces (``hydrostatic_growth(..., method="deming")``).
 - :func:`tensor_growth` / :func:`tensor_growth_path` - any loading direction: every
   contact force maps as ``f1 = M f0`` with ``M = sigma1 sigma0^-1`` (Eq. 4 and Eq. 6 are
   its hydrostatic and coaxial cases; rotating principal axes and unloading included).
@@ -44,6 +46,12 @@ name is importable from :mod:`forcenet.growth`.
 """
 
 from forcenet.growth._common import principal_frame
+from forcenet.growth.errors_in_variables import (
+    EIVFit,
+    fit_deming_growth,
+    fit_simex_growth,
+    pegs_force_variance,
+)
 from forcenet.growth.path import (
     CollapseResult,
     CollapseState,
@@ -80,6 +88,10 @@ from forcenet.growth.twostate import (
 from forcenet.growth.weighted import WeightedCollapseFit, fit_collapse_weighted
 
 __all__ = [
+    "EIVFit",
+    "fit_deming_growth",
+    "fit_simex_growth",
+    "pegs_force_variance",
     "WeightedCollapseFit",
     "fit_collapse_weighted",
     "TensorGrowthResult",

@@ -36,6 +36,12 @@ from forcenet.growth._common import (
     _pct,
     _Result,
 )
+from forcenet.growth.errors_in_variables import (
+    EIVFit,
+    fit_deming_growth,
+    fit_simex_growth,
+    pegs_force_variance,
+)
 from forcenet.growth.regression import (
     BinnedMeans,
     KernelResult,
@@ -84,9 +90,15 @@ class GrowthResult(_Result):
         Contact-matching summary (:meth:`ContactMatch.to_dict`); None at particle level.
     prediction : float
     verdict : str
+        From ``fit`` (OLS), or from ``fit_eiv`` when an errors-in-variables method
+        was asked for.
     f, x, df : ndarray
         Current values (N), ``f dp / p`` (N) and increments (N); left out of
         ``to_dict()`` unless ``include_data=True``.
+    fit_eiv : EIVFit or None
+        The errors-in-variables slope (``method="deming"`` or ``"simex"`` of
+        :func:`hydrostatic_growth`); its ``method`` says which. None for OLS, and then
+        left out of ``to_dict()``.
     """
 
     test: str
@@ -108,6 +120,25 @@ class GrowthResult(_Result):
     f: np.ndarray = _data()
     x: np.ndarray = _data()
     df: np.ndarray = _data()
+    fit_eiv: EIVFit | None = None
+
+    def to_dict(self, include_data: bool = False) -> dict:
+        """The result as a JSON-ready dict (``fit_eiv`` only when it was computed).
+
+        Parameters
+        ----------
+        include_data : bool, default False
+            Also include the raw per-contact arrays (large).
+
+        Returns
+        -------
+        dict
+            Plain Python types only, as written to JSON files.
+        """
+        out = super().to_dict(include_data)
+        if self.fit_eiv is None:
+            out.pop("fit_eiv", None)
+        return out
 
     def summary(self) -> str:
         """A short text summary (the numbers, the interval, the verdict).
@@ -145,6 +176,9 @@ class GrowthResult(_Result):
                 f"(n = {b.count[0]}) in the weakest bin, {b.ratio_mean[-1]:.3g} +/- "
                 f"{b.ratio_se[-1]:.2g} (n = {b.count[-1]}) in the strongest"
             )
+        if self.fit_eiv is not None:
+            lines += ["  errors in variables: " + self.fit_eiv.summary().splitlines()[0]]
+            lines += ["  " + s for s in self.fit_eiv.summary().splitlines()[1:]]
         return "\n".join(lines)
 
 
@@ -199,11 +233,18 @@ def hydrostatic_growth(
     n_bins: int = 10,
     alpha: float = 0.05,
     match: ContactMatch | None = None,
+    method: str = "ols",
+    noise=None,
+    rng=None,
 ) -> GrowthResult:
     """Eq. 4 of the paper, ``df / f = dp / p``, over the persisting contacts.
 
     Regresses ``df = f_cur - f_ref`` on ``x = f_ref dp / p_ref`` with ``p`` the measured
-    mean stress of each state; slope 1 is predicted.
+    mean stress of each state; slope 1 is predicted. Noise in the measured ``f_ref``
+    enters both axes and biases the OLS slope low (see
+    :mod:`forcenet.growth.errors_in_variables`); ``method="deming"`` or ``"simex"``
+    with the force noise ``noise`` adds an errors-in-variables slope (``fit_eiv``),
+    which then gives the verdict. ``fit`` stays the OLS fit.
 
     Parameters
     ----------
@@ -217,6 +258,20 @@ def hydrostatic_growth(
         1 - confidence level.
     match : ContactMatch, optional
         Precomputed :func:`~forcenet.core.matching.match_contacts` of the two states.
+    method : {"ols", "deming", "simex"}
+        ``"ols"`` (default): the OLS fit only. ``"deming"``: Deming regression of
+        ``f_cur`` on ``f_ref`` with the noise-variance ratio
+        (:func:`~forcenet.growth.errors_in_variables.fit_deming_growth`).
+        ``"simex"``: SIMEX on ``f_ref``
+        (:func:`~forcenet.growth.errors_in_variables.fit_simex_growth`).
+    noise : float, (float, float) or "pegs"
+        Needed by ``"deming"`` and ``"simex"``: the SD (N) of the measurement noise of
+        every force, one value for both states or ``(sd_ref, sd_cur)``; or ``"pegs"``
+        for the per-contact two-sided scatter of PeGS snapshots
+        (:func:`~forcenet.growth.errors_in_variables.pegs_force_variance`, of the
+        magnitudes, used for ``fn`` too).
+    rng : int, Generator or None
+        Seed of SIMEX's added noise.
 
     Returns
     -------
@@ -225,7 +280,9 @@ def hydrostatic_growth(
     Raises
     ------
     InputError
-        The states are of different systems.
+        The states are of different systems; an unknown ``method``; ``noise`` missing
+        (or given with ``"ols"``), negative, or ``"pegs"`` on snapshots without the
+        PeGS extras.
     DegenerateDataError
         ``dp = 0``, ``p <= 0`` or fewer than 3 persisting contacts.
 
@@ -239,6 +296,10 @@ def hydrostatic_growth(
     """
     which = _check_which(which)
     alpha = _check_alpha(alpha)
+    if method not in ("ols", "deming", "simex"):
+        raise InputError(f"method must be 'ols', 'deming' or 'simex', got {method!r}")
+    if method == "ols" and noise is not None:
+        raise InputError(f"noise={noise!r} is used only by method='deming' or 'simex'")
     check_same_system(ref, cur)
     p0, p1, dp = _pressure_step(ref, cur)
     m = _as_match(ref, cur, match)
@@ -250,6 +311,15 @@ def hydrostatic_growth(
     pairs = _pairs(ref, m.ref_index)
     fit = fit_proportional(x, df, prediction=1.0, alpha=alpha, pairs=pairs)
     weak, strong = _split_fits(f, x, df, 1.0, alpha, pairs)
+    eiv = None
+    if method != "ols":
+        v0, v1, source, measured = _noise_variances(noise, ref, cur, m)
+        kw = dict(var_ref=v0, var_cur=v1, alpha=alpha, pairs=pairs, noise_source=source)
+        f1 = f + df
+        if method == "deming":
+            eiv = fit_deming_growth(f, f1, dp / p0, measured=measured, **kw)
+        else:
+            eiv = fit_simex_growth(f, f1, dp / p0, rng=rng, **kw)
     return GrowthResult(
         test="Eq. 4 hydrostatic growth df/f = dp/p",
         level="contact",
@@ -266,11 +336,30 @@ def hydrostatic_growth(
         bins=binned_means(f, x, df, n_bins=n_bins),
         match=m.to_dict(),
         prediction=1.0,
-        verdict=fit.verdict,
+        verdict=fit.verdict if eiv is None else eiv.verdict,
         f=f,
         x=x,
         df=df,
+        fit_eiv=eiv,
     )
+
+
+def _noise_variances(noise, ref, cur, m):
+    """Per-contact noise variances (N^2) of the matched reference and later forces,
+    their description, and whether they were measured (PeGS) rather than stated."""
+    if noise is None:
+        raise InputError("method 'deming' / 'simex' needs noise= (force noise SD in N, or 'pegs')")
+    if isinstance(noise, str):
+        if noise != "pegs":
+            raise InputError(f"noise must be an SD in N, a pair of SDs or 'pegs', got {noise!r}")
+        v0 = pegs_force_variance(ref, m.ref_index)
+        v1 = pegs_force_variance(cur, m.cur_index)
+        return v0, v1, "PeGS two-sided scatter (f_i - f_j)^2 / 4 per contact", True
+    sd = np.atleast_1d(np.asarray(noise, dtype=np.float64))
+    if sd.shape not in ((1,), (2,)) or not (np.all(np.isfinite(sd)) and np.all(sd >= 0)):
+        raise InputError(f"noise must be an SD >= 0 in N or a pair (sd_ref, sd_cur), got {noise!r}")
+    s0, s1 = float(sd[0]), float(sd[-1])
+    return s0 * s0, s1 * s1, f"stated SD {s0:g} N (reference), {s1:g} N (later)", False
 
 
 def strength_growth(
