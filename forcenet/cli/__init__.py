@@ -31,6 +31,7 @@ ANALYSES: list[str] = [
     "growth",
     "attachment",
     "tails",
+    "fabric",
     "network",
 ]
 

@@ -7,10 +7,18 @@
 - :mod:`forcenet.network.dynamics` - contacts followed from frame to frame;
 - :mod:`forcenet.network.attachment` - the attachment kernel of new contacts;
 - :mod:`forcenet.network.models` - Barabasi-Albert, Yule, Polya and force urns;
-- :mod:`forcenet.network.comparison` - the same statistics on the models and the data.
+- :mod:`forcenet.network.comparison` - the same statistics on the models and the data;
+- mesoscale structure: :mod:`forcenet.network.communities` (modularity communities),
+  :mod:`forcenet.network.cycles` (cycles and faces), :mod:`forcenet.network.homology`
+  (persistent homology of the force network), :mod:`forcenet.network.rigidity` (the
+  pebble game and rigid clusters), :mod:`forcenet.network.series` (all of them along a
+  trajectory);
+- :mod:`forcenet.network.fabric` - stress-force-fabric: the Rothenburg-Bathurst
+  anisotropies and the weak / strong partial stresses.
 
 Imports point down the list: ``comparison -> models -> attachment -> dynamics ->
-graph``.
+graph``; the mesoscale modules use ``graph`` only (``series`` uses them all). Every
+public name of these modules is importable from :mod:`forcenet.network`.
 """
 
 from forcenet.network.attachment import (
@@ -24,6 +32,14 @@ from forcenet.network.attachment import (
     newman_kernel,
 )
 from forcenet.network.chains import ForceChains, force_chains, particle_stress
+from forcenet.network.communities import (
+    NULL_MODELS,
+    Communities,
+    CommunitySweep,
+    find_communities,
+    modularity,
+    sweep_resolution,
+)
 from forcenet.network.comparison import (
     MODELS,
     ComparisonTable,
@@ -40,6 +56,7 @@ from forcenet.network.comparison import (
     compare as compare,  # deprecated alias of compare_with_models
 )
 from forcenet.network.comparison import cv as cv  # deprecated alias of coefficient_of_variation
+from forcenet.network.cycles import CycleCounts, FaceCycles, cycle_counts, face_cycles
 from forcenet.network.distributions import (
     DegreeDistribution,
     StrengthDistribution,
@@ -56,6 +73,14 @@ from forcenet.network.dynamics import (
     persistence_curve,
     strength_series,
 )
+from forcenet.network.fabric import (
+    Anisotropy,
+    Fabric,
+    PartialStresses,
+    fabric_anisotropy,
+    partial_stresses,
+    rose,
+)
 from forcenet.network.graph import (
     EdgeArrays,
     adjacency_matrix,
@@ -71,18 +96,35 @@ from forcenet.network.graph import (
     weight_matrix,
     weighted_clustering,
 )
+from forcenet.network.homology import PersistenceDiagrams, diagram_distance, force_persistence
 from forcenet.network.models import (
+    EXPONENT_RANGE,
     ChiSquareGoodnessOfFit,
     GrowthHistory,
     PolyaResult,
     ValueSeries,
     YuleResult,
     barabasi_albert,
+    chisquare_discrete,
     force_urn,
     nonlinear_preferential_attachment,
     polya_urn,
     weighted_growth,
     yule_process,
+)
+from forcenet.network.rigidity import (
+    PebbleGame,
+    RigidClusters,
+    pebble_game,
+    rigid_clusters,
+    sliding_contacts,
+)
+from forcenet.network.series import (
+    MESOSCALE_KEYS,
+    NetworkSeries,
+    mesoscale_measures,
+    network_series,
+    shuffled_measures,
 )
 
 __all__ = [
@@ -124,10 +166,12 @@ __all__ = [
     "newman_kernel",
     "ValueSeries",
     "GrowthHistory",
+    "EXPONENT_RANGE",
     "barabasi_albert",
     "nonlinear_preferential_attachment",
     "weighted_growth",
     "ChiSquareGoodnessOfFit",
+    "chisquare_discrete",
     "YuleResult",
     "yule_process",
     "PolyaResult",
@@ -143,11 +187,42 @@ __all__ = [
     "ComparisonTable",
     "compare_with_models",
     "MODELS",
+    "NULL_MODELS",
+    "Communities",
+    "CommunitySweep",
+    "modularity",
+    "find_communities",
+    "sweep_resolution",
+    "CycleCounts",
+    "cycle_counts",
+    "FaceCycles",
+    "face_cycles",
+    "PersistenceDiagrams",
+    "force_persistence",
+    "diagram_distance",
+    "PebbleGame",
+    "pebble_game",
+    "RigidClusters",
+    "rigid_clusters",
+    "sliding_contacts",
+    "MESOSCALE_KEYS",
+    "mesoscale_measures",
+    "shuffled_measures",
+    "NetworkSeries",
+    "network_series",
+    "Anisotropy",
+    "Fabric",
+    "PartialStresses",
+    "fabric_anisotropy",
+    "partial_stresses",
+    "rose",
 ]
 
 
 def __getattr__(name):
     """Deprecated names of :mod:`forcenet.network.models`, still importable with a warning."""
+    from forcenet.network import models
+
     if name in models._RENAMED:
         return getattr(models, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -70,6 +70,7 @@ from forcenet.tails.results import (
     WeakForceExponent,
     XminScan,
 )
+from forcenet.tails.scaling import rescale_analysis, rescale_fit, rescale_params
 from forcenet.tails.weak import weak_force_exponent
 
 __all__ = [
@@ -88,4 +89,7 @@ __all__ = [
     "analyze_tails",
     "sample_family",
     "q_model",
+    "rescale_analysis",
+    "rescale_fit",
+    "rescale_params",
 ]
