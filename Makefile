@@ -10,7 +10,7 @@ export MPLBACKEND := Agg
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e ".[all]"
+	$(PY) -m pip install -q -e ".[dev]"
 	rm -f $(VENV)/.installed-*; touch $(STAMP)
 
 venv: $(STAMP)
@@ -53,11 +53,12 @@ bench-quick: $(STAMP)
 	$(PY) benchmarks/bench_ensemble.py --json benchmarks/results/quick/bench_ensemble.json \
 	  --n 200 --members 4
 
-## docs: the API reference (Sphinx autodoc/autosummary + numpydoc) in docs/_build/html, warnings are errors
+## docs: the site - user guides (docs/*.md, MyST) and API reference (autosummary + numpydoc) -
+## in docs/_build/html, warnings are errors
 docs: $(STAMP)
 	rm -rf docs/_build docs/api/generated
-	$(PY) -m sphinx -W --keep-going -b html -q docs/api docs/_build/html
-	@echo "API reference: $(CURDIR)/docs/_build/html/index.html"
+	$(PY) -m sphinx -W --keep-going -b html -q -c docs/api docs docs/_build/html
+	@echo "documentation: $(CURDIR)/docs/_build/html/index.html"
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check forcenet sims tests benchmarks examples

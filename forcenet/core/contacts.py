@@ -13,7 +13,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from forcenet import _validate
+from forcenet import _tables, _validate
 from forcenet.core import vec2
 from forcenet.errors import InputError, ShapeError
 
@@ -154,6 +154,37 @@ class ContactSet:
             Field name -> read-only array.
         """
         return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    def to_dataframe(self):
+        """One row per contact, as a pandas DataFrame (needs pandas).
+
+        Columns: ``i``, ``j``, ``fn`` (N), ``ft`` (N), ``f`` (``|f|``, N), then each
+        (M, 2) field as two columns ``normal_x``, ``normal_y``, ``branch_x``,
+        ``branch_y`` (m), ``image_x``, ``image_y``, ``point_x``, ``point_y`` (m), and
+        ``overlap`` (m), ``sliding``, ``spring`` (m).
+
+        Returns
+        -------
+        pandas.DataFrame
+            M rows, in the order of the arrays.
+
+        Raises
+        ------
+        ImportError
+            If pandas is not installed.
+
+        Examples
+        --------
+        >>> c = ContactSet(i=[0], j=[1], fn=[2.0], branch=[[1.0, 0.0]])
+        >>> c.to_dataframe()[["i", "j", "fn", "f", "normal_x", "branch_y"]].values.tolist()
+        [[0.0, 1.0, 2.0, 2.0, 1.0, 0.0]]
+        """
+        pd = _tables.pandas("ContactSet.to_dataframe()")
+        cols: dict = {"i": self.i, "j": self.j, "fn": self.fn, "ft": self.ft}
+        cols["f"] = self.magnitude()
+        for name in ("normal", "branch", "image", "point", "overlap", "sliding", "spring"):
+            _tables.split_xy(cols, name, getattr(self, name))
+        return pd.DataFrame(cols)
 
     def select(self, mask) -> ContactSet:
         """A new ContactSet with the contacts where ``mask`` (bool or indices) holds.

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from forcenet import _validate
+from forcenet import _tables, _validate
 from forcenet.core import vec2
 from forcenet.core.box import Box
 from forcenet.core.contacts import ContactSet, prune_rattlers
@@ -405,6 +405,65 @@ class Snapshot:
             The new snapshot; this one is unchanged.
         """
         return replace(self, **changes)
+
+    def to_dataframe(self, what: str = "particles"):
+        """The particles or the contacts of this state as a pandas DataFrame (needs pandas).
+
+        Parameters
+        ----------
+        what : {"particles", "contacts"}
+            ``"particles"`` (default): one row per disc, columns ``id``, ``x``, ``y``
+            (m), ``radius`` (m), ``vx``, ``vy`` (m/s), ``omega`` (rad/s), ``degree``
+            (contacts of the disc), ``strength`` (sum of its contact force magnitudes,
+            N). ``"contacts"``: one row per contact, as
+            :meth:`ContactSet.to_dataframe`.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Its ``attrs`` hold ``step``, ``time`` (s), ``pressure`` (N/m) and
+            ``porosity`` of the state.
+
+        Raises
+        ------
+        InputError
+            If ``what`` is neither choice.
+        ImportError
+            If pandas is not installed.
+
+        Examples
+        --------
+        >>> s = Snapshot.from_arrays(box=(4.0, 4.0), positions=[[0, 0], [1.9, 0]],
+        ...                          radii=[1, 1], pairs=[(0, 1)], fn=[0.5])
+        >>> s.to_dataframe()[["id", "x", "radius", "degree"]].values.tolist()
+        [[0.0, 0.0, 1.0, 1.0], [1.0, 1.9, 1.0, 1.0]]
+        >>> len(s.to_dataframe("contacts"))
+        1
+        """
+        if what == "contacts":
+            df = self.contacts.to_dataframe()
+        elif what == "particles":
+            pd = _tables.pandas("Snapshot.to_dataframe()")
+            n = self.n_particles
+            df = pd.DataFrame(
+                {
+                    "id": np.arange(n),
+                    "x": self.positions[:, 0],
+                    "y": self.positions[:, 1],
+                    "radius": self.radii,
+                    "vx": self.velocities[:, 0],
+                    "vy": self.velocities[:, 1],
+                    "omega": self.omega,
+                    "degree": self.contacts.degree(n),
+                    "strength": self.contacts.strength(n),
+                }
+            )
+        else:
+            raise InputError(f"what must be 'particles' or 'contacts', got {what!r}")
+        df.attrs.update(
+            step=self.step, time=self.time, pressure=self.pressure, porosity=self.porosity
+        )
+        return df
 
     def __repr__(self) -> str:
         # the summary, not every array (a dataclass repr of a 5000-disc packing is

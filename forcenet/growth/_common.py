@@ -1,7 +1,8 @@
 """Helpers shared by the growth modules (a module of shared pieces, hence the underscore).
 
 - ``_Result``: ``to_dict()`` of the frozen result dataclasses (raw arrays only on
-  request), with ``_jsonable`` and the ``_data`` field marker;
+  request), with ``_jsonable`` and the ``_data`` field marker; ``to_dataframe()``; a
+  one-line ``repr`` and a notebook display from ``summary()``;
 - formatting (``_ci_text``, ``_pct``) and validation (``_check_alpha``: a confidence
   level, ``_check_which``: the force measure);
 - the principal frame of a 2D stress (:func:`principal_frame`, public, re-exported by
@@ -19,6 +20,8 @@ from dataclasses import field, fields
 
 import numpy as np
 
+from forcenet._tables import SummaryDisplay, flatten
+from forcenet._tables import pandas as _pandas
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import InputError
 
@@ -51,8 +54,9 @@ def _data(**kw):
     return field(repr=False, metadata={"data": True}, **kw)
 
 
-class _Result:
-    """to_dict() for frozen result dataclasses; raw arrays only on request."""
+class _Result(SummaryDisplay):
+    """to_dict() and to_dataframe() for frozen result dataclasses; raw arrays only on
+    request; a one-line repr and a notebook display from summary()."""
 
     def to_dict(self, include_data: bool = False) -> dict:
         """The result as a JSON-ready dict (nested results as dicts, arrays as lists).
@@ -73,6 +77,47 @@ class _Result:
                 continue
             out[f.name] = _jsonable(getattr(self, f.name), include_data)
         return out
+
+    def to_dataframe(self, rows: str | None = None):
+        """The result as a pandas DataFrame (needs pandas).
+
+        Parameters
+        ----------
+        rows : str, optional
+            None (default): one row, :meth:`to_dict` flattened (nested keys joined by
+            ``.``, intervals as ``ci_lo`` / ``ci_hi``, other lists as ``.0``, ``.1``,
+            ...). The name of a field holding a sequence of results (``"points"`` or
+            ``"states"`` of a path, ``"directions"`` of Eq. 6, ``"fits"``): one row per
+            element, each flattened the same way.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Plain columns of numbers and strings.
+
+        Raises
+        ------
+        InputError
+            If ``rows`` is not a field holding a sequence of results.
+        ImportError
+            If pandas is not installed.
+        """
+        pd = _pandas()
+        if rows is None:
+            return pd.DataFrame([flatten(self.to_dict())])
+        names = [
+            f.name
+            for f in fields(self)
+            if isinstance(getattr(self, f.name), (list, tuple))
+            and getattr(self, f.name)
+            and all(hasattr(x, "to_dict") for x in getattr(self, f.name))
+        ]
+        if rows not in names:
+            raise InputError(
+                f"rows must be None or a field of {type(self).__name__} holding results "
+                f"({', '.join(names) or 'none here'}), got {rows!r}"
+            )
+        return pd.DataFrame([flatten(_jsonable(x)) for x in getattr(self, rows)])
 
 
 def _ci_text(ci, digits=4) -> str:

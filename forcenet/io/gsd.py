@@ -407,6 +407,78 @@ class Trajectory(Sequence):
         v = ".".join(map(str, self.schema_version))
         return f"Trajectory({self.path!r}, frames={self._n}, schema=forcenet {v})"
 
+    def summary(self) -> str:
+        """A short text summary: file, frames, schema, writer and the run's metadata.
+
+        Reads the first frame's metadata only (no particle data).
+
+        Returns
+        -------
+        str
+            Human-readable text, a few lines.
+        """
+        v = ".".join(map(str, self.schema_version))
+        lines = [f"Trajectory {self.path}: {self._n} frames, schema forcenet {v}, {self.writer}"]
+        if self._file is None:
+            return lines[0] + " (closed)"
+        meta = self.metadata
+        run = [
+            f"{k} {meta[k]}"
+            for k in ("preset", "engine", "n_particles", "seed")
+            if meta.get(k) is not None
+        ]
+        if run:
+            lines.append("  " + ", ".join(run))
+        if self.incomplete_frames:
+            lines.append(f"  {self.incomplete_frames} incomplete trailing frame(s) skipped")
+        return "\n".join(lines)
+
+    def _repr_html_(self) -> str:
+        """The summary as a small HTML block for notebooks (Jupyter calls this)."""
+        from html import escape
+
+        return f"<div><strong>Trajectory</strong><pre>{escape(self.summary())}</pre></div>"
+
+    def to_dataframe(self, frames=None):
+        """The states of the trajectory, one row per frame, as a pandas DataFrame.
+
+        Needs pandas. Every selected frame is read (and its checksums verified).
+
+        Parameters
+        ----------
+        frames : slice or sequence of int, optional
+            The frames to read; default all.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``frame``, ``step``, ``time`` (s), ``stage`` (the protocol stage in
+            the frame's metadata, or None), ``pressure``, ``sigma_xx``, ``sigma_yy``,
+            ``sigma_xy`` (N/m, compression positive), ``q_over_p``, ``porosity``,
+            ``n_particles``, ``n_contacts``, ``z`` (contacts per particle, ``2 M / N``),
+            ``z_no_rattlers`` (rattlers removed), ``sliding_fraction`` (contacts at the
+            Coulomb limit), ``unbalanced_ratio`` and ``stress_error`` (the frame's
+            equilibrium diagnostics, NaN when absent).
+
+        Raises
+        ------
+        ImportError
+            If pandas is not installed.
+        IndexError
+            If a frame is out of range.
+        """
+        from forcenet import _tables
+
+        pd = _tables.pandas("Trajectory.to_dataframe()")
+        if frames is None:
+            idx = range(self._n)
+        elif isinstance(frames, slice):
+            idx = range(self._n)[frames]
+        else:
+            idx = [self._index(k) for k in frames]
+        rows = [_tables.state_row(k, self.read(k)) for k in idx]
+        return pd.DataFrame(rows, columns=list(_tables.STATE_COLUMNS))
+
 
 class TrajectoryView(Sequence):
     """A lazy slice of a :class:`Trajectory` (reads frames on access).

@@ -235,6 +235,41 @@ class StudyTable:
         """
         return [r for r in self.rows if r["metric"] == metric]
 
+    def to_dataframe(self, values: bool = False):
+        """The table as a pandas DataFrame, one row per level x metric (needs pandas).
+
+        Parameters
+        ----------
+        values : bool, default False
+            Also the columns ``values`` and ``seeds``: each row's member estimates and
+            their seeds, as lists.
+
+        Returns
+        -------
+        pandas.DataFrame
+            The columns of ``table.csv`` (:data:`COLUMNS` with the factor columns after
+            ``level``); a missing value is NaN in a numeric column, None otherwise.
+
+        Raises
+        ------
+        ImportError
+            If pandas is not installed.
+
+        Examples
+        --------
+        >>> t = StudyTable("s", ("mu",), ({"study": "s", "level_index": 0, "level": "mu=0.1",
+        ...                                "mu": 0.1, "metric": "m", "estimate": 1.0},))
+        >>> t.to_dataframe()[["level", "mu", "metric", "estimate", "ci_lo"]].values.tolist()
+        [['mu=0.1', 0.1, 'm', 1.0, None]]
+        """
+        from forcenet._tables import pandas
+
+        pd = pandas("StudyTable.to_dataframe()")
+        cols = list(COLUMNS[:3]) + list(self.factors) + list(COLUMNS[3:])
+        if values:
+            cols += ["values", "seeds"]
+        return pd.DataFrame([{c: r.get(c) for c in cols} for r in self.rows], columns=cols)
+
     def to_csv(self) -> str:
         """The result as CSV text.
 
