@@ -156,9 +156,12 @@ def test_numbers_in_markdown_equal_json(hydro_report):
                 assert cell == R.fmt(v), (t["name"], key)
                 if v is not None and key != "n":
                     assert float(cell) == pytest.approx(v, rel=0, abs=0)  # same digits
-    states = _md_table(md, "| frame | kind | p |")
+    states = _md_table(md, "| frame | kind | p (kN/m) |")
+    assert len(states) == len(d["run"]["states"])
     for row, s in zip(states, d["run"]["states"]):
-        assert row[0] == R.fmt(s["frame"]) and row[2] == R.fmt(s["pressure"])
+        # pressures shown in kN/m: the JSON's N/m value / 1000, same digits
+        assert row[0] == R.fmt(s["frame"]) and row[2] == R.fmt(_format._kn(s["pressure"]))
+        assert float(row[2]) * 1e3 == pytest.approx(s["pressure"], rel=1e-12)
         assert row[6] == R.fmt(s["n_contacts"]) and row[8] == R.fmt(s["z"])
 
 
@@ -207,8 +210,11 @@ def test_one_frame_skips_growth_with_reason(tmp_path):
         assert "frame" in t.reason, t.reason
         assert t.estimate is None and t.ci is None
     md = R.write_report(rep, tmp_path).read_text()
-    assert "skipped; reason:" in md
     assert "Tests that do not apply" in md
+    for name in ("hydrostatic_growth", "deviatoric_growth_x"):
+        t = names[name]
+        assert f"| {name} | {t.run} | {t.reason} |" in md  # one row with the reason
+        assert f"(`{name}`)" not in md  # and no section of its own
 
 
 def test_hydrostatic_only_skips_deviatoric(hydro_report):
@@ -420,8 +426,8 @@ def test_elastic_share_skipped_when_the_sliding_iteration_does_not_settle(
 @pytest.mark.skipif(not (DATA / "quick-hydrostatic.gsd").exists(), reason="no shipped data")
 def test_collapse_skip_names_the_reference_frame():
     """--ref-p above every stored state: Eq. 5 is skipped and the reason names the frame
-    (the message used to print a literal '{ref}')."""
+    (not a literal '{ref}')."""
     rep = R.build_report(DATA / "quick-hydrostatic.gsd", figures=False, **{**FAST, "ref_p": 1e6})
     t = rep.test("hydrostatic_collapse")
     assert t.status == "skipped"
-    assert "p0 = 1000 N/m (frame 6)" in t.reason and "{" not in t.reason
+    assert "p0 = 1 kN/m (frame 6)" in t.reason and "{" not in t.reason

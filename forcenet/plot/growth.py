@@ -317,7 +317,7 @@ def growth_path_profile(result, ax=None, *, against: str = "auto"):
         )
     top.axhline(1.0, color="k", lw=0.8, ls="--")
     top.set_ylabel("slope (95% HC3 CI)", fontsize=8)
-    top.legend(fontsize=6, frameon=False, loc="best")
+    top.legend(fontsize=6, frameon=False, loc="lower left", bbox_to_anchor=(0, 1), ncol=3)
     top.tick_params(labelsize=7)
     bot.plot(
         xv,
@@ -339,7 +339,7 @@ def growth_path_profile(result, ax=None, *, against: str = "auto"):
     bot.set_ylim(0, max(5.0, 1.15 * max(shares, default=0.0)))
     bot.set_ylabel("share (%)", fontsize=8)
     bot.set_xlabel("p (kN/m)" if against == "p" else "q/p", fontsize=8)
-    bot.legend(fontsize=6, frameon=False, loc="best")
+    bot.legend(fontsize=6, frameon=False, loc="lower left", bbox_to_anchor=(0, 1), ncol=2)
     bot.tick_params(labelsize=7)
     return np.array([top, bot])
 

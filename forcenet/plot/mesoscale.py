@@ -137,7 +137,7 @@ def persistence_diagram(diagrams, ax=None):
     unit = r"$f/\langle f\rangle$" if diagrams.scale != 1.0 else "f (N)"
     ax.set_xlabel(f"birth, {unit}")
     ax.set_ylabel(f"death, {unit}")
-    ax.legend(fontsize=7, frameon=False)
+    ax.legend(fontsize=7, frameon=False, loc="upper left")
     return ax
 
 
@@ -165,26 +165,41 @@ def network_series(series, fig=None):
     v, sh = series.values, series.shuffled
     x = series.frames
     panels = [
-        ("gini", "Gini of |f|", None),
-        ("modularity", "modularity Q (geographical)", "modularity"),
-        ("fraction_in_large", "discs in communities >= 3", "fraction_in_large"),
-        ("triangle_force_share", "force share on triangles", "triangle_force_share"),
-        ("largest_rigid_fraction", "largest rigid cluster", None),
-        ("total_persistence1", r"total $\beta_1$ persistence", "total_persistence1"),
+        ("gini", "Gini of |f|", None, "Gini coefficient"),
+        ("modularity", "modularity Q (geographical)", "modularity", "modularity Q"),
+        ("fraction_in_large", "discs in communities >= 3", "fraction_in_large", "share of discs"),
+        (
+            "triangle_force_share",
+            "force share on triangles",
+            "triangle_force_share",
+            "share of total |f|",
+        ),
+        ("largest_rigid_fraction", "largest rigid cluster", None, "share of discs"),
+        (
+            "total_persistence1",
+            r"total $\beta_1$ persistence",
+            "total_persistence1",
+            r"persistence ($f/\langle f\rangle$)",
+        ),
     ]
-    for ax, (key, label, null) in zip(axs, panels):
+    from matplotlib.ticker import MaxNLocator
+
+    for ax, (key, label, null, ylabel) in zip(axs, panels):
         ax.plot(x, v[key], marker="o", ms=3, lw=1, label="network")
         if sh is not None and null is not None:
-            ax.plot(x, sh[null], ls="--", color="0.4", lw=1, label="force-shuffled")
+            ax.plot(x, sh[null], ls="--", color="0.4", lw=1, label="force-shuffled null")
         ax.set_title(label, fontsize=8)
+        ax.set_ylabel(ylabel, fontsize=7)
         ax.tick_params(labelsize=7)
         ax.set_xlabel("frame", fontsize=7)
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # frames are whole numbers
     if series.bottleneck1.size:
         t = axs[5].twinx()
         t.plot(x[1:], series.bottleneck1, color="C3", lw=0.8, marker=".", ms=3)
         t.set_ylabel(r"$d_B(\beta_1)$ to previous", fontsize=7, color="C3")
         t.tick_params(labelsize=7, colors="C3")
     if sh is not None:
-        axs[1].legend(fontsize=6, frameon=False)
+        handles, labels = axs[1].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="outside lower center", ncol=2, fontsize=7, frameon=False)
     del np
     return fig

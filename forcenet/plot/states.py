@@ -59,7 +59,8 @@ def report_states(run: dict, ax=None):
     if miss.any():
         top.plot(k[miss], sy[miss], "x", color="red", ms=7, label="equilibrium not reached")
     top.set_ylabel("measured stress (kN/m)", fontsize=8)
-    top.legend(fontsize=7, frameon=False)
+    # legends above the panels, never over the points
+    top.legend(fontsize=7, frameon=False, loc="lower left", bbox_to_anchor=(0, 1), ncol=3)
     top.tick_params(labelsize=7)
     if len(axes) > 1:
         bot = axes[1]
@@ -70,11 +71,14 @@ def report_states(run: dict, ax=None):
         from matplotlib.ticker import NullFormatter
 
         bot.set_ylabel("unbalanced ratio", fontsize=8)
-        bot.legend(fontsize=6, frameon=False)
+        bot.legend(fontsize=6, frameon=False, loc="lower left", bbox_to_anchor=(0, 1), ncol=2)
         # span at least a decade below the criterion so two decades are labelled
         top_v = np.nanmax(np.r_[ub, lim if lim is not None else np.nan])
         bot.set_ylim(min(np.nanmin(ub), top_v / 10) / 1.5, top_v * 1.5)
         bot.yaxis.set_minor_formatter(NullFormatter())
         bot.tick_params(which="both", labelsize=7)
+    from matplotlib.ticker import MaxNLocator
+
     axes[-1].set_xlabel("frame", fontsize=8)
+    axes[-1].xaxis.set_major_locator(MaxNLocator(integer=True))  # frames are whole numbers
     return axes

@@ -3,10 +3,51 @@
 from __future__ import annotations
 
 import math
+import textwrap
 
 from forcenet.plot._common import _axes
 
-__all__ = ["study_metric", "study_panels"]
+__all__ = ["study_metric", "study_panels", "FACTOR_LABELS", "METRIC_YLABELS"]
+
+#: Axis label of a study factor and the factor applied to its values for that axis
+#: (pressures in kN/m, as in every report figure; radii in mm).
+FACTOR_LABELS = {
+    "jam_ratio": ("jam ratio p_test / p_jam", 1.0),
+    "dsigma": (r"stress increment $d\sigma$ (kN/m)", 1e-3),
+    "mu": (r"friction coefficient $\mu$", 1.0),
+    "mu_prep": (r"friction during preparation $\mu_{prep}$", 1.0),
+    "kt_ratio": (r"stiffness ratio $k_t/k_n$", 1.0),
+    "n": ("particles N", 1.0),
+    "rmax": (r"largest radius $r_{max}$ (mm)", 1e3),
+    "q_over_p": ("stress ratio q/p", 1.0),
+    "E": ("contact modulus E (Pa)", 1.0),
+    "contact_law": ("contact law", 1.0),
+}
+
+#: y-axis label of each study metric (forcenet.workflows.study.metrics.METRICS).
+METRIC_YLABELS = {
+    "eq4_slope": "slope of df on f dp/p",
+    "eq5_weighted": "slope of f on f0 p/p0",
+    "eq5_pooled_slope": "slope of f/f0-1 on p/p0-1",
+    "eq6_x": r"slope of $df_x$ on $f_x d\sigma_x/\sigma_x$",
+    "eq6_y": r"slope of $df_y$ on $f_y d\sigma_y/\sigma_y$",
+    "kernel_exponent": "exponent a",
+    "elastic_share": "elastic share of scatter",
+    "elastic_share_x": "elastic share of scatter",
+    "elastic_share_y": "elastic share of scatter",
+    "sliding_share": "share of contacts",
+    "contact_change_share": "share of contacts",
+    "persisting_fraction": "share of p0 contacts",
+    "tail_vuong_z": "Vuong z",
+    "tail_llr_per_contact": "LLR per tail contact",
+    "tail_beta": r"shape $\beta$",
+    "tail_family": "best family (seeds)",
+}
+
+
+def factor_label(name: str) -> tuple[str, float]:
+    """Axis label and value scale of a factor (its name in words when not listed)."""
+    return FACTOR_LABELS.get(name, (name.replace("_", " "), 1.0))
 
 
 def _xs(rows, factors):
@@ -14,13 +55,14 @@ def _xs(rows, factors):
     if len(factors) == 1:
         vals = [r.get(factors[0]) for r in rows]
         if all(isinstance(v, int | float) and not isinstance(v, bool) for v in vals):
+            scale = factor_label(factors[0])[1]
             pos = [v for v in vals if v > 0]
             log = len(pos) == len(vals) and len(vals) > 1 and max(vals) / min(vals) >= 20
-            return [float(v) for v in vals], log, None
+            return [float(v) * scale for v in vals], log, None
     return [float(r["level_index"]) for r in rows], False, [r["level"] for r in rows]
 
 
-def study_metric(rows, factors, *, title: str = "", ax=None):
+def study_metric(rows, factors, *, title: str = "", ylabel: str | None = None, ax=None):
     """One metric of a study table against the level, with its pooled 95% CI band.
 
     Parameters
@@ -30,6 +72,9 @@ def study_metric(rows, factors, *, title: str = "", ax=None):
     factors : sequence of str
         The study's factor names (one numeric factor gives a numeric x axis).
     title : str
+    ylabel : str, optional
+        Label of the y axis (default: :data:`METRIC_YLABELS` of the rows' metric, else
+        the title).
     ax : matplotlib Axes, optional
 
     Returns
@@ -105,12 +150,22 @@ def study_metric(rows, factors, *, title: str = "", ax=None):
         ax.ticklabel_format(axis="y", useOffset=False)
     if log:
         ax.set_xscale("log")
+        # the levels themselves as plain ticks (1, 2, 10, 100), not powers of ten
+        from matplotlib.ticker import NullLocator
+
+        ax.set_xticks(sorted(set(xs)))
+        ax.set_xticklabels([f"{v:g}" for v in sorted(set(xs))])
+        ax.xaxis.set_minor_locator(NullLocator())
     if labels is not None:
         ax.set_xticks(xs)
         ax.set_xticklabels(labels, rotation=30, ha="right", fontsize=6)
-    else:
-        ax.set_xlabel(factors[0])
-    ax.set_title(title, fontsize=8)
+    if len(factors) == 1:
+        ax.set_xlabel(factor_label(factors[0])[0], fontsize=7)
+    if ylabel is None:
+        ylabel = METRIC_YLABELS.get(rows[0].get("metric"), title)
+    ax.set_ylabel(ylabel, fontsize=7)
+    # long titles wrap instead of running into the next panel
+    ax.set_title("\n".join(textwrap.wrap(title, 34)), fontsize=8)
     ax.tick_params(labelsize=7)
     return ax
 
@@ -144,10 +199,16 @@ def study_panels(table, metrics=None, titles=None):
     ncol = min(4, len(metrics))
     nrow = math.ceil(len(metrics) / ncol)
     fig, axes = plt.subplots(
-        nrow, ncol, figsize=(2.6 * ncol, 2.3 * nrow), constrained_layout=True, squeeze=False
+        nrow, ncol, figsize=(2.9 * ncol, 2.5 * nrow), constrained_layout=True, squeeze=False
     )
     for ax, m in zip(axes.flat, metrics):
-        study_metric(table.select(m), list(table.factors), title=(titles or {}).get(m, m), ax=ax)
+        study_metric(
+            table.select(m),
+            list(table.factors),
+            title=(titles or {}).get(m, m),
+            ylabel=METRIC_YLABELS.get(m),
+            ax=ax,
+        )
     for ax in list(axes.flat)[len(metrics) :]:
         ax.set_axis_off()
     fig.suptitle(f"study {table.study}: pooled over seeds, 95% CI", fontsize=9)

@@ -167,10 +167,18 @@ def tails_figure(result):
     """
     import matplotlib.pyplot as plt
 
-    fig, axs = plt.subplots(1, 3, figsize=(10.2, 3.3), constrained_layout=True)
+    fig, axs = plt.subplots(1, 3, figsize=(11.4, 3.3), constrained_layout=True)
     tails_ccdf(result, axs[0], scale="loglog")
     tails_ccdf(result, axs[1], scale="semilogy")
     tails_pdf(result, axs[2])
+    # one legend beside the panels instead of one over the data of each
+    handles, labels = axs[1].get_legend_handles_labels()
+    h2, l2 = axs[2].get_legend_handles_labels()
+    handles += [h for h, lab in zip(h2, l2) if lab == "data"]
+    labels += ["data (histogram)" for lab in l2 if lab == "data"]
+    for a in axs:
+        a.get_legend().remove()
+    fig.legend(handles, labels, loc="outside right center", fontsize=7, frameon=False)
     best = result.best()
     fig.suptitle(f"force tail above xmin = {result.xmin:.3g}: best = {best}", fontsize=9)
     return fig

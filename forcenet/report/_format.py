@@ -2,7 +2,10 @@
 
 Each float of a report is rounded once to :data:`SIG_DIGITS` significant digits
 (``_num``, ``_clean``) and printed with exactly those digits (:func:`fmt`, ``_fmt_ci``),
-so the numbers in ``report.md`` equal those in ``report.json``.
+so the numbers in ``report.md`` equal those in ``report.json`` (pressures and stresses,
+stored in N/m, are shown in :data:`PRESSURE_UNIT` by :func:`_kn`, the same digits). The
+verdict marks (:func:`_agreement`, :func:`_mark`) and section ids (:func:`_slug`) are
+shared by the two renderers too.
 """
 
 from __future__ import annotations
@@ -83,3 +86,48 @@ def _fmt_ci(ci) -> str:
     if not ci or ci[0] is None or ci[1] is None:
         return "n/a"
     return f"[{fmt(ci[0])}, {fmt(ci[1])}]"
+
+
+# ---------------------------------------------------------------------------------------
+# units and verdict marks shared by the renderers
+# ---------------------------------------------------------------------------------------
+#: The pressure unit of every table, caption and figure of a rendered report (the
+#: paper's); report.json keeps SI values (N/m).
+PRESSURE_UNIT = "kN/m"
+
+
+def _kn(x):
+    """A stored pressure (N/m, already rounded) in kN/m, same significant digits."""
+    if x is None or isinstance(x, bool) or not isinstance(x, (int, float)):
+        return x
+    return _num(x / 1e3)
+
+
+def _agreement(ci, prediction) -> str:
+    """``"consistent"`` when the 95% CI holds the prediction, ``"differs"`` when it
+    excludes it, ``"not_tested"`` without an interval or a prediction."""
+    if ci is None or prediction is None or _num(ci[0]) is None or _num(ci[1]) is None:
+        return "not_tested"
+    return "consistent" if ci[0] <= prediction <= ci[1] else "differs"
+
+
+#: Mark and words of each agreement, as the renderers show them.
+AGREEMENT_LABELS = {
+    "consistent": ("\u2713", "consistent"),
+    "differs": ("\u2717", "differs"),
+    "not_tested": ("\u2013", "not tested"),
+}
+
+
+def _mark(agreement: str | None) -> str:
+    """``"<mark> <words>"`` of an agreement (``"- not tested"`` for None)."""
+    sym, words = AGREEMENT_LABELS.get(agreement or "not_tested", AGREEMENT_LABELS["not_tested"])
+    return f"{sym} {words}"
+
+
+def _slug(text: str) -> str:
+    """An HTML id fragment from ``text``: lower case letters, digits and dashes."""
+    import re
+
+    s = re.sub(r"[^a-z0-9]+", "-", str(text).lower()).strip("-")
+    return s or "x"

@@ -16,11 +16,16 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from forcenet.errors import InputError
-from forcenet.report._format import _clean, _fmt_ci, _num, fmt
+from forcenet.report._document import FIGURE_OF
+from forcenet.report._format import _agreement, _clean, _fmt_ci, _num, fmt
 from forcenet.report.html import render_html
 from forcenet.report.markdown import render_markdown
 
 SCHEMA = "forcenet-report/1"
+
+#: Run of the second reading of a two-reading claim when the claim does not name it
+#: (``ours_2`` of :func:`forcenet.workflows.reproduce.paper_claims`).
+SECOND_READING_RUN = "isobaric-compressed"
 
 
 def _full(v):
@@ -285,9 +290,48 @@ class Report:
         out["network"] = _clean(dict(self.network))
         out["comparison"] = _clean(dict(self.comparison))
         out["figures"] = [dict(f) for f in self.figures]
-        out["claims"] = [_clean(dict(c)) for c in self.claims]
+        out["claims"] = [_clean(self._claim_view(c)) for c in self.claims]
         out["notes"] = list(self.notes)
         return out
+
+    def _claim_view(self, claim: Mapping) -> dict:
+        """A claim with what the renderers show beside it: ``agreement`` (the test's
+        prediction inside / outside the claim's 95% CI, or ``not_tested``) and
+        ``figure`` (the figure of its test), ``agreement_2`` / ``figure_2`` for a
+        second reading."""
+        c = dict(claim)
+        readings = [("", c.get("run"))]
+        if "ours_2" in c:
+            readings.append(("_2", c.get("run_2") or SECOND_READING_RUN))
+        for suffix, run in readings:
+            t = None
+            if c.get("test") and run:
+                try:
+                    t = self.test(c["test"], run)
+                except KeyError:
+                    t = None
+            ci = c.get(f"ci{suffix}")
+            pred = t.prediction if t is not None and t.status == "ok" else None
+            exact = (t.exact or {}).get("ci") if t is not None else None
+            if exact is not None and ci is not None and tuple(ci) == tuple(t.ci or ()):
+                ci = exact  # the claim is the test's estimate: judge on the unrounded CI
+            if c.get(f"ours{suffix}") is None:
+                ci = None
+            c[f"agreement{suffix}"] = _agreement(ci, pred)
+            c[f"figure{suffix}"] = self._figure_of(c.get("test"), run, FIGURE_OF)
+        return c
+
+    def _figure_of(self, test: str | None, run: str | None, fallback: Mapping) -> str | None:
+        """The first figure of ``test`` on ``run`` (or of the test it borrows a figure
+        from); the run's force-network picture for a claim without a test."""
+        for name in (test, fallback.get(test)):
+            for t in self.tests:
+                if name and t.name == name and t.run == run and t.figures:
+                    return t.figures[0]
+        for f in self.figures:
+            if f["run"] == run and f["test"] is None and f["file"].endswith("force_network.png"):
+                return f["file"]
+        return None
 
     def to_json(self) -> str:
         """:meth:`to_dict` as JSON text.

@@ -362,8 +362,8 @@ def _collapse_frames(run: Run, options: ReportOptions) -> list[int]:
     use = [k for k in hyd if k == ref or run.frames[k].pressure > p0 * (1 + 1e-9)]
     if len(use) < 2:
         raise DegenerateDataError(
-            f"no hydrostatic state above the reference p0 = {p0:.4g} "
-            f"N/m (frame {ref}); Eq. 5 needs states at p > p0"
+            f"no hydrostatic state above the reference p0 = {p0 / 1e3:.4g} "
+            f"kN/m (frame {ref}); Eq. 5 needs states at p > p0"
         )
     return use
 
@@ -383,7 +383,7 @@ def collect_collapse(ctx: _Context) -> None:
 
     run, opt = ctx.run, ctx.options
     use = _collapse_frames(run, opt)
-    res = growth.collapse([run.frames[k] for k in use], ref=0, which=opt.which)
+    res = growth.collapse([run.frames[k] for k in use], ref_frame=0, which=opt.which)
     _record_eq5(ctx, res, use)
     _record_persistence(ctx, res, use)
 
@@ -447,8 +447,8 @@ def _record_eq5(ctx: _Context, res, use: list[int]) -> None:
     )
     if res.p0 < 0.5 * opt.ref_p or res.p0 > 2 * opt.ref_p:
         cav.append(
-            f"reference p0 = {res.p0:.4g} N/m is far from the requested "
-            f"{opt.ref_p:.4g} N/m (nearest stored hydrostatic state)"
+            f"reference p0 = {res.p0 / 1e3:.4g} kN/m is far from the requested "
+            f"{opt.ref_p / 1e3:.4g} kN/m (nearest stored hydrostatic state)"
         )
     figs = []
     if _has_plot("collapse_cloud"):

@@ -178,7 +178,7 @@ def collect_attachment(ctx: _Context) -> None:
         var = "degree" if by == "degree" else "strength"
         if fit.p_uniform >= 0.05:
             pref = "no significant preference (alpha = 0 not rejected"
-        elif fit.alpha > 0:
+        elif fit.exponent > 0:
             pref = f"preferential: new contacts favour high-{var} particles (alpha = 0 rejected"
         else:
             pref = f"anti-preferential: new contacts favour low-{var} particles (alpha = 0 rejected"
@@ -209,7 +209,7 @@ def collect_attachment(ctx: _Context) -> None:
             spec,
             figures=figs,
             n=fit.n_events,
-            estimate=fit.alpha,
+            estimate=fit.exponent,
             ci=fit.ci,
             p_value=fit.p_uniform,
             verdict=verdict,
@@ -281,7 +281,7 @@ def collect_comparison(ctx: _Context) -> None:
         }
         return
     try:
-        tab = compare.compare(run.frames, rng=ctx.options.rng, which=ctx.options.which)
+        tab = compare.compare_with_models(run.frames, rng=ctx.options.rng, which=ctx.options.which)
     except ForcenetError as exc:
         ctx.comparison[run.label] = {"skipped": str(exc).splitlines()[0]}
         return
@@ -294,10 +294,14 @@ def collect_comparison(ctx: _Context) -> None:
 
             from forcenet import plot
 
-            f, (a, b) = plt.subplots(1, 2, figsize=(7.0, 3.0), constrained_layout=True)
+            f, (a, b) = plt.subplots(1, 2, figsize=(7.0, 3.8), constrained_layout=True)
             plot.heterogeneity_curves(tab.curves, a, stat="gini")
             plot.heterogeneity_curves(tab.curves, b, stat="cv")
+            handles, labels = a.get_legend_handles_labels()
+            a.get_legend().remove()
             b.get_legend().remove()
+            # one legend below both panels, off the curves
+            f.legend(handles, labels, loc="outside lower center", ncol=3, fontsize=7, frameon=False)
             return f
 
         ctx.fig(

@@ -103,7 +103,7 @@ def collect_tails(ctx: _Context) -> None:
         det["weak_theta"] = res.weak.theta
         det["weak_theta_ci"] = list(res.weak.ci)
     cav = [
-        f"one state (frame {k}, p = {s.pressure:.4g} N/m), {res.n} contact forces, "
+        f"one state (frame {k}, p = {s.pressure / 1e3:.4g} kN/m), {res.n} contact forces, "
         f"{res.n_tail} above <f>"
     ]
     if res.n_tail < 500:
