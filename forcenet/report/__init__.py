@@ -17,7 +17,8 @@ temporary sibling directory which then replaces ``DIR``.
 
 Every float in a report is rounded once, to :data:`SIG_DIGITS` significant digits,
 when the report is built; the Markdown shows exactly those values, so the numbers in
-``report.md`` equal those in ``report.json``.
+``report.md`` equal those in ``report.json``, except that pressures and stresses are
+shown in kN/m (the JSON's N/m value divided by 1000, same digits).
 
 The package, in the order data flows through it (imports point the other way):
 ``_format`` (number handling), :mod:`~forcenet.report.markdown` and
