@@ -39,7 +39,7 @@ import numpy as np
 import forcenet
 from forcenet._safeio import OutputLock, display
 from forcenet.core.snapshot import Snapshot
-from forcenet.errors import FileFormatError, InputError, OutputExistsError
+from forcenet.errors import FileFormatError, InputError, OutputExistsError, SimulationError
 from forcenet.io.gsd import TrajectoryWriter
 from sims.base import Equilibrium, StressTarget
 from sims.presets._checkpoint import (
@@ -211,7 +211,14 @@ def _continuation(snapshot, path, params, threads, shear, refine, metadata):
     from sims.dem.engine import DEMEngine
 
     states = _states(snapshot, path, shear)
-    eng = DEMEngine.from_snapshot(snapshot, params, threads=threads, refine=refine)
+    try:
+        eng = DEMEngine.from_snapshot(snapshot, params, threads=threads, refine=refine)
+    except InputError as exc:
+        where = (metadata or {}).get("continued_file")
+        if where is None:
+            raise
+        frame = (metadata or {}).get("continued_frame")
+        raise InputError(f"{where} frame {frame}: {exc}") from None
     sig = snapshot.stress
     sxy = 0.5 * float(sig[0, 1] + sig[1, 0]) if shear == "stress" else None
     start = State(StressTarget(float(sig[0, 0]), float(sig[1, 1]), sxy), "start")
@@ -329,18 +336,36 @@ def continue_into(
                 if snap is not None:
                     writer.append(snap)
 
-            run_path(
-                eng,
-                full,
-                criterion=crit,
-                start=start,
-                metadata=meta,
-                on_state=on_state,
-                progress=progress,
-            )
+            try:
+                run_path(
+                    eng,
+                    full,
+                    criterion=crit,
+                    start=start,
+                    metadata=meta,
+                    on_state=on_state,
+                    progress=progress,
+                )
+            except SimulationError as exc:  # a blow-up: say what stays on disk, and why
+                try:
+                    new = type(exc)(f"{exc}; {_leftovers(out, staged, ckpt, count[0])}")
+                except TypeError:  # an error class with another signature: as it is
+                    raise exc from None
+                raise new from None
         os.replace(staged, out)
         ckpt.unlink(missing_ok=True)
         return {"frames": count[0], "out": str(out), "complete": False, "resumed_at": start}
+
+
+def _leftovers(out: Path, staged: Path, ckpt: Path, frames: int) -> str:
+    """What a failed continuation leaves beside ``out``, and how to resume or remove it."""
+    kept = f"{display(out)} is untouched" if out.exists() else f"{display(out)} was not written"
+    return (
+        f"{kept}; the run so far stays beside it: {display(staged)} (the partial trajectory, "
+        f"{frames} frame(s)) and {display(ckpt)} (its checkpoint). --resume retries from the "
+        "last checkpointed state (the same settings fail the same way); --force, or "
+        "removing both files, starts over"
+    )
 
 
 def _run_id(key: dict) -> str:

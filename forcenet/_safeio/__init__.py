@@ -15,13 +15,16 @@ One place implements the rules of ``docs/safety.md``:
 - :class:`OutputLock` holds an exclusive advisory lock (``fcntl.flock``) on a sidecar
   ``<output>.lock`` for a whole run; a second writer gets
   ``<output> is locked by PID <pid> (started <time>)``. The kernel drops the lock of a
-  dead process, so a stale lock file is simply taken over.
+  dead process, so a stale lock file is simply taken over. The lock file is never
+  opened through a symbolic link, and a file there that is not a lock file is refused.
 - :class:`StagedDir` writes a set of files (a report's md, json, html and figures)
   into a staging folder and switches the directory's visible set in one rename:
   every visible name ``DIR/<name>`` is a symbolic link to ``.current/<name>`` and
   ``DIR/.current`` is a symbolic link to one complete generation in ``DIR/.sets/``,
   so at every instant a reader resolves either the entire old or the entire new
-  set. Staging folders of dead processes are removed by the next run.
+  set. Staging folders of dead processes are removed by the next run. The cleanup
+  never follows a link out of the directory and removes only what forcenet made;
+  :meth:`StagedDir.check` refuses a planted ``.current`` or ``.sets``.
 
 The environment variable ``FORCENET_FAULT_KILL_AFTER=k`` makes the process SIGKILL
 itself right after the k-th rename, link or removal of a commit (fault-injection

@@ -70,7 +70,8 @@ def _remove_stale_temps(path: str) -> None:
 
     Temporary files of :func:`atomic_path` and staging folders of directory writers
     (``export --csv DIR`` stages ``.DIR.<pid>.<random>.tmp/``) alike; only those whose
-    PID is not a live process are removed.
+    PID is not a live process are removed; a symbolic link with such a name is not
+    forcenet's and is left alone (so is what it points to).
     """
     path = os.fspath(path).rstrip(os.sep) or os.fspath(path)
     parent = os.path.dirname(os.path.abspath(path)) or "."
@@ -83,9 +84,11 @@ def _remove_stale_temps(path: str) -> None:
         if not (name.startswith(prefix) and ".tmp" in name):
             continue
         pid = name[len(prefix) :].split(".", 1)[0]
+        full = os.path.join(parent, name)
+        if os.path.islink(full):
+            continue  # forcenet's temporaries are files and folders, never links
         if pid.isdigit() and not pid_alive(int(pid)):
-            full = os.path.join(parent, name)
-            if os.path.isdir(full) and not os.path.islink(full):
+            if os.path.isdir(full):
                 shutil.rmtree(full, ignore_errors=True)
             else:
                 with contextlib.suppress(OSError):

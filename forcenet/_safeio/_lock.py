@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import contextlib
 import os
+import stat
 import sys
 import time
 
 from forcenet._safeio._common import display, write_error
-from forcenet.errors import LockedError
+from forcenet.errors import FileFormatError, LockedError
 
 __all__ = ["OutputLock", "lock_path"]
 
@@ -132,9 +133,14 @@ class OutputLock:
         import fcntl
 
         for _ in range(10):
-            try:
-                fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
+            try:  # never through a symbolic link: truncating it would empty its target
+                fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666)
             except OSError as exc:
+                if os.path.islink(self.path):
+                    raise FileFormatError(
+                        f"{display(self.path)} is a symbolic link, not forcenet's lock file "
+                        f"of {display(self.output)}; refusing to write through it (remove it)"
+                    ) from None
                 raise write_error(self.path, exc) from None
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -154,12 +160,30 @@ class OutputLock:
             os.close(fd)
         else:  # pragma: no cover - needs a pathological race
             raise LockedError(f"{display(self.output)}: could not take its lock {self.path}")
+        if not self._looks_like_lock(fd):
+            os.close(fd)
+            raise FileFormatError(
+                f"{display(self.path)} exists and is not a forcenet lock file (its first line "
+                f"is not a PID); refusing to overwrite it: move it away to write "
+                f"{display(self.output)}"
+            )
         stamp = time.strftime("%Y-%m-%d %H:%M:%S %Z", time.localtime())
         info = f"{os.getpid()}\n{stamp}\n{' '.join(sys.argv)}\n".encode(errors="replace")
         os.ftruncate(fd, 0)
         os.pwrite(fd, info, 0)
         self._fd = fd
         return self
+
+    @staticmethod
+    def _looks_like_lock(fd: int) -> bool:
+        """Whether the opened file is empty or a lock file (a PID, then a start time)."""
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            return False
+        if st.st_size == 0:
+            return True
+        head = os.pread(fd, 256, 0).split(b"\n")
+        return len(head) >= 2 and head[0].strip().isdigit()
 
     def release(self) -> None:
         """Remove the lock file and drop the lock."""
@@ -197,7 +221,7 @@ class OutputLock:
 
         path = lock_path(output, kind)
         try:
-            fd = os.open(path, os.O_RDONLY)
+            fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW)
         except OSError:
             return None
         try:

@@ -19,8 +19,9 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from forcenet._safeio._atomic import _fault_point, _fsync_dir, _fsync_file
-from forcenet._safeio._common import dir_mode, make_dirs, pid_alive, write_error
+from forcenet._safeio._common import dir_mode, display, make_dirs, pid_alive, write_error
 from forcenet._safeio._lock import OutputLock
+from forcenet.errors import FileFormatError, ForcenetError
 
 __all__ = ["StagedDir"]
 
@@ -47,6 +48,9 @@ class StagedDir:
     ``os.replace``, (3) removes the links of names the new set lacks (dangling since
     the switch) and (4) the old generation. A kill after any step leaves either the
     whole old or the whole new set visible; the next run removes the leftovers.
+    Nothing is followed out of ``DIR``: a ``.current`` that is not a link
+    ``.sets/<generation>`` to a real folder, or a ``.sets`` that is a link, is refused
+    (:meth:`check`); links at the visible names are replaced, never their targets.
     Without symbolic links (some network or FAT file systems) files are renamed one
     by one, the last-named file last.
 
@@ -71,18 +75,80 @@ class StagedDir:
         self.committed = False
         self._lock = OutputLock(self.out, kind="dir").acquire()
         try:
+            self._check_own_names()
             self.sets = make_dirs(self.out / self.SETS)
             self.cleanup()
             self.dir = Path(
                 tempfile.mkdtemp(prefix=f"{os.getpid()}-{time.time_ns()}-", dir=self.sets)
             )
             os.chmod(self.dir, dir_mode())
+        except ForcenetError:
+            self._release_and_tidy()
+            raise
         except OSError as exc:
             self._release_and_tidy()
             raise write_error(self.out, exc) from None
         except BaseException:
             self._release_and_tidy()
             raise
+
+    # -- what is ours ------------------------------------------------------------------------
+    def _generation_name(self) -> str | None:
+        """The generation ``DIR/.current`` names, if it is one of ours, else None."""
+        return _generation_name(self.out)
+
+    def _check_own_names(self) -> None:
+        StagedDir.check(self.out)
+
+    @classmethod
+    def check(cls, out_dir) -> None:
+        """Refuse a ``DIR/.sets`` or ``DIR/.current`` that forcenet did not make.
+
+        Both names are forcenet's bookkeeping: a symbolic link planted at ``.sets`` or a
+        ``.current`` that does not point into ``.sets`` would make the cleanup follow a
+        link out of ``DIR`` (and remove what it points to). Such a directory is refused,
+        also with ``--force``; nothing is changed. Commands call this before they compute
+        (the stage checks again under its lock).
+
+        Parameters
+        ----------
+        out_dir : str or path-like
+            The output directory (need not exist).
+
+        Raises
+        ------
+        FileFormatError
+            ``DIR/.sets`` is a link or not a directory, or ``DIR/.current`` is not a
+            symbolic link ``.sets/<generation>`` to a real folder (the message names it
+            and what it points to).
+        """
+        out = Path(os.fspath(out_dir))
+        sets, cur = out / cls.SETS, out / cls.CURRENT
+        hint = "remove it or choose another --out"
+        if sets.is_symlink() or (os.path.lexists(sets) and not sets.is_dir()):
+            what = (
+                f"a symbolic link to {display(os.readlink(sets))}"
+                if sets.is_symlink()
+                else "not a directory"
+            )
+            raise FileFormatError(
+                f"{display(sets)} is {what}, not forcenet's folder of report sets; refusing "
+                f"to write through it ({hint})"
+            )
+        if not os.path.lexists(cur):
+            return
+        name = _generation_name(out)
+        gen = sets / name if name else None
+        if gen is None or (os.path.lexists(gen) and (gen.is_symlink() or not gen.is_dir())):
+            what = (
+                f"a symbolic link to {display(os.readlink(cur))}"
+                if cur.is_symlink()
+                else "not a symbolic link"
+            )
+            raise FileFormatError(
+                f"{display(cur)} is {what}, not a link to one of forcenet's report sets in "
+                f"{display(sets)}; refusing to replace it ({hint})"
+            )
 
     # -- bookkeeping ------------------------------------------------------------------------
     def current(self) -> Path | None:
@@ -91,51 +157,84 @@ class StagedDir:
         Returns
         -------
         pathlib.Path or None
-            The resolved target of ``DIR/.current``, or None if that link is absent.
+            ``DIR/.sets/<generation>`` named by the link ``DIR/.current``, if that is a
+            real folder; None if the link is absent, dangling or not one of ours (no
+            link is followed out of ``DIR``).
         """
-        link = self.out / self.CURRENT
-        try:
-            target = os.readlink(link)
-        except OSError:
+        name = self._generation_name()
+        if name is None:
             return None
-        return (self.out / target).resolve()
+        gen = self.out / self.SETS / name
+        return gen if gen.is_dir() and not gen.is_symlink() else None
 
     def cleanup(self) -> list[str]:
         """Remove generations of dead processes that are not live, and old temp folders.
 
         Generations in ``DIR/.sets/`` of this process or of dead processes are removed
         unless ``.current`` points at them; so are ``.report-tmp-*`` folders of the
-        pre-staging writer and leftover ``.current.*.tmp`` links.
+        pre-staging writer and the temporary links of a dead process's commit.
 
         Returns
         -------
         list of str
             Names of the removed folders (generations and ``.report-tmp-*``).
+
+        Notes
+        -----
+        Only what forcenet makes is removed: real folders (never a symbolic link, nor
+        what it points to) named ``<pid>-...`` inside a real ``DIR/.sets``, and the
+        symbolic links ``.<name>.<pid>-<random>.link.tmp`` (pointing into ``.current`` or
+        ``.sets``) and ``.symlink-probe.<pid>`` (pointing at ``.``) of a dead process.
         """
         removed = []
         cur = self.current()
-        for d in self.sets.iterdir() if self.sets.is_dir() else ():
+        sets_ok = self.sets.is_dir() and not self.sets.is_symlink()
+        for d in self.sets.iterdir() if sets_ok else ():
             pid = d.name.split("-", 1)[0]
-            if d.resolve() == cur or not pid.isdigit():
+            if d.is_symlink() or not d.is_dir() or d == cur or not pid.isdigit():
                 continue
             if int(pid) == os.getpid() or not pid_alive(int(pid)):
                 shutil.rmtree(d, ignore_errors=True)
                 removed.append(d.name)
         for d in self.out.glob(".report-tmp-*"):  # folders of the pre-staging writer
-            shutil.rmtree(d, ignore_errors=True)
-            removed.append(d.name)
-        for d in self.out.glob(f"{self.CURRENT}.*.tmp"):
-            with contextlib.suppress(OSError):
-                d.unlink()
+            if d.is_dir() and not d.is_symlink():
+                shutil.rmtree(d, ignore_errors=True)
+                removed.append(d.name)
+        for d in [*self.out.glob(".*.link.tmp"), *self.out.glob(".symlink-probe.*")]:
+            try:
+                target = os.readlink(d)
+            except OSError:
+                continue  # not a link: not ours
+            if d.name.endswith(".link.tmp"):  # .<name>.<pid>-<random>.link.tmp
+                pid = d.name[: -len(".link.tmp")].rsplit(".", 1)[-1].split("-", 1)[0]
+                ours = target.startswith((self.CURRENT + os.sep, self.SETS + os.sep))
+            else:  # .symlink-probe.<pid> -> .
+                pid, ours = d.name.rsplit(".", 1)[-1], target == "."
+            if ours and pid.isdigit() and not pid_alive(int(pid)):
+                with contextlib.suppress(OSError):
+                    d.unlink()
         return removed
 
     def _link(self, name: str, target: str) -> None:
-        """Make ``DIR/name`` a symbolic link to ``target`` in one rename."""
-        tmp = self.out / f".{name}.{os.getpid()}.link.tmp"
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
-        os.symlink(target, tmp)
-        os.replace(tmp, self.out / name)
+        """Make ``DIR/name`` a symbolic link to ``target`` in one rename.
+
+        The new link is made under a fresh name ``.<name>.<pid>-<random>.link.tmp``
+        (never one that exists: nothing is removed to make room) and renamed onto
+        ``DIR/name``; a link already there is replaced, never what it points to.
+        """
+        while True:
+            tmp = self.out / f".{name}.{os.getpid()}-{os.urandom(4).hex()}.link.tmp"
+            try:
+                os.symlink(target, tmp)
+                break
+            except FileExistsError:
+                continue
+        try:
+            os.replace(tmp, self.out / name)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+            raise
 
     def _is_link_to(self, name: str, target: str) -> bool:
         try:
@@ -191,12 +290,21 @@ class StagedDir:
 
         Raises
         ------
+        FileFormatError
+            A real folder (not a link) is at a name of the set; nothing is changed.
         WriteError
             An OS error; the old set stays visible and complete.
         """
         names = sorted(
             p.name for p in self.dir.iterdir() if p.is_file() and not p.name.startswith(".")
         )
+        for n in names:  # a folder where the set has a file is never replaced
+            p = self.out / n
+            if p.is_dir() and not p.is_symlink():
+                raise FileFormatError(
+                    f"{display(p)} is a directory; the set would replace it by its file "
+                    f"{n}: move it away or choose another --out"
+                )
         try:
             for n in names:
                 _fsync_file(self.dir / n)
@@ -222,7 +330,7 @@ class StagedDir:
                 if self._is_link_to(n, os.path.join(self.CURRENT, n)):
                     (self.out / n).unlink()
                     _fault_point(f"unlink {n}")
-            if old is not None and old != self.dir.resolve():
+            if old is not None and old.name != self.dir.name:
                 shutil.rmtree(old, ignore_errors=True)
                 _fault_point("remove the old set")
         except OSError as exc:
@@ -271,3 +379,19 @@ class StagedDir:
 
     def __exit__(self, exc_type, *rest) -> None:
         self.discard()
+
+
+def _generation_name(out: Path) -> str | None:
+    """The generation ``out/.current`` names, if the link is one of ours, else None.
+
+    Ours: ``.current`` is a symbolic link whose text is ``.sets/<name>`` (one plain
+    name, as :meth:`StagedDir.commit` writes it).
+    """
+    try:
+        target = os.readlink(out / StagedDir.CURRENT)
+    except OSError:
+        return None
+    head, _, name = target.partition(os.sep)
+    if head != StagedDir.SETS or not name or os.sep in name or name in (".", ".."):
+        return None
+    return name

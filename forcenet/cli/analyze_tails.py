@@ -56,13 +56,29 @@ def register_analyze(subparsers) -> None:
 
 
 def run(args) -> int:
-    import forcenet
-    from forcenet import tails
+    import contextlib
+
+    from forcenet._safeio import OutputLock
 
     if args.bootstrap < 0:
         raise InputError(f"--bootstrap must be >= 0 resamples, got {args.bootstrap}")
     check_seed(args.seed)
     check_outputs(args, [args.file], "json", "plot")  # before any computation
+    # one writer per output for the whole run; the outputs are checked again under the
+    # locks, so of two runs to one --json without --force exactly one writes it
+    with contextlib.ExitStack() as locks:
+        for opt in ("json", "plot"):
+            if getattr(args, opt, None):
+                locks.enter_context(OutputLock(getattr(args, opt)))
+        check_outputs(args, [args.file], "json", "plot")
+        return _analyse(args)
+
+
+def _analyse(args) -> int:
+    """Fit, print and write the outputs (which are checked and locked)."""
+    import forcenet
+    from forcenet import tails
+
     if args.xmin == "ks":
         xmin = "ks"
     else:

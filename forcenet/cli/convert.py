@@ -254,16 +254,75 @@ def _parse_params(items) -> dict:
 
 
 def run(args) -> int:
-    from forcenet.errors import InputError
-    from forcenet.io.csv import read_csv
-    from forcenet.io.gsd import write_trajectory
-    from forcenet.io.lammps import read_lammps
-
     params = _check_options(args)
     inputs = [*(args.lammps or []), *(getattr(args, "from_", None) or [])[1:]]
     for d in args.csv or []:
         inputs += [os.path.join(d, n) for n in ("particles.csv", "contacts.csv", "frame.json")]
     check_output(args.out, inputs=inputs, force=args.force, option="OUT")
+    # one writer per OUT for the whole run; OUT's existence is checked again under the
+    # lock, so of two runs to one OUT without --force exactly one writes it
+    with OutputLock(args.out):
+        check_output(args.out, inputs=inputs, force=args.force, option="OUT")
+        snaps = _read_sources(args, params)
+        _write(args.out, snaps)
+    n = sorted({s.n_particles for s in snaps})
+    m = [len(s.contacts) for s in snaps]
+    print(
+        f"wrote {len(snaps)} frame(s) to {args.out}: N={n[0] if len(n) == 1 else n}, "
+        f"contacts {min(m)}..{max(m)}"
+    )
+    return 0
+
+
+def _write(out: str, snaps) -> None:
+    """Write ``snaps`` to ``out`` atomically; a failed frame is one WriteError line
+    that says what became of ``out`` (unchanged, or never created)."""
+    from forcenet._safeio import atomic_path, display, write_error
+    from forcenet.errors import FileFormatError, WriteError
+    from forcenet.io.gsd import TrajectoryWriter
+
+    before = _frames_of(out)
+    with atomic_path(out) as tmp:
+        with TrajectoryWriter(tmp, "w") as w:
+            for k, s in enumerate(snaps):
+                try:
+                    w.append(s)
+                except FileFormatError as exc:
+                    cause = exc.__context__
+                    if not isinstance(cause, OSError):
+                        raise
+                    reason = str(write_error(out, cause)).split(": write failed: ", 1)[-1]
+                    kept = (
+                        f"{display(out)} was not created"
+                        if before is None
+                        else f"the existing {display(out)} is unchanged"
+                        + (f" ({before} frame(s))" if before >= 0 else "")
+                    )
+                    raise WriteError(
+                        f"{display(out)}: write failed: {reason} (at frame {k} of "
+                        f"{len(snaps)}); {kept}"
+                    ) from None
+
+
+def _frames_of(path: str) -> int | None:
+    """Frames of an existing trajectory (-1 if unreadable), None if there is no file."""
+    import forcenet
+
+    if not os.path.lexists(path):
+        return None
+    try:
+        with forcenet.open(path) as t:
+            return len(t)
+    except Exception:  # noqa: BLE001 - only named in a message
+        return -1
+
+
+def _read_sources(args, params: dict) -> list:
+    """The frames of the sources, checked against their boxes."""
+    from forcenet.errors import InputError
+    from forcenet.io.csv import read_csv
+    from forcenet.io.lammps import read_lammps
+
     if args.lammps:
         roles = None
         if args.pair_columns:
@@ -291,15 +350,7 @@ def run(args) -> int:
                 f"{given} of frame {k} ({s.box.Lx:.6g} x {s.box.Ly:.6g} m) is smaller than the "
                 f"particles' total area {solid:.6g} m^2 (porosity {1 - solid / s.box.area:.5g})"
             )
-    with OutputLock(args.out):
-        write_trajectory(args.out, snaps)
-    n = sorted({s.n_particles for s in snaps})
-    m = [len(s.contacts) for s in snaps]
-    print(
-        f"wrote {len(snaps)} frame(s) to {args.out}: N={n[0] if len(n) == 1 else n}, "
-        f"contacts {min(m)}..{max(m)}"
-    )
-    return 0
+    return snaps
 
 
 def _read_csv_dir(read_csv, directory, box):

@@ -68,6 +68,11 @@ def _run(args) -> int:
     return 1 if summary["failed"] or busy else 0
 
 
+#: Recorded parameters of a synthetic packing that follow from its realization (the
+#: seed), not from its settings: left out when members are grouped by configuration.
+_REALIZATION_PARAMS = ("stiffness",)
+
+
 def _configurations(src: Path, paths) -> dict:
     """Member trajectories grouped by configuration (everything but the seed)."""
     import forcenet
@@ -81,21 +86,40 @@ def _configurations(src: Path, paths) -> dict:
         except (OSError, ValueError, KeyError, TypeError):
             with forcenet.open(p) as t:  # no marker: the frames' own metadata
                 meta = t.metadata
-            key = {
-                "preset": meta.get("preset"),
-                "n": meta.get("n_particles"),
-                "params": meta.get("params"),
-            }
+            params = meta.get("params")
+            if meta.get("engine") == "synthetic" and isinstance(params, dict):
+                # a synthetic packing records the contact stiffness its own realization
+                # gives (forcenet.io.synthetic): an outcome of the seed, not a setting
+                params = {k: v for k, v in params.items() if k not in _REALIZATION_PARAMS}
+            key = {"preset": meta.get("preset"), "n": meta.get("n_particles"), "params": params}
         tag = json.dumps(key, sort_keys=True, default=str)
         groups.setdefault(tag, []).append(p)
     return groups
 
 
-def _describe(tag: str) -> str:
+def _describe(tag: str, others=()) -> str:
+    """A configuration as text: preset, n, its overrides and the recorded parameters in
+    which it differs from the configurations ``others`` (tags)."""
     key = json.loads(tag)
     bits = [f"preset {key.get('preset')}", f"n {key.get('n')}"]
     bits += [f"{k}={v}" for k, v in sorted((key.get("overrides") or {}).items())]
+    params = key.get("params") if isinstance(key.get("params"), dict) else {}
+    rest = [json.loads(t).get("params") for t in others if t != tag]
+    rest = [r if isinstance(r, dict) else {} for r in rest]
+    bits += [f"{k}={v}" for k, v in sorted(params.items()) if any(r.get(k) != v for r in rest)]
     return ", ".join(bits)
+
+
+def describe_configurations(groups: dict) -> str:
+    """``"<configuration>: <k> member(s); ..."`` of :func:`configurations` groups."""
+    return "; ".join(f"{_describe(t, groups)}: {len(g)} member(s)" for t, g in groups.items())
+
+
+def configurations(src: Path, paths) -> dict:
+    """Trajectories grouped by configuration (everything but the seed): the
+    ``ensemble.done.json`` marker's member record, else the first frame's preset, N and
+    parameters. Keys are JSON tags (:func:`describe_configurations`)."""
+    return _configurations(src, paths)
 
 
 def _refuse_run_dir(out: Path) -> None:
@@ -121,6 +145,7 @@ def _refuse_run_dir(out: Path) -> None:
 
 
 def _report(args) -> int:
+    from forcenet._safeio import StagedDir
     from forcenet.errors import OutputExistsError
 
     src = Path(args.directory)
@@ -138,7 +163,7 @@ def _report(args) -> int:
         raise InputError(f"{src} holds {len(paths)} finished trajectories; pooling needs >= 2")
     groups = _configurations(src, paths)
     if len(groups) > 1 and not args.split:
-        desc = "; ".join(f"{_describe(t)}: {len(g)} member(s)" for t, g in groups.items())
+        desc = describe_configurations(groups)
         raise InputError(
             f"{src} holds {len(groups)} different configurations ({desc}); pooling mixes "
             "them: use --split to pool each configuration on its own"
@@ -150,6 +175,7 @@ def _report(args) -> int:
         _refuse_run_dir(dest)
         if (dest / "report.json").exists() and not args.force:
             raise OutputExistsError(f"{dest}: already holds a report; use --force to replace it")
+        StagedDir.check(dest)  # a planted .current / .sets link: refused before any work
         jobs.append((tag, group, dest))
         if not dest.exists():
             created.append(dest)

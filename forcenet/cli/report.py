@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
 #: The report's own file names, known before anything is computed (figures are added
@@ -64,7 +65,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from forcenet._safeio import OutputLock, check_output
+    from forcenet._safeio import OutputLock, StagedDir, check_output
     from forcenet.cli._common import check_seed
     from forcenet.errors import FileFormatError, InputError, LockedError, OutputExistsError
     from forcenet.report import build_report, write_report
@@ -79,6 +80,7 @@ def run(args) -> int:
     check_seed(args.seed)
     ref_p = 200.0 if args.ref_p is None else _check_ref_p(src, args.ref_p)
     out = Path(check_output(args.out, inputs=[src], kind="dir", option="--out"))
+    StagedDir.check(out)  # a planted .current / .sets link: refused before the computation
     if (out / "report.json").exists() and not args.force:
         raise OutputExistsError(
             f"{out}: already holds a report (report.json); use --force to replace it"
@@ -102,7 +104,17 @@ def run(args) -> int:
         progress=not args.quiet,
     )
     also, pooled_files = None, {}
-    if src.is_dir() and len(rep.runs) >= 2:
+    groups = _configurations_of(src) if src.is_dir() and len(rep.runs) >= 2 else {}
+    if len(groups) > 1:  # pooling would mix them: say so, write the per-run report only
+        from forcenet.cli.ensemble import describe_configurations
+
+        print(
+            f"forcenet: note: {src}: not pooled: it holds {len(groups)} different "
+            f"configurations ({describe_configurations(groups)}); `forcenet ensemble report "
+            f"{src} --out DIR --split` pools each configuration on its own",
+            file=sys.stderr,
+        )
+    elif src.is_dir() and len(rep.runs) >= 2:
         # several trajectories (e.g. an ensemble directory): pool every shared test, and
         # write the pooled files in the same staged set as the report
         from forcenet.pooling import pool_tests
@@ -126,6 +138,14 @@ def run(args) -> int:
     if pooled_files:
         print(out / Path(pooled_files["markdown"]).name)
     return 0
+
+
+def _configurations_of(src: Path) -> dict:
+    """The trajectories of directory ``src`` grouped by configuration (as `ensemble
+    report` groups them: preset, N, overrides or recorded parameters)."""
+    from forcenet.cli.ensemble import configurations
+
+    return configurations(src, sorted(src.glob("*.gsd")))
 
 
 def _refuse_replacing(out: Path, names, force: bool) -> None:

@@ -517,6 +517,51 @@ class TrajectoryView(Sequence):
 
 
 # -- writing --------------------------------------------------------------------------------
+#: Bytes per element of each GSD data type (gsd.h ``enum gsd_type``; index 0 unused).
+_GSD_TYPE_SIZE = (0, 1, 2, 4, 8, 1, 2, 4, 8, 4, 8, 1)
+_GSD_MAGIC = 0x65DF65DF65DF65DF
+
+
+def _gsd_used_end(path: str) -> int | None:
+    """End of the bytes a GSD 2.x file refers to: header, index, name list, data chunks.
+
+    Returns None for a file this cannot read (older format, short header): such a file
+    is left as it is.
+    """
+    import struct
+
+    with open(path, "rb") as fh:
+        head = fh.read(256)
+        if len(head) < 256:
+            return None
+        magic, iloc, ialloc, nloc, nalloc, _schema, version = struct.unpack("<5Q2I", head[:48])
+        if magic != _GSD_MAGIC or version >> 16 != 2:
+            return None
+        fh.seek(iloc)
+        raw = fh.read(ialloc * 32)
+    end = max(256, iloc + ialloc * 32, nloc + nalloc * 64)
+    for k in range(len(raw) // 32):
+        _frame, n, loc, m, _id, typ, _flags = struct.unpack_from("<QQqIHBB", raw, 32 * k)
+        if loc > 0 and typ < len(_GSD_TYPE_SIZE):
+            end = max(end, loc + n * m * _GSD_TYPE_SIZE[typ])
+    return end
+
+
+def _drop_unreferenced_tail(path: str) -> None:
+    """Cut the bytes of a frame whose write failed (disk full, ``ulimit -f``) off the end.
+
+    gsd writes a frame's data before its index entries, so a failed write leaves data no
+    index entry refers to at the end of the file; gsd would append after it. Cutting it
+    makes the resumed file byte-identical to an uninterrupted one.
+    """
+    try:
+        end = _gsd_used_end(path)
+        if end is not None and os.path.getsize(path) > end:
+            os.truncate(path, end)
+    except OSError:
+        pass  # opening for append reports what is wrong with the file
+
+
 class TrajectoryWriter:
     """Append Snapshots to a forcenet GSD file, one flushed frame per call.
 
@@ -569,6 +614,8 @@ class TrajectoryWriter:
         if mode == "a" and not os.path.exists(self.path):
             mode = "w"
         new = mode != "a"
+        if not new:
+            _drop_unreferenced_tail(self.path)
         flags = os.O_RDWR | os.O_CREAT | (os.O_EXCL if mode == "x" else 0)
         fd = None
         try:

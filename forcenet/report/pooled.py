@@ -5,10 +5,9 @@ forest plots.
 from __future__ import annotations
 
 import json
-import os
-from pathlib import Path
 
 from forcenet import plot
+from forcenet._safeio import atomic_open, atomic_path, make_dirs
 
 __all__ = ["pooled_markdown", "write_pooled"]
 
@@ -39,10 +38,11 @@ def pooled_markdown(pooled, *, title: str = "Ensemble: pooled tests") -> str:
     ]
     for r in pooled:
         pred = "-" if r.prediction is None else f"{r.prediction:g}"
+        d = _digits(r)
         lines.append(
-            f"| {r.name} | {r.k} | {r.estimate:.4g} | [{r.ci[0]:.4g}, {r.ci[1]:.4g}] "
+            f"| {r.name} | {r.k} | {r.estimate:.{d}g} | [{r.ci[0]:.{d}g}, {r.ci[1]:.{d}g}] "
             f"| {pred} | {r.tau2:.3g} | {100 * r.i2:.0f}% | {r.q_pvalue:.3g} "
-            f"| {r.verdict} |"
+            f"| {_verdict(r, d)} |"
         )
     for r in pooled:
         lines += [
@@ -59,6 +59,37 @@ def pooled_markdown(pooled, *, title: str = "Ensemble: pooled tests") -> str:
             for m in r.members
         ]
     return "\n".join(lines) + "\n"
+
+
+def _digits(r, least: int = 4, most: int = 12) -> int:
+    """Significant digits that show what the verdict says: the CI's bounds apart from
+    each other and from the estimate, and, for a CI that excludes the prediction, both
+    bounds on the same side of it as printed (no "1 [1, 1] differs from 1")."""
+
+    def shown(x, d):
+        return float(f"{x:.{d}g}")
+
+    lo, hi, est, pred = r.ci[0], r.ci[1], r.estimate, r.prediction
+    for d in range(least, most + 1):
+        a, b, e = shown(lo, d), shown(hi, d), shown(est, d)
+        if lo != hi and a == b:
+            continue
+        if (lo != est and a == e) or (hi != est and b == e):
+            continue
+        if pred is not None and not (lo <= pred <= hi) and a <= pred <= b:
+            continue
+        return d
+    return most
+
+
+def _verdict(r, d: int) -> str:
+    """The pooled verdict with its interval printed to ``d`` significant digits."""
+    if r.prediction is None or r.ci[0] <= r.prediction <= r.ci[1]:
+        return r.verdict
+    return (
+        f"differs from {r.prediction:g} at {100 * (1 - r.alpha):.0f}% "
+        f"(CI [{r.ci[0]:.{d}g}, {r.ci[1]:.{d}g}])"
+    )
 
 
 def write_pooled(pooled, out_dir, *, figures: bool = True) -> dict:
@@ -81,24 +112,21 @@ def write_pooled(pooled, out_dir, *, figures: bool = True) -> dict:
     dict
         ``{'markdown': path, 'json': path, 'figures': [paths]}``.
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = make_dirs(out_dir)
     figs = []
     if figures:
         for r in pooled:
             p = out / f"forest_{r.name}.png"
-            tmp = out / f".forest_{r.name}.tmp.png"
-            plot.save(plot.forest(r), tmp)
-            os.replace(tmp, p)
+            with atomic_path(p) as tmp:  # a fresh temporary name, never through a link
+                plot.save(plot.forest(r), tmp)
             figs.append(str(p))
     doc = {"schema": "forcenet-ensemble/1", "pooled": [r.to_dict() for r in pooled]}
     for name, text in (
         ("ensemble.json", json.dumps(doc, indent=2)),
         ("ensemble.md", pooled_markdown(pooled)),
     ):
-        tmp = out / f".{name}.tmp"
-        tmp.write_text(text)
-        os.replace(tmp, out / name)
+        with atomic_open(out / name) as fh:
+            fh.write(text)
     return {
         "markdown": str(out / "ensemble.md"),
         "json": str(out / "ensemble.json"),

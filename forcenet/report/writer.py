@@ -6,7 +6,7 @@ import json
 import warnings
 from pathlib import Path
 
-from forcenet._safeio import StagedDir, write_error
+from forcenet._safeio import StagedDir, display, write_error
 from forcenet.errors import FileFormatError, InputError
 from forcenet.report.model import SCHEMA, Report
 
@@ -113,9 +113,9 @@ def write_report(report: Report, out_dir, *, html: bool = False, dpi: int = 150,
         if also is not None:
             try:
                 also(tmp)
+            except FileFormatError as exc:  # name the output, not the staging folder
+                raise type(exc)(str(exc).replace(display(tmp), display(out))) from None
             except OSError as exc:
-                if isinstance(exc, FileFormatError):
-                    raise
                 raise write_error(out / Path(exc.filename or "").name, exc) from None
         stage.commit(last="report.json")
     return out / "report.md"

@@ -27,13 +27,12 @@ forcenet's sources).
 from __future__ import annotations
 
 import json
-import os
 import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from forcenet._safeio import make_dirs
+from forcenet._safeio import StagedDir, atomic_open, make_dirs
 from forcenet.errors import FileFormatError, InputError
 
 __all__ = ["PRESETS", "KINDS", "READINGS", "CLAIMS", "paper_claims", "reproduce", "claims_table"]
@@ -116,7 +115,7 @@ READINGS = {
     "1": "jammed at the test pressure 1 kN/m (frictionless jam), run `isobaric` "
     "({preset}-isobaric)",
     "2": "jammed at 0.01 kN/m as in the hydrostatic test (frictionless jam), then compressed "
-    "with friction mu to 1 kN/m through the written stage `compress` (200, 210, 1000 N/m), "
+    "with friction mu to 1 kN/m through the written stage `compress` (0.2, 0.21, 1 kN/m), "
     "run `isobaric-compressed` ({preset}-isobaric-compressed)",
 }
 
@@ -301,9 +300,10 @@ def _load_ledger(out: Path) -> dict:
 
 
 def _save_ledger(out: Path, ledger: dict) -> None:
-    tmp = _ledger_path(out).with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(ledger, indent=2) + "\n")
-    os.replace(tmp, _ledger_path(out))
+    # a fresh temporary file, renamed onto the ledger: never written through a link
+    # planted at a fixed temporary name
+    with atomic_open(_ledger_path(out)) as fh:
+        fh.write(json.dumps(ledger, indent=2) + "\n")
 
 
 def _file_id(path: Path) -> list[int]:
@@ -419,6 +419,7 @@ def reproduce(
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {str(out)!r} exists and is not a directory")
+    StagedDir.check(out)  # a planted .current / .sets link: refused before anything runs
     make_dirs(out)  # one line naming it on a read-only file system, not [Errno 30]
     _refuse_foreign_report(out, force)
     ledger = _start_ledger(out, preset, seed, force, say)
