@@ -289,7 +289,7 @@ def run_path(
         st = path[k]
         engine.set_target(st.target)
         cb = None if progress is None else (lambda d, k=k, st=st: progress(k, st, d))
-        engine.relax(crit, progress=cb)
+        engine.relax(crit, progress=_StrengthWatch(k, st, crit, cb))
         snap = None
         if st.write:
             snap = annotate(
@@ -301,6 +301,82 @@ def run_path(
         if on_state is not None:
             on_state(k, st, snap)
     return frames
+
+
+def _deviator_ratio(sxx: float, syy: float, sxy: float) -> float:
+    """q/p of a 2D stress, ``q = sqrt(((syy - sxx)/2)^2 + sxy^2)``, ``p = (sxx + syy)/2``."""
+    p = 0.5 * (sxx + syy)
+    q = math.sqrt(0.25 * (syy - sxx) * (syy - sxx) + sxy * sxy)
+    return q / p if p > 0 else math.inf
+
+
+class _StrengthWatch:
+    """Progress hook of one state's relaxation that stops a target beyond the packing's
+    strength early, instead of at ``max_steps`` or in a blow-up.
+
+    A packing strained towards a deviator ratio it cannot hold reaches its peak q/p,
+    then flows (and often softens) while the stress servo keeps deforming the cell at
+    its rate limit; the stress error never falls. The watch raises SimulationError,
+    naming the q/p reached, when all of these hold at a check:
+
+    - the target's q/p exceeds the highest q/p measured in this state by ``GAP``;
+    - the stress error is above ``max(ERROR_FACTOR * tolerance, ERROR_FLOOR)``;
+    - the state has run ``MIN_STEPS`` steps, and ``WAIT`` times as many as it took to
+      reach that highest q/p (a new high counts only when it beats the last by
+      ``RISE``: flowing packings fluctuate by ~0.01).
+
+    A packing still hardening keeps setting new highs and is left alone; hydrostatic
+    targets (q/p below ``GAP``) and strain-controlled normal components are never
+    watched (a free ``sigma_xy`` counts as 0 in the target's q/p).
+    It only reads the diagnostics, so a watched run is bit for bit an unwatched one.
+    """
+
+    GAP = 0.05
+    RISE = 0.01
+    WAIT = 3.0
+    MIN_STEPS = 20_000
+    ERROR_FACTOR = 100.0
+    ERROR_FLOOR = 0.01
+
+    def __init__(self, index: int, state: State, criterion: Equilibrium, progress=None):
+        t = state.target
+        self.index, self.state, self.progress = index, state, progress
+        # a free sigma_xy (shear strain held) counts as 0: the target's q/p at least
+        known = t.sxx is not None and t.syy is not None
+        self.target = _deviator_ratio(t.sxx, t.syy, t.sxy or 0.0) if known else None
+        self.error = max(self.ERROR_FACTOR * criterion.stress_tolerance, self.ERROR_FLOOR)
+        self.start = self.peak = self.peak_step = None
+
+    def __call__(self, d: dict) -> None:
+        if self.progress is not None:
+            self.progress(d)
+        if self.target is None or not self.target > self.GAP:
+            return
+        step = int(d["steps"])
+        qp = _deviator_ratio(d["sigma_xx"], d["sigma_yy"], d["sigma_xy"])
+        if self.start is None:
+            self.start, self.peak, self.peak_step = step, qp, step
+            return
+        if qp > self.peak + self.RISE or (qp > self.peak and self.peak_step == self.start):
+            self.peak, self.peak_step = qp, step
+        ran = step - self.start
+        if (
+            self.target > self.peak + self.GAP
+            and d["stress_error"] > self.error
+            and ran >= self.MIN_STEPS
+            and ran >= self.WAIT * (self.peak_step - self.start)
+        ):
+            t = self.target
+            tg = self.state.target
+            shear = "free" if tg.sxy is None else f"{tg.sxy:.6g}"
+            raise SimulationError(
+                f"state {self.index} ({self.state.stage}, target sigma_xx = {tg.sxx:.6g}, "
+                f"sigma_yy = {tg.syy:.6g} N/m, sigma_xy {shear}, q/p = {t:.3g}): target beyond "
+                f"what the packing holds; q/p reached {self.peak:.3g} (step "
+                f"{self.peak_step}) and is {qp:.3g} after {ran} steps of straining "
+                f"(stress error {d['stress_error']:.3g}); choose a target below q/p "
+                f"{self.peak:.3g}"
+            )
 
 
 @dataclass(frozen=True)

@@ -437,7 +437,7 @@ def test_item8_convert_csv_without_frame_json_names_box(csvdir, tmp_path, capsys
     line = _err(["convert", tmp_path / "o.gsd", "--csv", d], capsys)
     assert "--box Lx Ly" in line and "box=(" not in line
     box = json.loads((csvdir / "frame.json").read_text())["box"]
-    argv = ["convert", tmp_path / "o.gsd", "--csv", d, "--box", box["Lx"], box["Ly"]]
+    argv = ["convert", tmp_path / "o.gsd", "--csv", d, "--box", box["Lx"], box["Ly"], box["xy"]]
     assert main([str(a) for a in argv]) == 0
 
 

@@ -20,6 +20,7 @@ from forcenet._safeio import atomic_open, atomic_path, check_output, display
 from forcenet.errors import InputError, WriteError
 
 __all__ = [
+    "check_frame_values",
     "check_out_dir",
     "P_TOL",
     "nearest_frame",
@@ -34,6 +35,23 @@ __all__ = [
     "write_json",
     "warn_threads",
 ]
+
+
+def check_frame_values(file, k: int, snapshot) -> None:
+    """Refuse (one line naming the file, frame and value) a frame whose numbers no
+    packing has: the plausibility bounds of the importers (:mod:`forcenet.io._common`)
+    on centres, radii and contact forces, checked before any analysis computes with
+    them (a 1e300 N force makes sums overflow to inf or nan)."""
+    from forcenet.io._common import check_forces, check_lengths
+
+    where = f"{display(file)} frame {k}"
+    check_lengths(where, snapshot.positions, snapshot.radii, lambda q: f"particle {q}")
+    c = snapshot.contacts
+    if len(c):
+        rsum = snapshot.radii[c.i] + snapshot.radii[c.j]
+        label = lambda q: f"contact {int(c.i[q])}-{int(c.j[q])}"  # noqa: E731
+        check_forces(where, "fn", c.fn, rsum, label)
+        check_forces(where, "ft", c.ft, rsum, label)
 
 
 def add_force(parser) -> None:

@@ -9,7 +9,13 @@ null.
 
 from __future__ import annotations
 
-from forcenet.cli._common import add_force, check_outputs, check_seed, write_json
+from forcenet.cli._common import (
+    add_force,
+    check_frame_values,
+    check_outputs,
+    check_seed,
+    write_json,
+)
 from forcenet.errors import InputError
 
 
@@ -58,6 +64,8 @@ def run(args) -> int:
     with forcenet.open(args.file) as traj:
         n = len(traj)
         if args.path:
+            for k in range(n):
+                check_frame_values(args.file, k, traj[k])
             res = series.network_series(
                 traj,
                 gamma=args.gamma,
@@ -74,12 +82,17 @@ def run(args) -> int:
                 raise InputError(f"--frame {args.frame} out of range for {n} frame(s)")
             k = args.frame % n
             snap = traj[k]
+            check_frame_values(args.file, k, snap)  # before any sum can overflow
             m = series.mesoscale_measures(snap, gamma=args.gamma, rng=args.seed)
             ph = m.pop("_diagrams")
+            _refuse_overflow(args.file, k, m)
             print(f"{args.file}: frame {k} (step {snap.step}, p = {snap.pressure:.5g} N/m)")
             for key in series.MESOSCALE_KEYS:
                 v = m[key]
-                print(f"  {key}: {v:.5g}" if isinstance(v, float) else f"  {key}: {v}")
+                if isinstance(v, float) and v != v:
+                    print(f"  {key}: nan (undefined for this frame)")
+                else:
+                    print(f"  {key}: {v:.5g}" if isinstance(v, float) else f"  {key}: {v}")
             out = {
                 "file": str(args.file),
                 "frame": k,
@@ -99,3 +112,15 @@ def run(args) -> int:
         write_json(args.json, out, indent=2, allow_nan=False)
         print(f"wrote {args.json}")
     return 0
+
+
+def _refuse_overflow(file, k: int, measures: dict) -> None:
+    """InputError naming the first infinite measure (never printed as ``inf``)."""
+    import math
+
+    for key, v in measures.items():
+        if isinstance(v, float) and math.isinf(v):
+            raise InputError(
+                f"{file}: frame {k}: {key} = {v} (the frame's forces or lengths overflow "
+                "float64 in this measure); expected finite values"
+            )

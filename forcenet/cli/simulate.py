@@ -234,6 +234,11 @@ def _source(spec: str) -> tuple[str, int]:
     head, sep, tail = spec.rpartition(":")
     if sep and head and tail.lstrip("-").isdigit():
         src, frame = head, int(tail)
+    elif sep and head and not os.path.exists(spec) and os.path.exists(head):
+        raise InputError(
+            f"--from {display(spec)}: frame {tail!r} is not an integer; expected "
+            f"{display(head)}:FRAME with FRAME a frame index (negative counts from the end)"
+        )
     return src, frame
 
 
@@ -282,7 +287,8 @@ def _run_from(args) -> int:
                 f"{display(out)}; refusing to write into an input, choose another output"
             )
     snap = _read_source(args.from_, src, frame)
-    params_for(snap, params, DEMParams)  # a bad combination is refused before any work
+    # a bad combination is refused before any work
+    params_for(snap, params, DEMParams, source=f"--from {display(args.from_)}")
     states = parse_path(args.path, snap.stress, shear=shear)
     bars = []  # opened at the first state, after every refusal (one-line errors)
 

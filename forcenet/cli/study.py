@@ -34,7 +34,7 @@ def _run(args) -> int:
     for r in res["members"]:
         if r["status"] == "failed":
             print(f"  failed: {r['name']}: {r['error']}")
-    return 1 if res["failed"] else 0
+    return 2 if res["failed"] else 0
 
 
 def _report(args) -> int:

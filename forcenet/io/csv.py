@@ -30,11 +30,12 @@ import numpy as np
 
 from forcenet._safeio import dir_mode, write_error
 from forcenet._safeio._atomic import _remove_stale_temps
+from forcenet.core import vec2
 from forcenet.core.box import Box
 from forcenet.core.contacts import ContactSet
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import FileFormatError, InputError
-from forcenet.io._common import _as_int, _json_default
+from forcenet.io._common import _as_int, _json_default, check_cell, check_forces, check_lengths
 
 __all__ = ["read_csv", "write_csv"]
 
@@ -270,8 +271,15 @@ def read_csv(directory, *, box=None) -> Snapshot:
     _check_directory(directory)
     fpath = os.path.join(directory, "frame.json")
     frame = _read_frame_json(fpath)
+    box_from = f"the box of {fpath}" if box is None else "the given box"
     box = _frame_box(directory, fpath, frame, box)
     pos, radii, vel, omega = _read_particles(os.path.join(directory, "particles.csv"))
+    check_cell(
+        directory,
+        (box.Lx, box.Ly),
+        radii,
+        f"{box_from} (xy = {box.xy:g})" if box.xy else box_from,
+    )
 
     cpath = os.path.join(directory, "contacts.csv")
     con = _read_table(cpath, ("i", "j", "fn"))
@@ -285,6 +293,7 @@ def read_csv(directory, *, box=None) -> Snapshot:
         if {"image_x", "image_y"} <= set(con)
         else None
     )
+    _check_geometry(cpath, box, box_from, pos, radii, con, i, j, image, normal)
     snap = Snapshot.from_arrays(
         box=box,
         positions=pos,
@@ -326,6 +335,83 @@ def _check_contacts(cpath: str, con: dict, i, j, n: int) -> None:
             f"{cpath}:{same[0] + 2}: contact pairs particle {int(i[same[0]])} with itself "
             f"({same.size} such row(s))"
         )
+
+
+#: Tolerances of the geometry checks, relative to r1 + r2: the branch vector (or the
+#: overlap) of a row against the centres through its image, and the gap of a contact.
+_BRANCH_TOL = 1e-6
+_GAP_TOL = 1e-2
+_NORMAL_TOL = 1e-6
+
+
+def _check_geometry(cpath: str, box: Box, box_from: str, pos, radii, con, i, j, image, normal):
+    """Refuse contacts that do not fit the centres, radii and box (the box is wrong, or
+    the files are of different states): every check names the row and the value.
+
+    The branch vector of each row is the centres' difference through its image shift
+    (the minimum image when the file has no image columns); it must match the file's
+    ``branch_x, branch_y`` and ``overlap`` (17-digit files: to 1e-6 of r1 + r2), the
+    file's normal must be its direction, and the two discs must touch (a gap of at
+    most 1% of r1 + r2).
+    """
+    m = i.size
+    if not m:
+        return
+    rsum = radii[i] + radii[j]
+    row = lambda k: f"line {k + 2} (contact {int(i[k])}-{int(j[k])})"  # noqa: E731
+    for name in ("fn", "ft"):
+        if name in con:
+            check_forces(cpath, name, con[name], rsum, row)
+    raw = pos[j] - pos[i]
+    img = -box.image_of(raw) if image is None else image
+    derived = raw + box.shift(img)
+    cell = f"{box_from} {box.Lx:.6g} x {box.Ly:.6g} m" + (f" (xy {box.xy:.6g})" if box.xy else "")
+
+    def where(k):
+        how = "minimum image" if image is None else "image"
+        return f"{cell} (through the {how} ({int(img[k, 0])}, {int(img[k, 1])}))"
+
+    if {"branch_x", "branch_y"} <= set(con):
+        branch = np.stack([con["branch_x"], con["branch_y"]], axis=1)
+        off = vec2.norm(branch - derived) / rsum
+        if np.any(off > _BRANCH_TOL):
+            k = int(np.argmax(off))
+            raise InputError(
+                f"{cpath}: {row(k)}: branch ({branch[k, 0]:.6g}, {branch[k, 1]:.6g}) m but "
+                f"the centres in {where(k)} give ({derived[k, 0]:.6g}, {derived[k, 1]:.6g}) m; "
+                "expected the box the contacts were computed in (and the files of one state)"
+            )
+    else:
+        branch = derived
+    dist = vec2.norm(branch)
+    gap = (dist - rsum) / rsum
+    if np.any(gap > _GAP_TOL):
+        k = int(np.argmax(gap))
+        raise InputError(
+            f"{cpath}: {row(k)}: centres {dist[k]:.6g} m apart in {where(k)}, but radii summing "
+            f"to {rsum[k]:.6g} m (overlap {rsum[k] - dist[k]:.3g} m); expected touching discs: "
+            "is the box the cell of these contacts?"
+        )
+    if np.any(dist == 0):
+        k = int(np.flatnonzero(dist == 0)[0])
+        raise InputError(f"{cpath}: {row(k)}: the two centres coincide in {where(k)}")
+    if "overlap" in con:
+        off = np.abs(con["overlap"] - (rsum - dist)) / rsum
+        if np.any(off > _BRANCH_TOL):
+            k = int(np.argmax(off))
+            raise InputError(
+                f"{cpath}: {row(k)}: overlap {con['overlap'][k]:.6g} m but r1 + r2 - |branch| "
+                f"= {rsum[k] - dist[k]:.6g} m in {where(k)}; expected the same state"
+            )
+    if normal is not None:
+        off = vec2.norm(normal - branch / dist[:, None])
+        if np.any(off > _NORMAL_TOL):
+            k = int(np.argmax(off))
+            raise InputError(
+                f"{cpath}: {row(k)}: normal ({normal[k, 0]:.6g}, {normal[k, 1]:.6g}) is not the "
+                f"unit vector from i to j ({branch[k, 0] / dist[k]:.6g}, "
+                f"{branch[k, 1] / dist[k]:.6g}) in {where(k)}"
+            )
 
 
 def _check_directory(directory: str) -> None:
@@ -388,6 +474,7 @@ def _read_particles(ppath: str):
     order = np.argsort(ids)
     take = lambda name: part[name][order] if name in part else None  # noqa: E731
     pos = np.stack([take("x"), take("y")], axis=1)
+    check_lengths(ppath, pos, take("radius"), lambda k: f"line {int(order[k]) + 2} (particle {k})")
     vel = np.stack([take("vx"), take("vy")], axis=1) if "vx" in part and "vy" in part else None
     return pos, take("radius"), vel, take("omega")
 

@@ -46,7 +46,7 @@ from forcenet.core.box import Box
 from forcenet.core.contacts import ContactSet
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import FileFormatError, InputError
-from forcenet.io._common import _as_int
+from forcenet.io._common import _as_int, check_cell, check_finite, check_forces, check_lengths
 
 __all__ = [
     "LAMMPS_PAIR_COLUMNS",
@@ -345,10 +345,25 @@ def _lammps_snapshot(
 ) -> Snapshot:
     """One Snapshot from matching atom and pair dump frames (see :func:`read_lammps`)."""
     ids, pos, radii, vel, omega = _atom_arrays(atoms, atom_path, length_scale, time_scale)
+    step = atoms.step
+    atom = lambda k: f"atom id {int(ids[k])} at step {step}"  # noqa: E731
+    check_lengths(atom_path, pos, radii, atom, unit="length units", scale=length_scale)
+    box0 = atoms.box
+    check_cell(
+        atom_path,
+        (box0.Lx, box0.Ly),
+        radii,
+        f"the box of step {step}",
+        unit="length units",
+        scale=length_scale,
+    )
     roles = _pair_roles(pairs, pair_columns, pair_path)
     p = pairs.data
+    row = lambda k: f"step {pairs.step} row {k + 1}"  # noqa: E731
+    for name in ("force", "fx", "fy", "ftx", "fty"):
+        if name in roles:
+            check_finite(pair_path, name, p[:, roles[name]], row)
     where = _paired_atoms(p, roles, ids, pairs.step, atom_path, pair_path)
-    box0 = atoms.box
     box = Box(box0.Lx * length_scale, box0.Ly * length_scale, box0.xy, box0.periodic)
     pos = pos * length_scale
     radii = radii * length_scale
@@ -356,9 +371,19 @@ def _lammps_snapshot(
     d = box.min_image(pos[where[:, 1]] - pos[where[:, 0]])
     dist = vec2.norm(d)
     if np.any(dist == 0):
-        raise InputError(f"{pair_path}: two paired atoms share a position at step {pairs.step}")
+        k = int(np.flatnonzero(dist == 0)[0])
+        a, b = int(ids[where[k, 0]]), int(ids[where[k, 1]])
+        raise InputError(
+            f"{pair_path}: {row(k)} pairs atoms {a} and {b}, which share the position "
+            f"{pos[where[k, 0]].tolist()} m in {atom_path}"
+        )
     n12 = d / dist[:, None] if len(d) else np.zeros((0, 2))
     t12 = np.stack([-n12[:, 1], n12[:, 0]], axis=1)
+    rsum = radii[where[:, 0]] + radii[where[:, 1]]
+    for name in ("force", "fx", "fy", "ftx", "fty"):
+        if name in roles:
+            check_forces(pair_path, name, p[:, roles[name]] * force_scale, rsum, row)
+    _check_force_components(p, roles, pair_path, row)
     fn, keep = _normal_forces(p, roles, n12, force_scale, attractive, pair_path, pairs.step)
     ft = None
     if "ftx" in roles:
@@ -403,6 +428,29 @@ def _lammps_snapshot(
     return snap
 
 
+#: |force| against the norm of (fx, fy): LAMMPS prints 10 digits by default, other
+#: formats as few as 6 (%g); a larger relative difference is another quantity.
+_COMPONENT_TOL = 1e-4
+
+
+def _check_force_components(p: np.ndarray, roles, pair_path, row) -> None:
+    """Refuse a ``force`` column that is not the magnitude of its ``fx, fy``."""
+    if not ("force" in roles and "fx" in roles and "fy" in roles) or not len(p):
+        return
+    f = np.abs(p[:, roles["force"]])
+    comp = vec2.hypot(p[:, roles["fx"]], p[:, roles["fy"]])
+    scale = np.maximum(f, comp)
+    off = np.abs(f - comp) > _COMPONENT_TOL * scale + 1e-300
+    if np.any(off):
+        k = int(np.flatnonzero(off)[0])
+        raise InputError(
+            f"{pair_path}: {row(k)} has force = {float(p[k, roles['force']])!r} but its "
+            f"components fx = {float(p[k, roles['fx']])!r}, fy = {float(p[k, roles['fy']])!r} "
+            f"have the magnitude {float(comp[k]):.10g} ({int(off.sum())} such row(s)); "
+            "expected |force| = sqrt(fx^2 + fy^2) (check --pair-columns)"
+        )
+
+
 def _atom_arrays(atoms: DumpFrame, atom_path, length_scale, time_scale):
     """Atoms sorted by id: ids, centres and radii in dump units, velocities in SI."""
     ac = _atom_columns(atoms, atom_path)
@@ -440,6 +488,13 @@ def _paired_atoms(p: np.ndarray, roles, ids, step, atom_path, pair_path) -> np.n
         bad = int(pid[unknown][0])
         raise InputError(
             f"{pair_path}: pair at step {step} names atom id {bad}, which is not in {atom_path}"
+        )
+    same = np.flatnonzero(pid[:, 0] == pid[:, 1])
+    if same.size:
+        k = int(same[0])
+        raise InputError(
+            f"{pair_path}: step {step} row {k + 1} pairs atom id {int(pid[k, 0])} with itself "
+            f"(id1 = id2; {same.size} such row(s)); expected two different atoms"
         )
     return where
 

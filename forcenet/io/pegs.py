@@ -64,6 +64,7 @@ from forcenet.core import vec2
 from forcenet.core.box import Box
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import FileFormatError, InputError
+from forcenet.io._common import MAX_FORCE_PER_LENGTH, check_finite, check_lengths
 
 __all__ = ["read_pegs", "PEGS_FIELDS"]
 
@@ -172,7 +173,7 @@ def read_pegs(
     if n == 0:
         raise InputError(f"{path}: '{name}' holds no discs")
     x, y, r, s = _disc_geometry(path, pres, length_scale)
-    rows_a, imbalance = _contact_rows(path, pres)
+    rows_a, imbalance = _contact_rows(path, pres, r * s)
 
     cx = 0.5 * ((x - r).min() + (x + r).max())
     cy = 0.5 * ((y - r).min() + (y + r).max())
@@ -223,6 +224,8 @@ def _disc_geometry(path: str, pres, length_scale: float | None):
     x = np.array([_scalar(p, "x", path, k) for k, p in enumerate(pres)])
     y = np.array([_scalar(p, "y", path, k) for k, p in enumerate(pres)])
     r = np.array([_scalar(p, "r", path, k) for k, p in enumerate(pres)])
+    for name, v in (("x", x), ("y", y), ("r", r)):
+        check_finite(path, f"field {name}", v, lambda k: f"disc {k + 1}")
     if np.any(r <= 0):
         raise InputError(f"{path}: radii must be > 0 px, got min {r.min()!r}")
     if length_scale is None:
@@ -239,11 +242,22 @@ def _disc_geometry(path: str, pres, length_scale: float | None):
         length_scale = float(ratio.mean())
     elif not (np.isfinite(length_scale) and length_scale > 0):
         raise InputError(f"length_scale must be > 0 m per pixel, got {length_scale!r}")
+    check_lengths(
+        path,
+        np.stack([x, y], axis=1),
+        r,
+        lambda k: f"disc {k + 1} (fields x, y, r)",
+        unit="px",
+        scale=length_scale,
+    )
     return x, y, r, float(length_scale)
 
 
-def _contact_rows(path: str, pres):
-    """Per-disc contact rows (disc, other, Fx, Fy, nx, ny, f) and each disc's imbalance."""
+def _contact_rows(path: str, pres, radii):
+    """Per-disc contact rows (disc, other, Fx, Fy, nx, ny, f) and each disc's imbalance.
+
+    ``radii`` (m) bound the forces: at most ``MAX_FORCE_PER_LENGTH`` N per m of
+    ``r1 + r2`` (``2 r`` for a wall contact)."""
     n = pres.size
     rows = []  # (disc, other, Fx, Fy, nx, ny, f): force on the disc in physical coordinates
     imbalance = np.full(n, np.nan)
@@ -268,6 +282,21 @@ def _contact_rows(path: str, pres):
                 )
             if f < 0 or not np.isfinite(f):
                 raise InputError(f"{path}: disc {k + 1} has force {f!r}; PeGS forces are >= 0 N")
+            for name, v in (("betas", b), ("alphas", a)):
+                if not math.isfinite(float(v)):
+                    raise InputError(
+                        f"{path}: disc {k + 1} has {name} entry {float(v)!r} (contact with "
+                        f"{m}); expected a finite angle in radians"
+                    )
+            reach = float(radii[k]) + (float(radii[m - 1]) if m > 0 else float(radii[k]))
+            limit = MAX_FORCE_PER_LENGTH * reach
+            if f > limit:
+                other = f"disc {m}" if m > 0 else f"wall {m}"
+                raise InputError(
+                    f"{path}: disc {k + 1} has forces entry {float(f)!r} N (contact with "
+                    f"{other}), above {MAX_FORCE_PER_LENGTH:g} N per m of r1 + r2 "
+                    f"({limit:.3g} N); not a contact force (is the force unit right?)"
+                )
             # math's scalar cos/sin (the C library's), not numpy's CPU-dispatched loops
             ca, sa = math.cos(float(a)), math.sin(float(a))
             cb, sb = math.cos(float(b)), math.sin(float(b))

@@ -67,7 +67,7 @@ from forcenet.core.box import Box
 from forcenet.core.contacts import ContactSet
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import FileFormatError, InputError
-from forcenet.io._common import _as_int
+from forcenet.io._common import _as_int, check_cell, check_finite, check_forces, check_lengths
 
 __all__ = ["VTKData", "read_legacy_vtk", "read_yade", "YADE_COLUMNS"]
 
@@ -359,6 +359,20 @@ def _spheres(sph: VTKData, columns, length_scale, time_scale):
     if np.unique(ids).size != n:
         dup = int(ids[np.argmax(np.bincount(ids - ids.min()))] if ids.size else 0)
         raise InputError(f"{sph.path}: body id {dup} appears twice")
+    check_lengths(
+        sph.path,
+        sph.points[:, :2],
+        pd["radius"],
+        lambda k: f"sphere (body {int(ids[k])})",
+        unit="length units",
+        scale=length_scale,
+    )
+    check_finite(sph.path, "z", sph.points[:, 2], lambda k: f"sphere (body {int(ids[k])})")
+    for role in ("velocity", "angular_velocity"):
+        if role in pd:
+            check_finite(
+                sph.path, columns[role], pd[role], lambda k: f"sphere (body {int(ids[k])})"
+            )
     z = sph.points[:, 2]
     span = float(np.ptp(sph.points[:, :2]))
     if np.ptp(z) > _PLANE_TOL * max(span, 1e-300):
@@ -396,6 +410,21 @@ def _interactions(itr: VTKData, columns, length_scale, force_scale):
         )
     id1 = _as_int(cd["id1"], f"{itr.path} {columns['id1']}")
     id2 = _as_int(cd["id2"], f"{itr.path} {columns['id2']}")
+    label = lambda k: f"interaction {k} ({int(id1[k])}-{int(id2[k])})"  # noqa: E731
+    check_finite(itr.path, "points", itr.points.reshape(m, 6) if m else itr.points, label)
+    for role in ("normal_force", "shear_force"):
+        if role in cd:
+            check_finite(itr.path, columns[role], cd[role], label)
+            # a bound first (|component| <= 1e150 N: its square is finite); the bound of
+            # the packing's scale follows in read_yade, where the radii are known
+            big = np.flatnonzero(np.max(np.abs(cd[role]), axis=1) * force_scale > 1e150)
+            if big.size:
+                k = int(big[0])
+                scaled = "" if force_scale == 1 else f" (times force_scale {force_scale:g})"
+                raise InputError(
+                    f"{itr.path}: {label(k)} has {columns[role]} {cd[role][k].tolist()}"
+                    f"{scaled}, above 1e+150 N; not a contact force (is the force unit right?)"
+                )
     branch = (itr.points[1::2, :2] - itr.points[0::2, :2]) * length_scale
     fnv = cd["normal_force"] * force_scale
     fsv = cd["shear_force"] * force_scale if "shear_force" in cd else np.zeros_like(fnv)
@@ -500,10 +529,19 @@ def read_yade(
     itr = read_legacy_vtk(interactions)
     bx, centre = _periodic_cell(cell, box, length_scale)
     ids, pos, radii, vel, omega = _spheres_in_cell(sph, cols, length_scale, time_scale, bx, centre)
+    check_cell(
+        sph.path if cell is None else os.fspath(cell),
+        (bx.Lx, bx.Ly),
+        radii,
+        "the periodic cell",
+    )
     id1, id2, branch, fnv, fsv = _interactions(itr, cols, length_scale, force_scale)
     a = _index_of(ids, id1, cols["id1"], itr.path)
     b = _index_of(ids, id2, cols["id2"], itr.path)
     m = a.size
+    label = lambda k: f"interaction {k} ({int(id1[k])}-{int(id2[k])})"  # noqa: E731
+    for role, v in (("normal_force", fnv), ("shear_force", fsv)):
+        check_forces(itr.path, cols[role], np.max(np.abs(v), axis=1), radii[a] + radii[b], label)
     image, n12 = _contact_geometry(itr.path, sph.path, ids, pos, radii, bx, a, b, branch)
     t12 = np.stack([-n12[:, 1], n12[:, 0]], axis=1)
     # FrictPhys: normalForce and shearForce act on body 2 (body 1 gets minus them), which

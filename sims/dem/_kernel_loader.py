@@ -1,5 +1,6 @@
 """Loading the numba kernels: the OpenMP threading layer and wait policy, chosen once,
-and numba's on-disk cache of the kernels kept consistent with their sources."""
+and numba's on-disk cache of the kernels kept consistent with their sources (a cache
+that cannot be written is a warning, never the end of a run)."""
 
 from __future__ import annotations
 
@@ -54,6 +55,50 @@ def _drop_stale_cache(package: Path) -> bool:
     return removed
 
 
+_CACHE_GUARDED = False
+
+
+def _guard_cache_writes() -> None:
+    """Make a failed write of numba's kernel cache a warning instead of an error.
+
+    The cache only saves compile time; it is not an output of the run. numba raises
+    the ``OSError`` of a cache file it cannot write (``ulimit -f``: "[Errno 27] File
+    too large", a full disk, a read-only ``NUMBA_CACHE_DIR``) out of the kernel call,
+    which would end the simulation. Instead one line names the cache directory and the
+    error, and the kernels of this process are compiled without saving them (numba
+    removes its own temporary file of the failed write).
+    """
+    global _CACHE_GUARDED
+    if _CACHE_GUARDED:
+        return
+    import sys
+
+    from numba.core import caching
+
+    original = caching.Cache.save_overload
+    state = {"failed": False}
+
+    def save_overload(self, sig, data):
+        if state["failed"]:
+            return
+        try:
+            original(self, sig, data)
+        except OSError as exc:
+            state["failed"] = True
+            where = getattr(self, "_cache_path", None) or "numba's cache directory"
+            why = exc.strerror or str(exc)
+            print(
+                f"forcenet: warning: cannot write the compiled kernels to {where} "
+                f"([Errno {exc.errno}] {why}); continuing without the kernel cache "
+                "(the next run compiles them again)",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    caching.Cache.save_overload = save_overload
+    _CACHE_GUARDED = True
+
+
 def _machine_busy() -> bool:
     """True when the 1-minute load average leaves no core free for a second thread."""
     import os
@@ -90,6 +135,7 @@ def _kernels():
         except ImportError:
             pass
         _drop_stale_cache(Path(__file__).resolve().parent / "kernels")
+        _guard_cache_writes()
         _THREADING_SET = True
     from sims.dem import kernels
 

@@ -63,7 +63,9 @@ class _SnapshotImport:
         Raises
         ------
         InputError
-            No ``E``, a walled cell, two contacts on one pair of particles.
+            No ``E``, a walled cell, two contacts on one pair of particles, or (with
+            ``refine``) forces that no centres in the cell give with these parameters
+            (e.g. a linear-law packing continued with ``contact_law="hertz_mindlin"``).
 
         Examples
         --------
@@ -108,6 +110,7 @@ class _SnapshotImport:
                     contact_law=prm.contact_law,
                     poisson=prm.poisson,
                 )
+                _check_refined(snapshot, prm, info_r)  # extra pairs kept apart cannot help
                 eng = cls(pos, snapshot.radii, snapshot.box, prm, threads=threads, metadata=meta)
                 touching = eng._in_contact()
                 li, lj = eng.label[eng.pi[touching]], eng.label[eng.pj[touching]]
@@ -148,3 +151,25 @@ class _SnapshotImport:
         eng.stats[_kernels().S_STEPS] = float(snapshot.step)
         eng.import_info = info
         return eng
+
+
+#: Largest overlap error the refined centres may leave, over the median overlap the
+#: contact law asks for; a solved system leaves ~1e-9, a law or modulus that does not
+#: fit the packing leaves far more than one overlap (the lsqr step then diverges).
+_REFINE_LIMIT = 0.5
+
+
+def _check_refined(snapshot: Snapshot, prm: DEMParams, info: dict) -> None:
+    """InputError if no centres in the cell give the packing's forces with ``prm``."""
+    bad = info.get("residual_over_overlap")
+    if bad is None or not bad > _REFINE_LIMIT:  # nan: no contacts to fit
+        return
+    stored = dict(snapshot.metadata.get("params", {}) or {})
+    was = stored.get("contact_law", "linear" if "E" in stored else None)
+    made = f" (the packing was made with contact_law={was}, E={stored.get('E')!r} Pa)"
+    raise InputError(
+        f"contact_law={prm.contact_law} with E={prm.E:g} Pa cannot reproduce the "
+        f"packing's contact forces in its cell: the closest centres leave overlaps off "
+        f"by {bad:.3g} times the overlap the law asks for{made if was else ''}; continue "
+        "it with the law and modulus it was made with"
+    )

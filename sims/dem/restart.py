@@ -35,7 +35,7 @@ _ALIASES = {
 }
 
 
-def params_for(snapshot: Snapshot, params, param_type):
+def params_for(snapshot: Snapshot, params, param_type, *, source: str | None = None):
     """DEM parameters for continuing ``snapshot``.
 
     Parameters
@@ -47,6 +47,10 @@ def params_for(snapshot: Snapshot, params, param_type):
         ``mu`` also under the aliases of :mod:`forcenet.stiffness.law`).
     param_type : type
         The DEMParams class (passed in so this module does not import the engine).
+    source : str, optional
+        How the user named the packing and how they set a parameter, for the messages:
+        the command line passes ``"--from FILE"`` and the hint is ``--set E=VALUE``
+        instead of ``params={'E': ...}``.
 
     Returns
     -------
@@ -75,9 +79,21 @@ def params_for(snapshot: Snapshot, params, param_type):
     if unknown:
         raise InputError(f"unknown DEM parameter(s) {sorted(unknown)}; expected {sorted(names)}")
     if "E" not in found:
+        engine = (snapshot.metadata or {}).get("engine")
+        what = f"the {engine} packing" if engine else "the packing"
+        if source is None:
+            raise InputError(
+                f"no contact modulus: {what}'s metadata['params'] has no 'E'; pass "
+                "params={'E': ...} (Pa; kn = E 2 r1 r2 / (r1 + r2))"
+            )
+        also = (
+            f", or store it at import with `forcenet convert --from {engine} ... --param E=VALUE`"
+            if engine in ("yade", "pegs")
+            else ""
+        )
         raise InputError(
-            "no contact modulus: the snapshot's metadata['params'] has no 'E'; pass "
-            "params={'E': ...} (Pa; kn = E 2 r1 r2 / (r1 + r2))"
+            f"{source}: no contact modulus: {what} records no 'E' among its parameters; "
+            f"pass --set E=VALUE (Pa; kn = E 2 r1 r2 / (r1 + r2)){also}"
         )
     return param_type(**found)
 
@@ -163,7 +179,9 @@ def refine_positions(
     positions : (N, 2) ndarray of float64, m
     info : dict
         ``max_shift`` (m), ``max_shift_over_overlap`` (largest shift over the median
-        overlap), ``residual`` (largest |d - d*| / (r_i + r_j) left), ``iterations``.
+        overlap), ``residual`` (largest |d - d*| / (r_i + r_j) left),
+        ``residual_over_overlap`` (that residual over the median overlap the law asks
+        for: above ~0.5 no centres in this cell give the forces), ``iterations``.
     """
     from scipy.sparse import coo_matrix
     from scipy.sparse.linalg import lsqr
@@ -206,10 +224,14 @@ def refine_positions(
     resid = float(np.max(np.abs(d - target) / rs)) if m else 0.0
     shift = vec2.norm(x - x0)
     ov = np.median(c.overlap[c.overlap > 0]) if np.any(c.overlap > 0) else math.nan
+    # the residual in units of the overlaps the law asks for (0 for a solved system)
+    wanted = (rs - target)[: c.i.size] / rs[: c.i.size]
+    typical = float(np.median(wanted[wanted > 0])) if np.any(wanted > 0) else math.nan
     info = {
         "max_shift": float(shift.max()),
         "max_shift_over_overlap": float(shift.max() / ov) if ov == ov else math.nan,
         "residual": resid,
+        "residual_over_overlap": resid / typical if typical == typical else math.nan,
         "iterations": k,
     }
     return x, info

@@ -64,19 +64,28 @@ def _frame_count(out: Path) -> int | None:
         return None
 
 
-def _complete(out: Path, cfg: dict, seed: int) -> int | None:
-    """Frames of ``out`` if it is a complete run of ``cfg`` with ``seed``, else None."""
+def _complete(out: Path, cfg: dict, seed: int) -> tuple[int | None, str]:
+    """``(frames, "")`` if ``out`` is a complete run of ``cfg`` with ``seed``, else
+    ``(None, why)``: the first recorded value that differs from the requested run."""
     try:
         with forcenet.open(out) as t:
             n = len(t)
-            if n != expected_frames(cfg) or t.incomplete_frames:
-                return None
-            first, last = t[0].metadata, t[-1].metadata
-    except (FileFormatError, OSError):
-        return None
-    same = first.get("preset") == cfg["name"] and first.get("seed") == int(seed)
-    same = same and first.get("n_particles", cfg["n"]) == cfg["n"]
-    return n if same and last.get("state_index") == len(build_path(cfg)) - 1 else None
+            incomplete = t.incomplete_frames
+            first, last = (t[0].metadata, t[-1].metadata) if n else ({}, {})
+    except (FileFormatError, OSError) as exc:
+        return None, f"it is not a readable trajectory ({exc})"
+    if first.get("preset") != cfg["name"]:
+        return None, f"it holds preset {first.get('preset')!r}, not {cfg['name']!r}"
+    if first.get("seed") != int(seed):
+        return None, f"it holds seed {first.get('seed')}, not --seed {int(seed)}"
+    if first.get("n_particles", cfg["n"]) != cfg["n"]:
+        return None, f"it holds N={first.get('n_particles')} particles, not --n {cfg['n']}"
+    want = expected_frames(cfg)
+    if n != want or incomplete:
+        return None, f"it holds {n} frame(s), the complete run has {want}"
+    if last.get("state_index") != len(build_path(cfg)) - 1:
+        return None, f"its last frame is state {last.get('state_index')}, not the path's end"
+    return n, ""
 
 
 def _interrupted(out: Path, staged: Path) -> Path | None:
@@ -139,12 +148,13 @@ def run_preset(name: str, *, seed: int, out, resume: bool = False, force: bool =
         elif resume and out.exists() and _frame_count(out) == 0:
             target = out  # killed before its first frame and checkpoint: nothing to lose
         elif resume and out.exists():
-            frames = _complete(out, cfg, seed)
+            frames, why = _complete(out, cfg, seed)
             if frames is None:
                 raise FileFormatError(
                     f"{display(out)}: cannot resume: no checkpoint "
                     f"{display(checkpoint_path(out))} and the file is not a complete run of "
-                    f"{name} with seed {seed}; use --force to start over"
+                    f"{name} with seed {seed} and N={cfg['n']}: {why}; use --force to "
+                    "start over"
                 )
             return {
                 "frames": frames,
@@ -311,12 +321,29 @@ class _StateProgress:
 def _matching_checkpoint(ckpt: Path, cfg: dict, seed: int) -> tuple[dict, dict]:
     """The arrays and record of checkpoint ``ckpt``; InputError if of another run."""
     st, info = _read_checkpoint(ckpt)
-    if info.get("config") != json.loads(json.dumps(cfg)) or info.get("seed") != seed:
+    want = json.loads(json.dumps(cfg))
+    if info.get("config") != want or info.get("seed") != seed:
         raise InputError(
-            f"checkpoint {ckpt} belongs to a different run (preset, seed "
-            f"or parameters differ); remove it or change --out"
+            f"checkpoint {display(ckpt)} belongs to a different run "
+            f"({_first_difference(info, want, seed)}); use --force to start over or "
+            "change --out"
         )
     return st, info
+
+
+def _first_difference(info: dict, want: dict, seed: int) -> str:
+    """The first setting in which checkpoint record ``info`` differs from the request."""
+    if info.get("seed") != seed:
+        return f"seed {info.get('seed')} in the checkpoint, --seed {seed} requested"
+    have = info.get("config")
+    if not isinstance(have, dict):
+        return "the checkpoint records no configuration"
+    flag = {"n": "--n ", "name": "--preset "}
+    for key in [*want, *(k for k in have if k not in want)]:
+        if have.get(key) != want.get(key):
+            ask = f"{flag[key]}{want.get(key)}" if key in flag else f"{key}={want.get(key)!r}"
+            return f"{key}={have.get(key)!r} in the checkpoint, {ask} requested"
+    return "the configurations differ"
 
 
 def _resume_loading_path(engine, st: dict, info: dict, *, out: Path, threads: int):

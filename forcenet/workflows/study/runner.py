@@ -229,6 +229,10 @@ def run_study(
                 }
             )
             summary["skipped"] += ok
+    # ensemble.json also lists members of earlier invocations (another study taken over
+    # with force, a study file edited since): only this study's members count
+    names = {m.name for m in members}
+    summary["members"] = [r for r in summary["members"] if r.get("name") in names]
     todo = []
     for r in summary["members"]:
         tj = mdir / f"{r['name']}.tests.json"

@@ -285,7 +285,16 @@ def load_study(path) -> StudySpec:
     p = Path(path)
     if not p.is_file():
         raise InputError(f"study file {str(p)!r} does not exist")
-    text = p.read_text()
+    try:
+        text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        line = p.read_bytes()[: exc.start].count(b"\n") + 1
+        raise InputError(
+            f"{p}:{line}: byte {exc.object[exc.start : exc.start + 1]!r} is not UTF-8 text; "
+            "a TOML study file must be UTF-8"
+        ) from None
+    except OSError as exc:
+        raise InputError(f"study file {str(p)!r} cannot be read ({exc.strerror})") from None
     return parse_study(text, source=str(p))
 
 
@@ -460,8 +469,22 @@ def _run_options(doc: dict, bad) -> tuple:
 
 
 def _check_report(spec: StudySpec, source: str) -> None:
+    import dataclasses
+
     from forcenet.report import ReportOptions
 
+    known = sorted(f.name for f in dataclasses.fields(ReportOptions) if f.name != "figures")
+    if "figures" in spec.report:
+        raise InputError(
+            f"{source}: [report]: figures = {spec.report['figures']!r} cannot be set in a "
+            "study (members' tests are computed without figures; `forcenet study report` "
+            "draws the study's own)"
+        )
+    unknown = [k for k in spec.report if k not in known]
+    if unknown:
+        raise InputError(
+            f"{source}: [report]: unknown key {unknown[0]!r}; expected one of {', '.join(known)}"
+        )
     try:
         ReportOptions(**spec.report, figures=False)
     except TypeError as exc:
