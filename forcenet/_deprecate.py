@@ -179,4 +179,8 @@ def warn_renamed_attribute(class_name: str, old: str, new: str) -> None:
     new : str
         Current attribute name.
     """
-    warnings.warn(f"{class_name}.{old} is deprecated; read {class_name}.{new}", DeprecationWarning, stacklevel=3)
+    warnings.warn(
+        f"{class_name}.{old} is deprecated; read {class_name}.{new}",
+        DeprecationWarning,
+        stacklevel=3,
+    )

@@ -25,13 +25,14 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy import stats
 
+from forcenet._results import Result
 from forcenet.errors import DegenerateDataError, InputError
 
 __all__ = ["PooledResult", "pool", "se_from_ci", "mean_interval", "paired_equivalence"]
 
 
 @dataclass(frozen=True)
-class PooledResult:
+class PooledResult(Result):
     """A random-effects pooled estimate over ensemble members.
 
     Attributes

@@ -9,6 +9,7 @@ optionally writes JSON and the CCDF / P(f/<f>) figure.
 
 from __future__ import annotations
 
+from forcenet import _json
 from forcenet.cli._common import add_force, check_outputs, check_seed, save_figure, write_json
 from forcenet.errors import InputError
 
@@ -115,7 +116,7 @@ def _analyse(args) -> int:
             "pressure": float(snap.pressure),
             **res.to_dict(),
         }
-        write_json(args.json, out, indent=2, default=_json_default, allow_nan=False)
+        write_json(args.json, out, indent=2, default=_json.default, allow_nan=False)
         print(f"wrote {args.json}")
     if args.plot:
         from forcenet import plot
@@ -123,13 +124,3 @@ def _analyse(args) -> int:
         save_figure(plot.tails_figure(res), args.plot)
         print(f"wrote {args.plot}")
     return 0
-
-
-def _json_default(v):
-    import numpy as np
-
-    if isinstance(v, np.generic):
-        return v.item()
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    raise TypeError(f"not JSON serialisable: {type(v).__name__}")

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from forcenet._results import Result
 from forcenet.core import vec2
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import InputError
@@ -123,7 +124,7 @@ def _branches(s: Snapshot) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class ContactMatch:
+class ContactMatch(Result):
     """Correspondence between the contacts of a reference and a later state.
 
     Attributes

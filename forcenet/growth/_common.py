@@ -20,7 +20,9 @@ from dataclasses import field, fields
 
 import numpy as np
 
-from forcenet._tables import SummaryDisplay, flatten
+from forcenet._json import jsonable
+from forcenet._results import Result
+from forcenet._tables import flatten
 from forcenet._tables import pandas as _pandas
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import InputError
@@ -31,22 +33,7 @@ __all__ = ["principal_frame"]
 # ---------------------------------------------------------------------------------------
 # JSON helpers shared by the result objects
 def _jsonable(v, include_data: bool = False):
-    if hasattr(v, "to_dict") and callable(v.to_dict):
-        try:
-            return v.to_dict(include_data=include_data)
-        except TypeError:
-            return v.to_dict()
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    if isinstance(v, np.generic):
-        return v.item()
-    if isinstance(v, (list, tuple)):
-        return [_jsonable(x, include_data) for x in v]
-    if isinstance(v, dict):
-        return {str(k): _jsonable(x, include_data) for k, x in v.items()}
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    return v
+    return jsonable(v, include_data=include_data)
 
 
 def _data(**kw):
@@ -54,7 +41,7 @@ def _data(**kw):
     return field(repr=False, metadata={"data": True}, **kw)
 
 
-class _Result(SummaryDisplay):
+class _Result(Result):
     """to_dict() and to_dataframe() for frozen result dataclasses; raw arrays only on
     request; a one-line repr and a notebook display from summary()."""
 

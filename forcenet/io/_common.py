@@ -10,29 +10,15 @@
 
 from __future__ import annotations
 
-import dataclasses
-from collections.abc import Mapping
-from pathlib import Path
-
 import numpy as np
 
+from forcenet import _json
 from forcenet.errors import InputError
 
 
 def _json_default(obj):
-    if isinstance(obj, Mapping):
-        return dict(obj)
-    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return dataclasses.asdict(obj)
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, (set, frozenset)):
-        return sorted(obj)
-    if isinstance(obj, Path):
-        return str(obj)
-    raise TypeError(f"{type(obj).__name__} is not JSON-serialisable")
+    """``default=`` hook of :func:`json.dumps` for metadata: :func:`forcenet._json.default`."""
+    return _json.default(obj)
 
 
 def _as_int(a: np.ndarray, what: str) -> np.ndarray:

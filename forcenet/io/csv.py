@@ -28,6 +28,7 @@ import tempfile
 
 import numpy as np
 
+from forcenet import _json
 from forcenet._safeio import dir_mode, write_error
 from forcenet._safeio._atomic import _remove_stale_temps
 from forcenet.core import vec2
@@ -35,7 +36,7 @@ from forcenet.core.box import Box
 from forcenet.core.contacts import ContactSet
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import FileFormatError, InputError
-from forcenet.io._common import _as_int, _json_default, check_cell, check_forces, check_lengths
+from forcenet.io._common import _as_int, check_cell, check_forces, check_lengths
 
 __all__ = ["read_csv", "write_csv"]
 
@@ -66,7 +67,7 @@ def _fmt(v) -> str:
 
 
 def _json_ready(obj):
-    return json.loads(json.dumps(obj, default=_json_default, allow_nan=True))
+    return _json.jsonable(obj, nonfinite="keep")
 
 
 def write_csv(snapshot: Snapshot, directory, *, overwrite: bool = False) -> str:

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from forcenet._results import Result
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import InputError
 
@@ -60,7 +61,7 @@ def particle_stress(snapshot: Snapshot) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class ForceChains:
+class ForceChains(Result):
     """Force chains of one snapshot (Peters et al. 2005 criterion).
 
     Attributes

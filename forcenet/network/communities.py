@@ -45,6 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
+from forcenet._results import Result
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import DegenerateDataError, InputError
 from forcenet.network.graph import edge_arrays
@@ -142,7 +143,7 @@ def modularity(G, membership, *, null: str = "geographical", gamma: float = 1.0,
 
 
 @dataclass(frozen=True, eq=False)
-class Communities:
+class Communities(Result):
     """A partition of the nodes into communities, with shape statistics.
 
     Attributes
@@ -446,7 +447,7 @@ def _shapes(s: Snapshot, memb: np.ndarray, nc: int):
 
 
 @dataclass(frozen=True, eq=False)
-class CommunitySweep:
+class CommunitySweep(Result):
     """Communities over a range of resolutions ``gamma``.
 
     Attributes

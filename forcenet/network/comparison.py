@@ -23,6 +23,7 @@ import numpy as np
 from scipy import stats
 
 from forcenet._deprecate import renamed_function, significance_to_alpha
+from forcenet._results import Result
 from forcenet.errors import DegenerateDataError, ForcenetError, InputError
 from forcenet.network.models import ValueSeries
 
@@ -115,7 +116,7 @@ def coefficient_of_variation(x) -> float:
 
 
 @dataclass(frozen=True, eq=False)
-class HeterogeneityCurve:
+class HeterogeneityCurve(Result):
     """Gini and CV of the normalised values ``v / <v>`` at every stage.
 
     Attributes
@@ -205,7 +206,7 @@ def heterogeneity(series: ValueSeries, name: str | None = None) -> Heterogeneity
 
 
 @dataclass(frozen=True, eq=False)
-class TailType:
+class TailType(Result):
     """Exponential vs power-law tail of normalised values above a threshold.
 
     Attributes
@@ -378,7 +379,7 @@ def _fmt(v) -> str:
 
 
 @dataclass(frozen=True, eq=False)
-class ComparisonTable:
+class ComparisonTable(Result):
     """Rows of the comparison, one per system (the trajectory first).
 
     Attributes

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from forcenet._results import Result
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import DegenerateDataError, InputError
 from forcenet.network.graph import edge_arrays
@@ -54,7 +55,7 @@ def _simple(e):
 
 
 @dataclass(frozen=True, eq=False)
-class CycleCounts:
+class CycleCounts(Result):
     """3- and 4-cycles of a contact network and the force on them.
 
     Attributes
@@ -176,7 +177,7 @@ def cycle_counts(G, weight="total") -> CycleCounts:
 
 
 @dataclass(frozen=True, eq=False)
-class FaceCycles:
+class FaceCycles(Result):
     """Faces of an embedded contact network (voids of a packing).
 
     Attributes

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from forcenet._results import Result
 from forcenet.errors import DegenerateDataError
 from forcenet.network._common import _nonempty
 from forcenet.network.graph import EdgeArrays, edge_arrays, rattlers
@@ -23,7 +24,7 @@ __all__ = [
 
 
 @dataclass(frozen=True, eq=False)
-class DegreeDistribution:
+class DegreeDistribution(Result):
     """Degree distribution ``P(k)`` of one graph.
 
     Attributes
@@ -92,7 +93,7 @@ class DegreeDistribution:
 
 
 @dataclass(frozen=True, eq=False)
-class StrengthDistribution:
+class StrengthDistribution(Result):
     """Distribution of node strengths ``s`` (sum of contact forces, N).
 
     Attributes

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from forcenet._deprecate import renamed_parameter
+from forcenet._results import Result
 from forcenet.core.matching import match_contacts
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import DegenerateDataError, InputError
@@ -35,7 +36,7 @@ __all__ = [
 
 
 @dataclass(frozen=True, eq=False)
-class ContactEvents:
+class ContactEvents(Result):
     """Contact changes between frame ``t`` and frame ``t + 1``.
 
     Attributes
@@ -86,7 +87,7 @@ class ContactEvents:
 
 
 @dataclass(frozen=True, eq=False)
-class ContactLifetimes:
+class ContactLifetimes(Result):
     """Lifetimes of all contact tracks of a trajectory, in frames.
 
     Attributes
@@ -174,7 +175,7 @@ class ContactLifetimes:
 
 
 @dataclass(frozen=True, eq=False)
-class PersistenceCurve:
+class PersistenceCurve(Result):
     """Share of contacts still present after a lag.
 
     Attributes
@@ -223,7 +224,7 @@ class PersistenceCurve:
         }
 
 
-class DynamicNetwork:
+class DynamicNetwork(Result):
     """Contact network of a trajectory, followed frame to frame.
 
     Parameters

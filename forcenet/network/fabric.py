@@ -46,6 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from forcenet._results import Result
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import DegenerateDataError, InputError
 from forcenet.network.rigidity import sliding_contacts
@@ -102,7 +103,7 @@ def _deviator_ratio(sig: np.ndarray) -> tuple[float, float]:
 
 
 @dataclass(frozen=True)
-class Anisotropy:
+class Anisotropy(Result):
     """One Rothenburg-Bathurst anisotropy of a packing.
 
     Attributes
@@ -142,7 +143,7 @@ class Anisotropy:
 
 
 @dataclass(frozen=True)
-class Fabric:
+class Fabric(Result):
     """Anisotropies of one state and the stress-force-fabric check.
 
     Attributes
@@ -394,7 +395,7 @@ def fabric_anisotropy(
 
 
 @dataclass(frozen=True)
-class PartialStresses:
+class PartialStresses(Result):
     """The stress carried by the weak and the strong contacts (Radjai et al. 1998).
 
     Attributes

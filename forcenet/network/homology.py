@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from forcenet._results import Result
 from forcenet.errors import DegenerateDataError, InputError
 from forcenet.network.graph import edge_arrays
 
@@ -47,7 +48,7 @@ def _import_gudhi():
 
 
 @dataclass(frozen=True, eq=False)
-class PersistenceDiagrams:
+class PersistenceDiagrams(Result):
     """beta_0 and beta_1 persistence diagrams of a force-filtered network.
 
     Attributes

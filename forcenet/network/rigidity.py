@@ -66,6 +66,7 @@ import numpy as np
 from scipy.sparse import coo_array
 from scipy.sparse.csgraph import connected_components
 
+from forcenet._results import Result
 from forcenet.core.contacts import prune_rattlers
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import DegenerateDataError, InputError
@@ -77,7 +78,7 @@ _ELL = 3  # rigid motions of the plane
 
 
 @dataclass(frozen=True, eq=False)
-class PebbleGame:
+class PebbleGame(Result):
     """Outcome of a pebble game on a multigraph.
 
     Attributes
@@ -345,7 +346,7 @@ def sliding_contacts(snapshot: Snapshot, *, mu=None, tol: float = 1e-6) -> np.nd
 
 
 @dataclass(frozen=True, eq=False)
-class RigidClusters:
+class RigidClusters(Result):
     """Rigid-cluster decomposition of one packing (Henkes et al. 2016 counting).
 
     Attributes

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from forcenet._results import Result
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import DegenerateDataError, InputError
 from forcenet.network.communities import find_communities
@@ -169,7 +170,7 @@ def shuffled_measures(snapshot: Snapshot, *, gamma: float = 1.0, n_shuffles: int
 
 
 @dataclass(frozen=True, eq=False)
-class NetworkSeries:
+class NetworkSeries(Result):
     """Mesoscale measures over the frames of a trajectory.
 
     Attributes

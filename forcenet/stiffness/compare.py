@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from forcenet._results import Result
 from forcenet.core.matching import match_contacts
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import DegenerateDataError, InputError
@@ -17,7 +18,7 @@ from forcenet.stiffness.response import IncrementalResponse, incremental_respons
 # comparison with a simulated increment
 # ---------------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
-class IncrementComparison:
+class IncrementComparison(Result):
     """Simulated (DEM) versus predicted (linear) force increments of one step.
 
     Over the persisting contacts between load-bearing discs: the simulated increment

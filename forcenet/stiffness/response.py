@@ -7,6 +7,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from forcenet._results import Result
 from forcenet.core.box import Box
 from forcenet.core.contacts import ContactSet
 from forcenet.core.snapshot import Snapshot, love_weber_stress
@@ -74,7 +75,7 @@ def _contact_increments(sm: StiffnessMatrix, q):
 
 
 @dataclass(frozen=True, eq=False)
-class IncrementalResponse:
+class IncrementalResponse(Result):
     """Linear response of a static packing to a macroscopic stress increment.
 
     Attributes

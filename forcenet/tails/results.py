@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from forcenet._deprecate import check_alpha, significance_to_alpha
+from forcenet._results import Result
 from forcenet.errors import InputError
 from forcenet.tails._families import _FAM
 
@@ -21,7 +22,7 @@ def _f(v):
 
 
 @dataclass(frozen=True)
-class TailFit:
+class TailFit(Result):
     """Maximum-likelihood fit of one family to the data above ``xmin``.
 
     Attributes
@@ -142,7 +143,7 @@ class TailFit:
 
 
 @dataclass(frozen=True)
-class XminScan:
+class XminScan(Result):
     """Result of the minimum-KS threshold scan.
 
     Attributes
@@ -196,7 +197,7 @@ class XminScan:
 
 
 @dataclass(frozen=True)
-class LikelihoodRatio:
+class LikelihoodRatio(Result):
     """Likelihood-ratio comparison of two fits on the same tail data.
 
     Attributes
@@ -289,7 +290,7 @@ class LikelihoodRatio:
 
 
 @dataclass(frozen=True)
-class GoodnessOfFit:
+class GoodnessOfFit(Result):
     """CSN semi-parametric bootstrap goodness-of-fit test.
 
     Attributes
@@ -363,7 +364,7 @@ class GoodnessOfFit:
 
 
 @dataclass(frozen=True)
-class WeakForceExponent:
+class WeakForceExponent(Result):
     """Exponent ``theta`` of ``P(f) ~ f**theta`` for ``lower <= f < upper``.
 
     Attributes
@@ -414,7 +415,7 @@ class WeakForceExponent:
 
 
 @dataclass(frozen=True)
-class TailAnalysis:
+class TailAnalysis(Result):
     """Every fit and comparison of one force sample.
 
     Attributes

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from forcenet._results import Result
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import DegenerateDataError, InputError
 from forcenet.network.dynamics import DynamicNetwork, dynamic_network
@@ -34,7 +35,7 @@ def _check_by(by) -> str:
 
 
 @dataclass(frozen=True, eq=False)
-class AttachmentData:
+class AttachmentData(Result):
     """Sufficient statistics of attachment events, one row per (group, value).
 
     Attributes

@@ -20,6 +20,7 @@ from scipy import stats
 from scipy.optimize import brentq
 
 from forcenet._deprecate import check_alpha, confidence_to_alpha, warn_renamed_attribute
+from forcenet._results import Result
 from forcenet.errors import DegenerateDataError, InputError
 from forcenet.network.attachment.events import AttachmentData, attachment_data
 
@@ -27,7 +28,7 @@ __all__ = ["KernelFit", "fit_kernel"]
 
 
 @dataclass(frozen=True, eq=False)
-class KernelFit:
+class KernelFit(Result):
     """Maximum-likelihood power-law attachment kernel ``A(x) = x^a``.
 
     Attributes

@@ -24,6 +24,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from forcenet._deprecate import warn_renamed_attribute
+from forcenet._results import Result
 from forcenet.errors import DegenerateDataError
 from forcenet.network.attachment.events import AttachmentData, attachment_data
 
@@ -31,7 +32,7 @@ __all__ = ["KernelEstimate", "jnb_kernel", "newman_kernel"]
 
 
 @dataclass(frozen=True, eq=False)
-class KernelEstimate:
+class KernelEstimate(Result):
     """A nonparametric attachment kernel ``A(x)`` on a grid of values.
 
     Attributes

@@ -8,13 +8,14 @@ import numpy as np
 from scipy import stats
 
 from forcenet._deprecate import significance_to_alpha
+from forcenet._results import Result
 from forcenet.errors import DegenerateDataError
 
 __all__ = ["ChiSquareGoodnessOfFit", "chisquare_discrete"]
 
 
 @dataclass(frozen=True, eq=False)
-class ChiSquareGoodnessOfFit:
+class ChiSquareGoodnessOfFit(Result):
     """Pearson chi-square goodness-of-fit test of counts against a distribution.
 
     Attributes

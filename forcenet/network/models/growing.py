@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from forcenet._deprecate import renamed_parameter
+from forcenet._results import Result
 from forcenet.errors import DegenerateDataError, InputError
 from forcenet.network.attachment import AttachmentData, AttachmentRecorder
 from forcenet.network.models._common import _int, _seed_int
@@ -27,7 +28,7 @@ EXPONENT_RANGE = (0.0, 3.0)
 
 
 @dataclass(frozen=True, eq=False)
-class GrowthHistory:
+class GrowthHistory(Result):
     """A graph grown one node at a time, with its attachment events.
 
     Attributes

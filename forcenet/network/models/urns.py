@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
+from forcenet._results import Result
 from forcenet.errors import InputError
 from forcenet.network.models._common import _int
 from forcenet.network.models.gof import ChiSquareGoodnessOfFit, chisquare_discrete
@@ -18,7 +19,7 @@ __all__ = ["YuleResult", "yule_process", "PolyaResult", "polya_urn", "force_urn"
 
 
 @dataclass(frozen=True, eq=False)
-class YuleResult:
+class YuleResult(Result):
     """Outcome of a Yule-Simon process.
 
     Attributes
@@ -201,7 +202,7 @@ def yule_process(
 
 
 @dataclass(frozen=True, eq=False)
-class PolyaResult:
+class PolyaResult(Result):
     """Outcome of independent Polya urns.
 
     Attributes

@@ -8,13 +8,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from forcenet._results import Result
 from forcenet.errors import DegenerateDataError, InputError
 
 __all__ = ["ValueSeries"]
 
 
 @dataclass(frozen=True, eq=False)
-class ValueSeries:
+class ValueSeries(Result):
     """Values of a fixed set of K items at T stages of a loading (or growth).
 
     Attributes
