@@ -42,6 +42,8 @@ Modules: :mod:`~forcenet.stiffness.law` (contact law, rattlers),
 :mod:`~forcenet.stiffness.solve` (orderings, sparse LU), :mod:`~forcenet.stiffness.response`
 (sliding/opening iterations, :class:`IncrementalResponse`),
 :mod:`~forcenet.stiffness.compare` (DEM increment vs prediction),
+:mod:`~forcenet.stiffness.prediction` (response integrated along a loading path, the
+Eq. 4 / Eq. 6 slopes it predicts),
 :mod:`~forcenet.stiffness.lattices` (analytic lattices).
 
 Examples
@@ -60,6 +62,14 @@ from forcenet.stiffness.assemble import StiffnessMatrix, assemble_stiffness
 from forcenet.stiffness.compare import IncrementComparison, compare_with_increment
 from forcenet.stiffness.lattices import hexagonal_lattice, square_lattice
 from forcenet.stiffness.law import ContactLaw, contact_law, find_rattlers
+from forcenet.stiffness.prediction import (
+    GrowthPrediction,
+    Mobilisation,
+    ResponsePath,
+    integrate_response,
+    mobilisation,
+    predict_growth,
+)
 from forcenet.stiffness.response import IncrementalResponse, incremental_response
 from forcenet.stiffness.solve import particle_order
 
@@ -73,6 +83,12 @@ __all__ = [
     "IncrementComparison",
     "compare_with_increment",
     "find_rattlers",
+    "ResponsePath",
+    "integrate_response",
+    "Mobilisation",
+    "mobilisation",
+    "GrowthPrediction",
+    "predict_growth",
     "particle_order",
     "square_lattice",
     "hexagonal_lattice",
