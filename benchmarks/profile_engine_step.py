@@ -51,15 +51,9 @@ def _loops():
             k._pair_step_serial(ps, mass, h, L, pk, pb, spring, dt, prm, cb, part, False, buf)
 
     @njit
-    def loop_integrate(
-        n, pos, vel, omega, force, torque, inv_m, inv_i, L, dt, alpha, pos0, M, part, walls,
-        rptr, cb, wf, ps,
-    ):  # fmt: skip
+    def loop_integrate(n, leap):
         for _ in range(n):
-            k._step_integrate_serial(
-                pos, vel, omega, force, torque, inv_m, inv_i, L, dt, alpha, 0.0, 0.0, 0.0,
-                pos0, M, part, True, walls, rptr, cb, wf, ps, False,
-            )  # fmt: skip
+            k._step_integrate_serial(leap)
 
     return loop_pair, loop_integrate
 
@@ -74,6 +68,7 @@ def main(argv=None):
     from bench_engine import tiled_packing
 
     from sims.base import StressTarget
+    from sims.dem import kernels as k
     from sims.dem.engine import DEMEngine
 
     numba.set_num_threads(1)
@@ -108,9 +103,11 @@ def main(argv=None):
     def integrate():
         # positions are restored afterwards: the loop integrates with frozen forces
         saved = eng.pos.copy(), eng.vel.copy(), eng.omega.copy(), eng._ps.copy()
-        loop_integrate(args.steps, eng.pos, eng.vel, eng.omega, eng.force, eng.torque,
-                       eng.inv_m, eng.inv_i, eng.L, dt, alpha, eng.pos0, M, eng._part2,
-                       False, eng._rptr, eng._cb, eng.wf, eng._ps)  # fmt: skip
+        leap = k.Leapfrog(
+            eng._ps, eng.pos, eng.vel, eng.omega, eng.force, eng.torque, eng._rptr, eng._cb,
+            eng.wf, eng.pos0, M, eng.L, eng._part2, dt, alpha, 0.0, 0.0, 0.0, True, False, False,
+        )  # fmt: skip
+        loop_integrate(args.steps, leap)
         eng.pos[:], eng.vel[:], eng.omega[:], eng._ps[:] = saved
 
     parts = {

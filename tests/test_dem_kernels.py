@@ -277,7 +277,7 @@ def test_time_step_pair_kernel_is_bitwise_the_per_pair_kernel(packing, zeta):
     for serial in (True, False):
         cb = np.full_like(eng._cb, np.nan)
         spring[:] = eng.spring
-        step = K._linear_law._pair_step_serial if serial else K.pair_step
+        step = K._pair_loop._pair_step_serial if serial else K.pair_step
         step(
             ps, eng.mass, eng.h, eng.L, eng._pk, eng._pb, spring, eng.fire[K.F_DT],
             eng.prm, cb, part, True, eng._wbuf,

@@ -37,7 +37,7 @@ def _pair_call(pos, vel, omega, radii, ft0, dt, mu=MU):
     out = [np.zeros(1) for _ in range(6)]
     sp_out = np.zeros(1)
     part = np.zeros((K.NCHUNK, 8))
-    K.pair_forces_hm(
+    K.pair_forces(
         np.array(pos, float),
         np.array(vel, float),
         np.array(omega, float),

@@ -39,19 +39,28 @@ __all__ = [
 
 def check_frame_values(file, k: int, snapshot) -> None:
     """Refuse (one line naming the file, frame and value) a frame whose numbers no
-    packing has: the plausibility bounds of the importers (:mod:`forcenet.io._common`)
+    packing has: the plausibility bounds of the importers (:func:`forcenet.io.check_snapshot`)
     on centres, radii and contact forces, checked before any analysis computes with
-    them (a 1e300 N force makes sums overflow to inf or nan)."""
-    from forcenet.io._common import check_forces, check_lengths
+    them (a 1e300 N force makes sums overflow to inf or nan).
 
-    where = f"{display(file)} frame {k}"
-    check_lengths(where, snapshot.positions, snapshot.radii, lambda q: f"particle {q}")
-    c = snapshot.contacts
-    if len(c):
-        rsum = snapshot.radii[c.i] + snapshot.radii[c.j]
-        label = lambda q: f"contact {int(c.i[q])}-{int(c.j[q])}"  # noqa: E731
-        check_forces(where, "fn", c.fn, rsum, label)
-        check_forces(where, "ft", c.ft, rsum, label)
+    Parameters
+    ----------
+    file : str or os.PathLike
+        The trajectory the frame was read from (named in the message).
+    k : int
+        Index of the frame in ``file`` (named in the message).
+    snapshot : forcenet.core.snapshot.Snapshot
+        The frame: centres and radii (m), contact forces ``fn``, ``ft`` (N/m).
+
+    Raises
+    ------
+    forcenet.errors.InputError
+        Raised by the importers' checks when a centre, radius or contact force is
+        non-finite or beyond their plausibility bounds.
+    """
+    from forcenet.io import check_snapshot
+
+    check_snapshot(snapshot, f"{display(file)} frame {k}")
 
 
 def add_force(parser) -> None:

@@ -212,6 +212,18 @@ class DEMEngine(_SnapshotExport, _SnapshotImport, Engine):
         Contact history is kept; ``density`` / ``inertia`` / ``dt_safety`` changes
         recompute masses and the time step. The contact law cannot change (its
         tangential history means an elongation for one law, a force for the other).
+
+        Parameters
+        ----------
+        **kw
+            Fields of :class:`~sims.dem.params.DEMParams` and their new values (SI
+            units, as there).
+
+        Raises
+        ------
+        forcenet.errors.InputError
+            When ``contact_law`` would change, or :meth:`DEMParams.replace` refuses a
+            value.
         """
         if "contact_law" in kw and kw["contact_law"] != self.params.contact_law:
             raise InputError(
@@ -336,15 +348,18 @@ class DEMEngine(_SnapshotExport, _SnapshotImport, Engine):
     # -- Engine interface ------------------------------------------------------------------
     @property
     def box(self) -> Box:
+        """The current cell: lengths Lx, Ly (m), tilt and periodic axes."""
         h = self.h
         return Box(h[0, 0], h[1, 1], h[0, 1] / h[1, 1], tuple(bool(p) for p in self.per))
 
     @property
     def step(self) -> int:
+        """Number of time steps integrated since the engine was built."""
         return int(self.stats[_kernels().S_STEPS])
 
     @property
     def time(self) -> float:
+        """Simulated time since the engine was built, s."""
         return float(self.stats[_kernels().S_TIME])
 
     def set_target(self, target: StressTarget, strain_rate=(0.0, 0.0, 0.0)) -> None:
@@ -356,6 +371,12 @@ class DEMEngine(_SnapshotExport, _SnapshotImport, Engine):
             N/m, compression positive.
         strain_rate : 3 floats, 1/s
             Velocity-gradient components (xx, yy, xy) of the strain-controlled ones.
+
+        Raises
+        ------
+        forcenet.errors.InputError
+            When ``target`` is not a :class:`StressTarget`, or a walled cell is given a
+            shear target or shear rate.
         """
         if not isinstance(target, StressTarget):
             raise InputError(f"target must be a StressTarget, got {type(target).__name__}")
@@ -436,7 +457,18 @@ class DEMEngine(_SnapshotExport, _SnapshotImport, Engine):
                 raise BlowUpError(f"DEM integration blew up at step {self.step}: {what}")
 
     def run(self, nsteps: int) -> None:
-        """Integrate ``nsteps`` time steps with the current targets."""
+        """Integrate ``nsteps`` time steps with the current targets.
+
+        Parameters
+        ----------
+        nsteps : int
+            Number of time steps, >= 0.
+
+        Raises
+        ------
+        forcenet.errors.InputError
+            When ``nsteps`` is not an integer >= 0.
+        """
         if int(nsteps) != nsteps or nsteps < 0:
             raise InputError(f"nsteps must be an integer >= 0, got {nsteps!r}")
         self._advance(int(nsteps))
@@ -446,8 +478,7 @@ class DEMEngine(_SnapshotExport, _SnapshotImport, Engine):
         k = _kernels()
         s = self._scratch
         spring_tmp = np.empty_like(self.spring)
-        hertz = self.params.contact_law == "hertz_mindlin"
-        (k.pair_forces_hm if hertz else k.pair_forces)(
+        k.pair_forces(  # the law of self.prm[P_LAW]
             self.pos,
             self.vel,
             self.omega,
@@ -503,10 +534,20 @@ class DEMEngine(_SnapshotExport, _SnapshotImport, Engine):
 
     @property
     def has_walls(self) -> bool:
+        """Whether the cell has walls (an axis that is not periodic)."""
         return not bool(self.per.all())
 
     def diagnostics(self) -> dict:
-        """Equilibrium diagnostics of the current state (see :class:`Equilibrium`)."""
+        """Equilibrium diagnostics of the current state (see :class:`Equilibrium`).
+
+        Returns
+        -------
+        dict
+            ``unbalanced_ratio`` (mean net force / mean contact force), ``stress_error``
+            (relative to the target pressure), ``sigma_xx``, ``sigma_yy``, ``sigma_xy``
+            (N/m), ``contacts``, ``kinetic_energy``, ``max_overlap_ratio``,
+            ``wall_contacts`` and ``steps``.
+        """
         k = _kernels()
         spring_tmp, force, torque = self._evaluate()
         s = self._scratch
@@ -567,6 +608,27 @@ class DEMEngine(_SnapshotExport, _SnapshotImport, Engine):
         (``state_dict``) at one of its checks: the check is repeated first, and the
         steps that follow are the ones the uninterrupted relaxation would take.
         Raises SimulationError when ``criterion.max_steps`` is exceeded.
+
+        Parameters
+        ----------
+        criterion : Equilibrium, optional
+            When the state counts as static equilibrium; ``None``: ``Equilibrium()``.
+        progress : callable, optional
+            Called with the diagnostics dict at every check.
+        resume_start : int, optional
+            Step at which the resumed relaxation began.
+
+        Returns
+        -------
+        dict
+            :meth:`diagnostics` of the relaxed state, with ``relax_steps`` and
+            ``criterion`` (:meth:`Equilibrium.to_dict`).
+
+        Raises
+        ------
+        forcenet.errors.SimulationError
+            When no target is set, or no equilibrium is reached within
+            ``criterion.max_steps`` steps.
         """
         crit = criterion if criterion is not None else Equilibrium()
         if self._target is None:
@@ -643,7 +705,14 @@ class DEMEngine(_SnapshotExport, _SnapshotImport, Engine):
     )
 
     def state_dict(self) -> dict:
-        """Every array and scalar needed to continue bit-for-bit."""
+        """Every array and scalar needed to continue bit-for-bit.
+
+        Returns
+        -------
+        dict
+            Copies of the state arrays, and ``params_json``, ``meta_json``,
+            ``diag_json``, ``target_json`` (JSON text); ``ov_dt`` for Hertz-Mindlin.
+        """
         st = {k: np.array(getattr(self, k), copy=True) for k in self._ARRAYS}
         st["params_json"] = json.dumps(self.params.to_dict())
         st["meta_json"] = json.dumps(self.metadata)
@@ -655,7 +724,18 @@ class DEMEngine(_SnapshotExport, _SnapshotImport, Engine):
         return st
 
     def load_state_dict(self, state: dict) -> None:
-        """Restore a state produced by :meth:`state_dict`."""
+        """Restore a state produced by :meth:`state_dict`.
+
+        Parameters
+        ----------
+        state : dict
+            Arrays and scalars as :meth:`state_dict` returns them.
+
+        Raises
+        ------
+        forcenet.errors.InputError
+            When ``state`` holds another number of particles than the engine.
+        """
         params = DEMParams(**json.loads(str(state["params_json"])))
         rad = np.array(state["radii"], dtype=np.float64)
         if rad.shape != self.radii.shape:
@@ -682,6 +762,20 @@ class DEMEngine(_SnapshotExport, _SnapshotImport, Engine):
 
     @classmethod
     def from_state_dict(cls, state: dict, *, threads: int = 1) -> DEMEngine:
+        """Build an engine from a :meth:`state_dict` (a checkpoint) and restore it.
+
+        Parameters
+        ----------
+        state : dict
+            Arrays and scalars as :meth:`state_dict` returns them.
+        threads : int, default 1
+            Worker threads of the new engine (results do not depend on it).
+
+        Returns
+        -------
+        DEMEngine
+            The engine, in the saved state.
+        """
         params = DEMParams(**json.loads(str(state["params_json"])))
         h = np.array(state["h"])
         per = tuple(bool(p) for p in np.asarray(state.get("per", (1, 1))))

@@ -20,14 +20,21 @@ Modules, in import order (each imports only the ones above it):
 
 - ``_layout``: indices into ``prm``, ``fire`` and ``stats``, status codes, chunking;
 - ``_pair_list``: Verlet pair list (cell list), spatial sort, incidence and pair tables;
-- ``_linear_law``, ``_hertz_mindlin_law``: the pair kernels of the two contact laws;
+- ``_linear_law``, ``_hertz_mindlin_law``: the two contact laws, one pair each;
+- ``_pair_loop``: the pair kernels (diagnostics and time step), written once and
+  compiled for each law;
 - ``_walls``: contacts with the flat walls of non-periodic axes;
 - ``_integration``: net forces, FIRE power, damped leapfrog update, cell servo;
 - ``_run_steps``: the step driver :func:`run_steps` and the groups of arrays it takes.
 """
 
-from sims.dem.kernels._hertz_mindlin_law import pair_forces_hm, pair_step_hm
-from sims.dem.kernels._integration import gather, gather_rows, servo, step_integrate
+from sims.dem.kernels._integration import (
+    Leapfrog,
+    gather,
+    gather_rows,
+    servo,
+    step_integrate,
+)
 from sims.dem.kernels._layout import (
     BLOW_NAN,
     BLOW_OVERLAP,
@@ -89,7 +96,6 @@ from sims.dem.kernels._layout import (
     S_SYY,
     S_TIME,
 )
-from sims.dem.kernels._linear_law import NW, B, pair_forces, pair_step
 from sims.dem.kernels._pair_list import (
     build_incidence,
     build_pair_tables,
@@ -98,6 +104,7 @@ from sims.dem.kernels._pair_list import (
     transfer_springs,
     wrap_positions,
 )
+from sims.dem.kernels._pair_loop import NW, B, pair_forces, pair_step
 from sims.dem.kernels._run_steps import (
     Cell,
     Control,
@@ -112,6 +119,7 @@ from sims.dem.kernels._walls import wall_forces
 __all__ = [
     "Cell",
     "Control",
+    "Leapfrog",
     "PairList",
     "Particles",
     "Scratch",
@@ -183,9 +191,7 @@ __all__ = [
     "gather",
     "gather_rows",
     "pair_forces",
-    "pair_forces_hm",
     "pair_step",
-    "pair_step_hm",
     "run_steps",
     "servo",
     "spatial_order",

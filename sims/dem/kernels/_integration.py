@@ -2,13 +2,15 @@
 
 :func:`gather_rows` / :func:`gather` sum each particle's net force and torque in one
 fixed order; :func:`_power` gives FIRE its power and norms; :func:`step_integrate`
-(serial form :func:`_step_integrate_serial`) is the leapfrog update with Cundall local
-damping or FIRE mixing; :func:`servo` sets the cell's velocity gradient.
+(serial form :func:`_step_integrate_serial`, the same body) is the leapfrog update with
+Cundall local damping or FIRE mixing, its state a :class:`Leapfrog`; :func:`servo` sets
+the cell's velocity gradient.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
@@ -23,6 +25,7 @@ from sims.dem.kernels._layout import (
     PS_X,
     PS_Y,
     _chunk,
+    serial_and_parallel,
 )
 
 
@@ -110,33 +113,71 @@ def _power(vel, omega, force, torque, part):
         part[c, 4] = t2
 
 
+class Leapfrog(NamedTuple):
+    """The state and coefficients of one leapfrog update (:func:`step_integrate`).
+
+    Parameters
+    ----------
+    ps : (N, N_PS) ndarray of float64
+        Packed particle state, read and updated (columns ``PS_*``).
+    pos, vel : (N, 2) ndarray of float64
+        Centres (m) and velocities (m/s), written when ``arrays``.
+    omega : (N,) ndarray of float64, rad/s
+        Spins, written when ``arrays``.
+    force : (N, 2) ndarray of float64, N
+        Net forces, read unless ``do_gather`` (and by FIRE's mixing).
+    torque : (N,) ndarray of float64, N m
+        Net torques, as ``force``.
+    rptr, cb, wf : ndarray
+        Force rows of the pairs and wall forces, summed when ``do_gather``.
+    pos0 : (N, 2) ndarray of float64, m
+        Centres at the last pair-list build.
+    M : (2, 2) ndarray of float64
+        Affine map of the cell since the last pair-list build.
+    L : (2, 2) ndarray of float64, 1/s
+        Velocity gradient of the cell.
+    part : (NCHUNK, 2) ndarray of float64
+        Receives the chunk maxima.
+    dt : float
+        Time step, s.
+    alpha : float
+        Cundall local damping coefficient (0: none).
+    mix_a, cv, cw : float
+        FIRE mixing and the ratios |v|/|F|, |w|/|T| (``mix_a == 0``: no mixing).
+    do_gather, walls, arrays : bool
+        Sum the net forces from ``cb`` (and ``wf`` when ``walls``); write ``pos``,
+        ``vel``, ``omega``.
+    """
+
+    ps: np.ndarray
+    pos: np.ndarray
+    vel: np.ndarray
+    omega: np.ndarray
+    force: np.ndarray
+    torque: np.ndarray
+    rptr: np.ndarray
+    cb: np.ndarray
+    wf: np.ndarray
+    pos0: np.ndarray
+    M: np.ndarray
+    L: np.ndarray
+    part: np.ndarray
+    dt: float
+    alpha: float
+    mix_a: float
+    cv: float
+    cw: float
+    do_gather: bool
+    walls: bool
+    arrays: bool
+
+
 @njit(cache=True, inline="always")
-def _step_integrate_chunk(
-    c,
-    pos,
-    vel,
-    omega,
-    force,
-    torque,
-    inv_m,
-    inv_i,
-    L,
-    dt,
-    alpha,
-    mix_a,
-    cv,
-    cw,
-    pos0,
-    M,
-    part,
-    do_gather,
-    walls,
-    rptr,
-    cb,
-    wf,
-    ps,
-    arrays,
-):
+def _step_integrate_chunk(c, s):
+    # ``s``: the fields of a Leapfrog as a plain tuple (see _step_integrate)
+    # returns the chunk's max |x - M x0|^2 and max |v|
+    ps, pos, vel, omega, force, torque, rptr, cb, wf, pos0, M, L = s[:12]
+    dt, alpha, mix_a, cv, cw, do_gather, walls, arrays = s[13:]
     n = pos.shape[0]
     L00, L01, L11 = L[0, 0], L[0, 1], L[1, 1]
     M00, M01, M10, M11 = M[0, 0], M[0, 1], M[1, 0], M[1, 1]
@@ -206,135 +247,40 @@ def _step_integrate_chunk(
         v2 = vx * vx + vy * vy
         if v2 > vmax:
             vmax = v2
-    part[c, 0] = dmax
-    part[c, 1] = math.sqrt(vmax)
+    return dmax, math.sqrt(vmax)
 
 
-@njit(cache=True, parallel=True)
-def step_integrate(
-    pos,
-    vel,
-    omega,
-    force,
-    torque,
-    inv_m,
-    inv_i,
-    L,
-    dt,
-    alpha,
-    mix_a,
-    cv,
-    cw,
-    pos0,
-    M,
-    part,
-    do_gather,
-    walls,
-    rptr,
-    cb,
-    wf,
-    ps,
-    arrays,
-):
-    """Leapfrog update of velocities (local damping or FIRE mixing) and positions.
+def _step_integrate(s):
+    """Leapfrog update of velocities (local damping or FIRE mixing) and positions; ``s``
+    a :class:`Leapfrog`.
 
-    With ``do_gather`` the net force and torque of each particle are first summed
+    With ``s.do_gather`` the net force and torque of each particle are first summed
     from its rows of ``cb`` (``rptr[k]:rptr[k + 1]``, written by :func:`pair_step`),
-    starting from the wall force ``wf`` when ``walls``; otherwise they are read
+    starting from the wall force ``wf`` when ``s.walls``; otherwise they are read
     from ``force``/``torque`` (FIRE, after :func:`gather_rows`).
 
     The state is read from and written to the packed array ``ps`` (columns ``PS_*``,
-    what the pair kernel reads); with ``arrays`` it is also written to ``pos``,
-    ``vel``, ``omega`` (the other kernels of the step read those: walls, FIRE,
-    Hertz-Mindlin). Without ``arrays``, the caller copies ``ps`` back into the arrays
-    when it is done (:func:`sims.dem.kernels.run_steps`).
+    what the pair kernel reads); with ``s.arrays`` it is also written to ``pos``,
+    ``vel``, ``omega`` (the other kernels of the step read those: walls, FIRE).
+    Without ``s.arrays``, the caller copies ``ps`` back into the arrays when it is done
+    (:func:`sims.dem.kernels.run_steps`).
 
     ``part[c, 0]`` receives the chunk max of |x - M x0|^2 (displacement since the
     last pair-list build, in the current affine frame), ``part[c, 1]`` the max |v|.
     """
+    # the fields as a plain tuple, and ``part`` taken out before the loop: numba loses
+    # writes through a named tuple's arrays inside a prange loop (numba issues 5872,
+    # 7135, 10338), and writes at the loop index through an array taken from a tuple
+    # inside it (tests/test_pair_loop_laws.py checks both forms)
+    t = s[:]
+    part = s.part
     for c in prange(NCHUNK):
-        _step_integrate_chunk(
-            c,
-            pos,
-            vel,
-            omega,
-            force,
-            torque,
-            inv_m,
-            inv_i,
-            L,
-            dt,
-            alpha,
-            mix_a,
-            cv,
-            cw,
-            pos0,
-            M,
-            part,
-            do_gather,
-            walls,
-            rptr,
-            cb,
-            wf,
-            ps,
-            arrays,
-        )
+        dmax, vmax = _step_integrate_chunk(c, t)
+        part[c, 0] = dmax
+        part[c, 1] = vmax
 
 
-@njit(cache=True)
-def _step_integrate_serial(
-    pos,
-    vel,
-    omega,
-    force,
-    torque,
-    inv_m,
-    inv_i,
-    L,
-    dt,
-    alpha,
-    mix_a,
-    cv,
-    cw,
-    pos0,
-    M,
-    part,
-    do_gather,
-    walls,
-    rptr,
-    cb,
-    wf,
-    ps,
-    arrays,
-):
-    # :func:`step_integrate` on one thread without an OpenMP region (bitwise the same)
-    for c in range(NCHUNK):
-        _step_integrate_chunk(
-            c,
-            pos,
-            vel,
-            omega,
-            force,
-            torque,
-            inv_m,
-            inv_i,
-            L,
-            dt,
-            alpha,
-            mix_a,
-            cv,
-            cw,
-            pos0,
-            M,
-            part,
-            do_gather,
-            walls,
-            rptr,
-            cb,
-            wf,
-            ps,
-            arrays,
-        )
+step_integrate, _step_integrate_serial = serial_and_parallel(_step_integrate)
 
 
 @njit(cache=True)

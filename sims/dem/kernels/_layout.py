@@ -3,10 +3,13 @@
 The kernels take plain arrays; the parameter vector ``prm``, the FIRE state ``fire``
 and the run statistics ``stats`` are float64 vectors read at the indices named here.
 Every reduction runs over ``NCHUNK`` fixed chunks (:func:`_chunk`), which makes the
-results bitwise identical for any number of threads.
+results bitwise identical for any number of threads; :func:`serial_and_parallel` compiles
+a kernel's loop over the chunks both threaded and serial.
 """
 
 from __future__ import annotations
+
+from types import FunctionType
 
 from numba import njit
 
@@ -54,3 +57,29 @@ def _chunk(n, c):
     lo = (n * c) // NCHUNK
     hi = (n * (c + 1)) // NCHUNK
     return lo, hi
+
+
+def serial_and_parallel(f, **flags):
+    """Compile ``f``, whose loop over the chunks is a ``prange``, twice: threaded
+    (``parallel=True``) and serial (one thread without an OpenMP region, which is faster
+    on one thread). The same code, the same chunks in the same order: bitwise the same
+    results. The serial form is a copy of ``f`` named ``<name>_serial``, so that numba's
+    on-disk cache keeps the two apart (it keys a cached function by its name and source,
+    not by its compile options).
+
+    Parameters
+    ----------
+    f : function
+        Plain Python function (not yet compiled).
+    **flags
+        Further options of ``numba.njit`` (e.g. ``error_model``).
+
+    Returns
+    -------
+    (parallel, serial) : tuple of numba dispatchers
+    """
+    serial = FunctionType(f.__code__, f.__globals__, f.__name__ + "_serial", f.__defaults__)
+    serial.__qualname__ = f.__qualname__ + "_serial"
+    serial.__doc__ = f.__doc__
+    serial.__module__ = f.__module__
+    return njit(cache=True, parallel=True, **flags)(f), njit(cache=True, **flags)(serial)

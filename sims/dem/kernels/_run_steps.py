@@ -17,8 +17,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from sims.dem.kernels._hertz_mindlin_law import pair_step_hm
 from sims.dem.kernels._integration import (
+    Leapfrog,
     _power,
     _step_integrate_serial,
     gather_rows,
@@ -82,7 +82,7 @@ from sims.dem.kernels._layout import (
     S_SYY,
     S_TIME,
 )
-from sims.dem.kernels._linear_law import _pair_step_serial, pair_step
+from sims.dem.kernels._pair_loop import _pair_step_serial, pair_step
 from sims.dem.kernels._walls import wall_forces
 
 
@@ -141,7 +141,7 @@ class PairList(NamedTuple):
     pk : (M, 4) ndarray of int32
         Pair ends and their rows of ``cb`` (:func:`sims.dem.kernels.build_pair_tables`).
     pb : (M, 4) ndarray of int8
-        Pair images and apart flags (updated).
+        Pair images (columns 0 and 1).
     cb : (2M, 3) ndarray of float64, N and N m
         Force and torque rows of the pairs on i and on j (updated).
     spring : (M,) ndarray of float64, m (linear law) or N (Hertz-Mindlin)
@@ -222,9 +222,9 @@ class Scratch(NamedTuple):
     partw : (NCHUNK, 4) ndarray of float64
         Chunk partial sums of the wall kernel.
     ps : (N, N_PS) ndarray of float64
-        Packed particle state of the linear law's pair kernel (filled at entry).
+        Packed particle state of the pair kernel (filled at entry).
     buf : (threads, NW, B) ndarray of float64
-        Work vectors of the linear law's pair kernel, one block per thread.
+        Work vectors of the pair kernel, one block per thread.
     """
 
     force: np.ndarray
@@ -400,9 +400,7 @@ def _run_loop(nsteps, particles, cell, pairs, walls, control, stats, scratch, se
     while done < nsteps:
         dt = fire[F_DT]
         area = h[0, 0] * h[1, 1]
-        if hertz:
-            pair_step_hm(pos, vel, omega, radii, mass, h, L, pk, pb, spring, dt, prm, cb, part8)
-        elif serial:
+        if serial:
             _pair_step_serial(ps, mass, h, L, pk, pb, spring, dt, prm, cb, part8, ksum, buf)
         else:
             pair_step(ps, mass, h, L, pk, pb, spring, dt, prm, cb, part8, ksum, buf)
@@ -435,13 +433,14 @@ def _run_loop(nsteps, particles, cell, pairs, walls, control, stats, scratch, se
             dt = fire[F_DT]
         servo(h, L, sig, kaff, mode, target, rate, prm[P_BETA], prm[P_MAXSTRAIN], dt)
         _advance_cell(h, L, dt, h0inv, M)
-        alpha = prm[P_ALPHA]
-        iargs = (pos, vel, omega, force, torque, inv_m, inv_i, L, dt, alpha, mix_a, cv, cw)
-        iargs2 = (pos0, M, part2, not fire_on, has_walls, rptr, cb, wf, ps, arrays)
+        leap = Leapfrog(
+            ps, pos, vel, omega, force, torque, rptr, cb, wf, pos0, M, L, part2,
+            dt, prm[P_ALPHA], mix_a, cv, cw, not fire_on, has_walls, arrays,
+        )  # fmt: skip
         if serial:
-            _step_integrate_serial(*iargs, *iargs2)
+            _step_integrate_serial(leap)
         else:
-            step_integrate(*iargs, *iargs2)
+            step_integrate(leap)
         dmax, vmax = _move_maxima(part2)
         stats[S_TIME] += dt
         stats[S_STEPS] += 1.0
@@ -490,10 +489,10 @@ def run_steps(nsteps, particles, cell, pairs, walls, control, stats, scratch, se
         taken).
     """
     pos, vel, omega, radii, inv_m, inv_i, mass = particles
-    per, prm, fire, ps = walls.per, control.prm, control.fire, scratch.ps
-    # the linear law without walls and FIRE reads only the packed state: the arrays are
+    per, fire, ps = walls.per, control.fire, scratch.ps
+    # without walls and FIRE the step reads only the packed state: the arrays are
     # written once, at the end (bitwise the same values)
-    arrays = prm[P_LAW] == LAW_HERTZ_MINDLIN or per[0] == 0 or per[1] == 0 or fire[F_ON] > 0.0
+    arrays = per[0] == 0 or per[1] == 0 or fire[F_ON] > 0.0
     _pack_state(pos, vel, omega, radii, inv_m, inv_i, ps)
     done, status = _run_loop(
         nsteps, particles, cell, pairs, walls, control, stats, scratch, serial, arrays
