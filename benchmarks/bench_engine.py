@@ -154,9 +154,9 @@ def main(argv=None):
     args = ap.parse_args(argv)
     import os
 
-    from sims.dem._kernel_loader import _kernels
+    from sims.dem import load_kernels
 
-    _kernels()  # decides the OpenMP wait policy from the load (see sims.dem.engine)
+    load_kernels()  # decides the OpenMP wait policy from the load (see sims.dem.engine)
     out = {
         "throughput": {},
         "throughput_per_cpu_second": {},

@@ -210,7 +210,7 @@ def main(argv=None) -> dict:
     args = ap.parse_args(argv)
     import scipy
 
-    from forcenet.stiffness.solve import _metis_dissection
+    import importlib.util
 
     out = {
         "benchmark": "stiffness",
@@ -219,7 +219,7 @@ def main(argv=None) -> dict:
         "python": platform.python_version(),
         "numpy": np.__version__,
         "scipy": scipy.__version__,
-        "metis": _metis_dissection(2, np.array([0]), np.array([1])) is not None,
+        "metis": importlib.util.find_spec("pymetis") is not None,  # the "metis" ordering
         "data": str(args.data),
         "repeat": args.repeat,
         "dsigma": [1.0, 1.0, 0.0],

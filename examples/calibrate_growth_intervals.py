@@ -156,11 +156,13 @@ def main(argv=None) -> int:
     if a.out.exists() and not a.force:
         print(f"error: {a.out} exists; pass --force to replace it", file=sys.stderr)
         return 2
-    from forcenet.cli._common import write_json
+    from forcenet.safeio import atomic_open
 
     res = run(a.n_eiv, a.n_spatial, a.seed)
     a.out.parent.mkdir(parents=True, exist_ok=True)
-    write_json(a.out, res, indent=1, allow_nan=False)
+    text = json.dumps(res, indent=1, allow_nan=False)  # serialised before the file opens
+    with atomic_open(a.out) as fh:
+        fh.write(text)
     print(markdown(res))
     print(f"wrote {a.out}")
     return 0

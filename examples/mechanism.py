@@ -47,7 +47,7 @@ from pathlib import Path
 import numpy as np
 
 import forcenet
-from forcenet._safeio._atomic import atomic_open
+from forcenet.safeio import atomic_open
 from forcenet.errors import DegenerateDataError, InputError
 from forcenet.growth import deviatoric_growth, hydrostatic_growth
 from forcenet.pooling import mean_interval, pool

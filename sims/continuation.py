@@ -37,16 +37,16 @@ from pathlib import Path
 import numpy as np
 
 import forcenet
-from forcenet._safeio import OutputLock, display
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import FileFormatError, InputError, OutputExistsError, SimulationError
 from forcenet.io.gsd import TrajectoryWriter
+from forcenet.safeio import OutputLock, display
 from sims.base import Equilibrium, StressTarget
-from sims.presets._checkpoint import (
-    _read_checkpoint,
-    _restore_checkpointed_frames,
-    _save_checkpoint,
+from sims.presets import (
     checkpoint_path,
+    read_checkpoint,
+    restore_checkpointed_frames,
+    save_checkpoint,
 )
 from sims.protocols import State, annotate, run_path
 
@@ -332,7 +332,7 @@ def continue_into(
                 m = {"stage": st.stage, "state_index": k, **meta}
                 count[0] += 1 if st.write else 0
                 info = {"run_key": key, "next_state": k + 1, "frames": count[0]}
-                _save_checkpoint(ckpt, eng, {**info, "last_frame_meta": m})
+                save_checkpoint(ckpt, eng, {**info, "last_frame_meta": m})
                 if snap is not None:
                     writer.append(snap)
 
@@ -407,7 +407,7 @@ def _json_roundtrip(obj):
 
 def _resume(eng, ckpt: Path, staged: Path, key: dict, threads: int) -> tuple[int, int]:
     """Load the checkpoint into ``eng``; (next state index, frames in the partial file)."""
-    st, info = _read_checkpoint(ckpt)
+    st, info = read_checkpoint(ckpt)
     if info.get("run_key") != key:
         raise InputError(
             f"checkpoint {display(ckpt)} belongs to a different run (source, frame, path or "
@@ -416,7 +416,7 @@ def _resume(eng, ckpt: Path, staged: Path, key: dict, threads: int) -> tuple[int
     eng.load_state_dict(st)
     eng.threads = threads
     frames = int(info["frames"])
-    _restore_checkpointed_frames(
+    restore_checkpointed_frames(
         staged,
         frames,
         lambda: annotate(eng.snapshot(), **info["last_frame_meta"]),

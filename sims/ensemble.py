@@ -28,8 +28,8 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from forcenet._safeio import OutputLock, atomic_open, display, make_dirs
 from forcenet.errors import InputError
+from forcenet.safeio import OutputLock, atomic_open, display, make_dirs
 
 __all__ = [
     "Member",
@@ -482,7 +482,7 @@ def run_ensemble(
 
 def _run_locked(members, names, out_dir, scheduler, workers, progress, timeout) -> dict:
     """Run the members (``out_dir`` locked) and write ``ensemble.json``; the summary."""
-    from forcenet._progress import progress_bar
+    from forcenet.progress import progress_bar
 
     results = {}
     bar = progress_bar(total=len(members), desc="ensemble", unit="member", disable=not progress)

@@ -186,3 +186,90 @@ def test_no_private_names_across_modules(pkg):
                     continue  # a shared-helper module itself (from forcenet import _validate)
                 bad.append(f"{f.relative_to(ROOT)}:{line}: from {mod} import {n}")
     assert not bad, "private names imported across modules:\n" + "\n".join(bad)
+
+
+# -- what crosses a package boundary is public ---------------------------------------------
+# A "package" here is a sub-package of forcenet or sims (forcenet.report, sims.presets, ...).
+# Private modules and names (a leading underscore) serve their own package only. The
+# top-level private modules of forcenet (forcenet._safeio, _progress, _json, _results,
+# _tables, _validate, _deprecate, _version) are forcenet's shared internals: any forcenet
+# module may use them, nothing outside forcenet (sims uses forcenet.safeio and
+# forcenet.progress). Benchmarks and examples use public names only; the two that
+# measure private machinery itself are named here with their reason.
+WHITE_BOX = {
+    "benchmarks/bench_stiffness_factor.py": "times forcenet.stiffness.solve's private "
+    "factorisation against cvxopt and SuiteSparse",
+    "benchmarks/profile_engine_step.py": "profiles the private numba kernels one by one",
+    "examples/calibrate_growth_intervals.py": "drives the private calibration helpers of "
+    "forcenet.growth._calibration that the tests share, to write docs/data/calibration",
+}
+
+
+def _package(module: str) -> str:
+    parts = module.split(".")
+    return ".".join(parts[:2]) if len(parts) > 1 else parts[0]
+
+
+def _private_crossings(importer: str, path: Path):
+    """(line, text) of every import by ``importer`` of a private module or name that
+    belongs to another package."""
+    inside = importer.split(".")[0] in PACKAGES
+    for mod, names, line, _ in _imports(importer, path):
+        if not mod.startswith(PACKAGES):
+            continue
+        for name in names or (None,):
+            full = mod if name is None else f"{mod}.{name}"
+            parts = full.split(".")
+            private = [p for p in parts[1:] if p.startswith("_") and not p.startswith("__")]
+            if not private:
+                continue
+            if inside and _package(importer) == _package(mod) and "." in mod:
+                continue  # a package's own private pieces
+            shared = parts[0] == "forcenet" and len(parts) > 1 and parts[1].startswith("_")
+            if importer.startswith("forcenet") and shared and private == [parts[1]]:
+                continue  # forcenet's shared internals, from inside forcenet
+            yield line, f"from {mod} import {name}" if name else f"import {mod}"
+
+
+def _scripts():
+    for d in ("benchmarks", "examples"):
+        for f in sorted((ROOT / d).rglob("*.py")):
+            rel = f.relative_to(ROOT).as_posix()
+            if rel not in WHITE_BOX:
+                yield rel.removesuffix(".py").replace("/", "."), f
+
+
+def test_no_private_imports_across_packages():
+    bad = []
+    for m, f in list(MODULES.items()) + list(_scripts()):
+        for line, text in _private_crossings(m, f):
+            bad.append(f"{f.relative_to(ROOT)}:{line}: {text}")
+    assert not bad, "private modules or names used across packages:\n" + "\n".join(bad)
+
+
+def test_the_crossing_check_sees_a_planted_import(tmp_path):
+    f = tmp_path / "bench_x.py"
+    f.write_text(
+        "from forcenet.report._format import fmt\n"
+        "from forcenet.stiffness.solve import _Factor\n"
+        "from forcenet._safeio import atomic_open\n"
+        "from forcenet.report import fmt\n"
+    )
+    found = [t for _, t in _private_crossings("benchmarks.bench_x", f)]
+    assert found == [
+        "from forcenet.report._format import fmt",
+        "from forcenet.stiffness.solve import _Factor",
+        "from forcenet._safeio import atomic_open",
+    ]
+    inside = tmp_path / "mod.py"
+    inside.write_text(
+        "from forcenet.report._format import fmt\nfrom forcenet._safeio import atomic_open\n"
+    )
+    assert [t for _, t in _private_crossings("forcenet.workflows.x", inside)] == [
+        "from forcenet.report._format import fmt"
+    ]
+    assert list(_private_crossings("forcenet.report.x", inside)) == []
+    assert [t for _, t in _private_crossings("sims.x", inside)] == [
+        "from forcenet.report._format import fmt",
+        "from forcenet._safeio import atomic_open",
+    ]

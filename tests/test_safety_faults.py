@@ -202,7 +202,7 @@ def test_item07_failed_checkpoint_write_leaves_no_temporary(tmp_path):
         f"""
         import numpy as np, resource, sys
         from pathlib import Path
-        from sims.presets._checkpoint import _save_checkpoint
+        from sims.presets._checkpoint import save_checkpoint
 
         class Engine:  # the state of a real engine is arrays and JSON strings
             def __init__(self, n):
@@ -211,10 +211,10 @@ def test_item07_failed_checkpoint_write_leaves_no_temporary(tmp_path):
                 return {{"pos": np.arange(self.n, dtype=float), "params_json": "{{}}"}}
 
         p = Path({str(tmp_path / "u.gsd.ckpt.npz")!r})
-        _save_checkpoint(p, Engine(10), {{"frames": 1}})
+        save_checkpoint(p, Engine(10), {{"frames": 1}})
         resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))
         try:
-            _save_checkpoint(p, Engine(100_000), {{"frames": 2}})
+            save_checkpoint(p, Engine(100_000), {{"frames": 2}})
         except Exception as exc:
             print(type(exc).__name__, exc)
         """

@@ -250,16 +250,16 @@ def test_truncated_real_checkpoint(tmp_path):
     """A real checkpoint cut in half is reported as damaged, naming the file."""
     from forcenet.errors import FileFormatError
     from sims.presets import get_preset, make_engine
-    from sims.presets._checkpoint import _load_checkpoint, _save_checkpoint
+    from sims.presets._checkpoint import load_checkpoint, save_checkpoint
 
     eng = make_engine(get_preset("quick-hydrostatic", n=20), 1)
     p = tmp_path / "c.ckpt.npz"
-    _save_checkpoint(p, eng, {"x": 1})
+    save_checkpoint(p, eng, {"x": 1})
     assert sorted(x.name for x in tmp_path.iterdir()) == ["c.ckpt.npz"]  # no .tmp left
     data = p.read_bytes()
     p.write_bytes(data[: len(data) // 2])
     with pytest.raises(FileFormatError, match=r"checkpoint .*c\.ckpt\.npz is damaged"):
-        _load_checkpoint(p)
+        load_checkpoint(p)
 
 
 @pytest.mark.parametrize("scale", [1e15, 1e20, 1e-200])

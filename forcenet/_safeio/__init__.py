@@ -38,7 +38,7 @@ steps), :mod:`~forcenet._safeio._lock` (:class:`OutputLock`) and
 :mod:`~forcenet._safeio._staged` (:class:`StagedDir`).
 """
 
-from forcenet._safeio._atomic import atomic_open, atomic_path
+from forcenet._safeio._atomic import atomic_open, atomic_path, remove_stale_temps
 from forcenet._safeio._checks import check_output
 from forcenet._safeio._common import (
     dir_mode,
@@ -64,6 +64,7 @@ __all__ = [
     "lock_path",
     "make_dirs",
     "pid_alive",
+    "remove_stale_temps",
     "same_file",
     "write_error",
 ]

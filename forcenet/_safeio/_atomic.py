@@ -4,7 +4,7 @@
 ``.<name>.<pid>.<random>.tmp<ext>`` in the output's directory, ``fsync`` it, give it
 the permissions the umask allows and ``os.replace`` it onto the output; on any error
 the temporary file is removed and the old output is untouched.
-:func:`_remove_stale_temps` sweeps the temporary files of dead processes.
+:func:`remove_stale_temps` sweeps the temporary files of dead processes.
 
 Every rename of a commit passes :func:`_fault_point` (the fault-injection hook of
 ``FORCENET_FAULT_KILL_AFTER`` / ``FORCENET_FAULT_TRACE``, see
@@ -65,13 +65,18 @@ def _fsync_file(path) -> None:
         os.close(fd)
 
 
-def _remove_stale_temps(path: str) -> None:
+def remove_stale_temps(path: str) -> None:
     """Remove ``.<name>.<pid>.*.tmp*`` siblings of ``path`` left by dead processes.
 
     Temporary files of :func:`atomic_path` and staging folders of directory writers
     (``export --csv DIR`` stages ``.DIR.<pid>.<random>.tmp/``) alike; only those whose
     PID is not a live process are removed; a symbolic link with such a name is not
     forcenet's and is left alone (so is what it points to).
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The output whose leftovers are swept.
     """
     path = os.fspath(path).rstrip(os.sep) or os.fspath(path)
     parent = os.path.dirname(os.path.abspath(path)) or "."
@@ -137,7 +142,7 @@ def atomic_path(path, *, fsync: bool = True) -> Iterator[str]:
     parent = os.path.dirname(os.path.abspath(p)) or "."
     # temporaries of this same output left by killed processes (a checkpoint written at
     # every frame by a run that was killed, then resumed) go before a new one is made
-    _remove_stale_temps(p)
+    remove_stale_temps(p)
     try:
         # keep the extension last: writers that infer the format (matplotlib) still work
         fd, tmp = tempfile.mkstemp(

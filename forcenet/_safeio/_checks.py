@@ -14,7 +14,7 @@ import stat
 import tempfile
 from collections.abc import Iterable
 
-from forcenet._safeio._atomic import _remove_stale_temps
+from forcenet._safeio._atomic import remove_stale_temps
 from forcenet._safeio._common import display, same_file, write_error
 from forcenet.errors import (
     FileFormatError,
@@ -104,7 +104,7 @@ def check_output(
     except OSError as exc:
         raise write_error(p, exc) from None
     if kind == "file":
-        _remove_stale_temps(p)
+        remove_stale_temps(p)
     return p
 
 

@@ -80,7 +80,7 @@ def _fmt(v, width=11):
 
 def run(args) -> int:
     from forcenet.errors import InputError
-    from forcenet.io._common import _json_default
+    from forcenet._json import default as _json_default
 
     if args.max_rows < 0:
         raise InputError(f"--max-rows must be >= 0, got {args.max_rows}")

@@ -7,6 +7,7 @@ seeded synthetic systems.
 - :mod:`forcenet.io.synthetic` - seeded synthetic packings for tests and docs.
 """
 
+from forcenet.io._common import check_snapshot
 from forcenet.io.csv import read_csv, write_csv
 from forcenet.io.gsd import (
     SCHEMA_NAME,
@@ -43,6 +44,7 @@ __all__ = [
     "read_pegs",
     "read_csv",
     "write_csv",
+    "check_snapshot",
     "make_packing",
     "make_scaled_trajectory",
     "scaled_sequence",

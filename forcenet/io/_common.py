@@ -152,3 +152,30 @@ def check_forces(path: str, what: str, force, rsum, label) -> None:
             f"N per m of r1 + r2 ({float(limit[k]):.3g} N); not a contact force (is the "
             "force unit right?)"
         )
+
+
+def check_snapshot(snapshot, where: str) -> None:
+    """Refuse a state whose numbers no packing has, with the importers' bounds.
+
+    Centres, radii and contact forces are checked before any analysis computes with
+    them (a 1e300 N force makes sums overflow to inf or nan).
+
+    Parameters
+    ----------
+    snapshot : Snapshot
+        The state: centres and radii (m), contact forces ``fn``, ``ft`` (N).
+    where : str
+        Named in the message (e.g. ``"run.gsd frame 3"``).
+
+    Raises
+    ------
+    InputError
+        A centre, radius or contact force is non-finite or beyond the bounds.
+    """
+    check_lengths(where, snapshot.positions, snapshot.radii, lambda q: f"particle {q}")
+    c = snapshot.contacts
+    if len(c):
+        rsum = snapshot.radii[c.i] + snapshot.radii[c.j]
+        label = lambda q: f"contact {int(c.i[q])}-{int(c.j[q])}"  # noqa: E731
+        check_forces(where, "fn", c.fn, rsum, label)
+        check_forces(where, "ft", c.ft, rsum, label)

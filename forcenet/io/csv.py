@@ -29,8 +29,7 @@ import tempfile
 import numpy as np
 
 from forcenet import _json
-from forcenet._safeio import dir_mode, write_error
-from forcenet._safeio._atomic import _remove_stale_temps
+from forcenet._safeio import dir_mode, remove_stale_temps, write_error
 from forcenet.core import vec2
 from forcenet.core.box import Box
 from forcenet.core.contacts import ContactSet
@@ -135,7 +134,7 @@ def write_csv(snapshot: Snapshot, directory, *, overwrite: bool = False) -> str:
     # staged in .<name>.<pid>.<random>.tmp beside the directory: the PID lets a later
     # run remove the folder of a killed writer (and only of a dead one)
     name = os.path.basename(directory.rstrip(os.sep)) or "csv"
-    _remove_stale_temps(directory)
+    remove_stale_temps(directory)
     try:
         tmp = tempfile.mkdtemp(prefix=f".{name}.{os.getpid()}.", suffix=".tmp", dir=parent)
         os.chmod(tmp, dir_mode())  # mkdtemp gives 0o700; an output folder gets the umask's

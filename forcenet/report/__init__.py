@@ -32,7 +32,7 @@ shared machinery), :mod:`~forcenet.report.builder` (:func:`build_report`),
 
 from __future__ import annotations
 
-from forcenet.report._format import SIG_DIGITS, fmt
+from forcenet.report._format import SIG_DIGITS, fmt, fmt_ci, round_sig
 from forcenet.report.builder import build_report
 from forcenet.report.markdown import SUMMARY_COLUMNS as SUMMARY_COLUMNS
 from forcenet.report.model import (
@@ -57,4 +57,6 @@ __all__ = [
     "write_report",
     "read_report",
     "fmt",
+    "fmt_ci",
+    "round_sig",
 ]

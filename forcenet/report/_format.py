@@ -15,14 +15,26 @@ from collections.abc import Mapping
 
 import numpy as np
 
-__all__ = ["SIG_DIGITS", "fmt"]
+__all__ = ["SIG_DIGITS", "fmt", "fmt_ci", "round_sig"]
 
 #: Significant digits kept for every float of a report (JSON and Markdown alike).
 SIG_DIGITS = 4
 
 
-def _num(x):
-    """Round a number to SIG_DIGITS significant digits (None/NaN -> None)."""
+def round_sig(x):
+    """Round a number to SIG_DIGITS significant digits (None/NaN -> None).
+
+    Parameters
+    ----------
+    x : number, bool, None or other
+        The value; booleans and integers are returned as they are, other non-numbers
+        unchanged.
+
+    Returns
+    -------
+    float, int, bool or None
+        The rounded value.
+    """
     if x is None:
         return None
     if isinstance(x, (bool, np.bool_)):
@@ -82,10 +94,26 @@ def fmt(x) -> str:
     return str(x)
 
 
-def _fmt_ci(ci) -> str:
+def fmt_ci(ci) -> str:
+    """An interval as ``[lo, hi]`` with :func:`fmt`, or ``n/a``.
+
+    Parameters
+    ----------
+    ci : (float, float) or None
+        The interval (either bound None: no interval).
+
+    Returns
+    -------
+    str
+        The text.
+    """
     if not ci or ci[0] is None or ci[1] is None:
         return "n/a"
     return f"[{fmt(ci[0])}, {fmt(ci[1])}]"
+
+
+_num = round_sig  # the report package's short names
+_fmt_ci = fmt_ci
 
 
 # ---------------------------------------------------------------------------------------

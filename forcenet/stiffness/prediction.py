@@ -26,10 +26,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from forcenet._results import Result as _Result
 from forcenet.core.contacts import prune_rattlers
 from forcenet.core.snapshot import Snapshot
 from forcenet.errors import DegenerateDataError, InputError
-from forcenet.growth._common import _Result
 from forcenet.stiffness.law import contact_law
 from forcenet.stiffness.response import incremental_response
 

@@ -253,16 +253,16 @@ def claims_table(claims: Sequence[dict]) -> str:
     str
         The table, one claim per line.
     """
-    from forcenet.report._format import _fmt_ci, fmt
+    from forcenet.report import fmt, fmt_ci
 
     two = any("ours_2" in c for c in claims)
     rows = [("claim", "paper", "ours", "95% CI")]
     if two:
         rows = [("claim", "paper", "reading 1", "95% CI", "reading 2", "95% CI")]
     for c in claims:
-        r = (c["claim"], c["paper"], fmt(c["ours"]), _fmt_ci(c["ci"]))
+        r = (c["claim"], c["paper"], fmt(c["ours"]), fmt_ci(c["ci"]))
         if two:
-            r += (fmt(c["ours_2"]), _fmt_ci(c["ci_2"])) if "ours_2" in c else ("-", "-")
+            r += (fmt(c["ours_2"]), fmt_ci(c["ci_2"])) if "ours_2" in c else ("-", "-")
         rows.append(r)
     w = [min(max(len(r[k]) for r in rows), 72) for k in range(len(rows[0]))]
     lines = []

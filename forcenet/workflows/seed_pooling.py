@@ -64,7 +64,7 @@ def _test_numbers(report: Mapping, test: str | None, run: str) -> dict | None:
 def _column(claim_rows: Sequence[dict], reports: Sequence[Mapping], seeds, reading: str):
     """One reading of one claim over the seeds, or None if no seed has it."""
     from forcenet.pooling import pool, se_from_ci
-    from forcenet.report._format import _num
+    from forcenet.report import round_sig
 
     ours_key, ci_key = _RUNS[reading]
     run = claim_rows[0]["run"] if reading == "1" else "isobaric-compressed"
@@ -85,11 +85,13 @@ def _column(claim_rows: Sequence[dict], reports: Sequence[Mapping], seeds, readi
     col: dict[str, Any] = {
         "run": run,
         "k": k,
-        "seeds": [{"seed": r["seed"], "ours": _num(r["ours"]), "ci": _ci(r["ci"])} for r in rows],
-        "mean": _num(float(np.mean(y))),
-        "sd": _num(float(np.std(y, ddof=1))) if k > 1 else None,
-        "min": _num(float(np.min(y))),
-        "max": _num(float(np.max(y))),
+        "seeds": [
+            {"seed": r["seed"], "ours": round_sig(r["ours"]), "ci": _ci(r["ci"])} for r in rows
+        ],
+        "mean": round_sig(float(np.mean(y))),
+        "sd": round_sig(float(np.std(y, ddof=1))) if k > 1 else None,
+        "min": round_sig(float(np.min(y))),
+        "max": round_sig(float(np.max(y))),
         "pooled": None,
         "mean_ci": None,
         "mean_ci_method": None,
@@ -110,11 +112,11 @@ def _column(claim_rows: Sequence[dict], reports: Sequence[Mapping], seeds, readi
             ci="modified-hksj",
         )
         col["pooled"] = {
-            "estimate": _num(p.estimate),
+            "estimate": round_sig(p.estimate),
             "ci": _ci(p.ci),
-            "tau": _num(math.sqrt(p.tau2)),
-            "i2": _num(p.i2),
-            "q_pvalue": _num(p.q_pvalue),
+            "tau": round_sig(math.sqrt(p.tau2)),
+            "i2": round_sig(p.i2),
+            "q_pvalue": round_sig(p.q_pvalue),
             "method": p.method,
             "verdict": p.verdict,
         }
@@ -140,9 +142,9 @@ def _mean_interval(y: np.ndarray, *, bounded: bool) -> tuple[list, str]:
 
 
 def _ci(ci):
-    from forcenet.report._format import _num
+    from forcenet.report import round_sig
 
-    return None if ci is None else [_num(ci[0]), _num(ci[1])]
+    return None if ci is None else [round_sig(ci[0]), round_sig(ci[1])]
 
 
 def pool_claims(reports: Mapping[int, Mapping]) -> list[dict]:
@@ -189,28 +191,28 @@ def pool_claims(reports: Mapping[int, Mapping]) -> list[dict]:
 
 
 def _cell_seed(col: dict | None, seed: int) -> str:
-    from forcenet.report._format import _fmt_ci, fmt
+    from forcenet.report import fmt, fmt_ci
 
     if col is None:
         return "-"
     row = next((r for r in col["seeds"] if r["seed"] == seed), None)
     if row is None:
         return "-"
-    return fmt(row["ours"]) + (f" {_fmt_ci(row['ci'])}" if row["ci"] else "")
+    return fmt(row["ours"]) + (f" {fmt_ci(row['ci'])}" if row["ci"] else "")
 
 
 def _cell_pooled(col: dict | None) -> str:
-    from forcenet.report._format import _fmt_ci, fmt
+    from forcenet.report import fmt, fmt_ci
 
     if col is None or col["k"] < 2:
         return "-"
     if col["pooled"] is not None:
-        return f"{fmt(col['pooled']['estimate'])} {_fmt_ci(col['pooled']['ci'])}"
-    return f"{fmt(col['mean'])} {_fmt_ci(col['mean_ci'])} (mean)"
+        return f"{fmt(col['pooled']['estimate'])} {fmt_ci(col['pooled']['ci'])}"
+    return f"{fmt(col['mean'])} {fmt_ci(col['mean_ci'])} (mean)"
 
 
 def _cell_spread(col: dict | None) -> str:
-    from forcenet.report._format import fmt
+    from forcenet.report import fmt
 
     if col is None or col["k"] < 2:
         return "-"

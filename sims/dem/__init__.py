@@ -16,4 +16,20 @@
 
 from sims.dem.engine import DEMEngine, DEMParams
 
-__all__ = ["DEMEngine", "DEMParams"]
+__all__ = ["DEMEngine", "DEMParams", "load_kernels"]
+
+
+def load_kernels():
+    """Import (and compile, on first use) the numba kernels, with the OpenMP settings.
+
+    The engine does this when it first steps; a benchmark calls it first so that the
+    wait policy chosen from the machine's load is known before anything is timed.
+
+    Returns
+    -------
+    module
+        ``sims.dem.kernels``.
+    """
+    from sims.dem._kernel_loader import _kernels
+
+    return _kernels()

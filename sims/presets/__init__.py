@@ -39,7 +39,13 @@ packings keyed by :func:`preparation_key`, checkpoints during the preparation) a
 ``_checkpoint`` (the checkpoint file).
 """
 
-from sims.presets._checkpoint import checkpoint_path
+from sims.presets._checkpoint import (
+    checkpoint_path,
+    load_checkpoint,
+    read_checkpoint,
+    restore_checkpointed_frames,
+    save_checkpoint,
+)
 from sims.presets._preparation import CHECKPOINT_SECONDS as CHECKPOINT_SECONDS
 from sims.presets._preparation import preparation_key
 from sims.presets.loading import build_path, compress_path
@@ -59,4 +65,8 @@ __all__ = [
     "make_engine",
     "run_preset",
     "checkpoint_path",
+    "load_checkpoint",
+    "read_checkpoint",
+    "restore_checkpointed_frames",
+    "save_checkpoint",
 ]

@@ -15,21 +15,48 @@ from pathlib import Path
 import numpy as np
 
 import forcenet
-from forcenet._safeio import atomic_path, display
 from forcenet.errors import FileFormatError
 from forcenet.io.gsd import TrajectoryWriter
+from forcenet.safeio import atomic_path, display
 
-__all__ = ["checkpoint_path"]
+__all__ = [
+    "checkpoint_path",
+    "load_checkpoint",
+    "read_checkpoint",
+    "restore_checkpointed_frames",
+    "save_checkpoint",
+]
 
 
 def checkpoint_path(out) -> Path:
-    """The checkpoint file kept next to trajectory ``out``."""
+    """The checkpoint file kept next to trajectory ``out``.
+
+    Parameters
+    ----------
+    out : str or Path
+        The trajectory file.
+
+    Returns
+    -------
+    Path
+        ``out`` with ``.ckpt.npz`` appended to its name.
+    """
     out = Path(out)
     return out.with_name(out.name + ".ckpt.npz")
 
 
-def _save_checkpoint(path: Path, engine, info: dict) -> None:
-    """Write the checkpoint atomically (temporary file, fsync, rename; removed on error)."""
+def save_checkpoint(path: Path, engine, info: dict) -> None:
+    """Write the checkpoint atomically (temporary file, fsync, rename; removed on error).
+
+    Parameters
+    ----------
+    path : Path
+        The checkpoint file (:func:`checkpoint_path`).
+    engine : Engine
+        Its ``state_dict()`` arrays are saved.
+    info : dict
+        The runner's record (JSON-ready), saved beside them.
+    """
     st = engine.state_dict()
     st["runner_json"] = json.dumps(info)
     with atomic_path(path) as tmp:
@@ -38,8 +65,24 @@ def _save_checkpoint(path: Path, engine, info: dict) -> None:
             fh.flush()
 
 
-def _load_checkpoint(path: Path) -> dict:
-    """The arrays of a checkpoint; a damaged file is one FileFormatError naming it."""
+def load_checkpoint(path: Path) -> dict:
+    """The arrays of a checkpoint; a damaged file is one FileFormatError naming it.
+
+    Parameters
+    ----------
+    path : Path
+        The checkpoint file.
+
+    Returns
+    -------
+    dict
+        Array name -> ndarray, the runner's record as ``runner_json``.
+
+    Raises
+    ------
+    FileFormatError
+        The file is not a complete .npz archive or not a forcenet checkpoint.
+    """
     hint = "remove it (or use --force) to start over"
     if not zipfile.is_zipfile(path):
         raise FileFormatError(
@@ -61,19 +104,48 @@ def _load_checkpoint(path: Path) -> dict:
     return st
 
 
-def _read_checkpoint(path: Path) -> tuple[dict, dict]:
-    """The engine arrays and the runner's JSON record of a checkpoint."""
-    st = _load_checkpoint(path)
+def read_checkpoint(path: Path) -> tuple[dict, dict]:
+    """The engine arrays and the runner's JSON record of a checkpoint.
+
+    Parameters
+    ----------
+    path : Path
+        The checkpoint file.
+
+    Returns
+    -------
+    arrays : dict
+        The engine's ``state_dict()`` arrays.
+    info : dict
+        The runner's record.
+    """
+    st = load_checkpoint(path)
     info = json.loads(str(st.pop("runner_json")))
     return st, info
 
 
-def _restore_checkpointed_frames(out: Path, frames: int, last_frame, hint: str = "") -> None:
+def restore_checkpointed_frames(out: Path, frames: int, last_frame, hint: str = "") -> None:
     """Bring the trajectory ``out`` to the ``frames`` its checkpoint records.
 
     A checkpoint is saved before its frame is written: a run killed in between holds one
     frame less, and that frame (``last_frame()``, the engine's restored state) is written
     here; any other count is a FileFormatError (``hint`` appended to its message).
+
+    Parameters
+    ----------
+    out : Path
+        The trajectory.
+    frames : int
+        Frames the checkpoint records.
+    last_frame : callable
+        Returns the Snapshot of the checkpointed state.
+    hint : str
+        Appended to the error message.
+
+    Raises
+    ------
+    FileFormatError
+        ``out`` holds neither ``frames`` nor ``frames - 1`` frames.
     """
     have = 0
     if out.exists():

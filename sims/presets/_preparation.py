@@ -17,7 +17,7 @@ import os
 import time
 from pathlib import Path
 
-from sims.presets._checkpoint import _read_checkpoint, _save_checkpoint
+from sims.presets._checkpoint import read_checkpoint, save_checkpoint
 from sims.protocols import PrepareResult, prepare
 
 __all__ = ["CHECKPOINT_SECONDS", "preparation_key"]
@@ -77,7 +77,7 @@ class _CheckpointedPreparation:
                     "log": self._log,
                     "diags": self._diags,
                 }
-                _save_checkpoint(self._ckpt, self._engine, info)
+                save_checkpoint(self._ckpt, self._engine, info)
 
         return check
 
@@ -153,7 +153,7 @@ def _load_prepared(cache, cfg: dict, seed: int, engine):
     path = Path(cache) / f"prep-{preparation_key(cfg, seed)}.npz"
     if not path.exists():
         return None
-    st, info = _read_checkpoint(path)
+    st, info = read_checkpoint(path)
     # keep this run's own metadata (preset name) and thread count, not the cached run's
     threads, meta = getattr(engine, "threads", None), getattr(engine, "metadata", None)
     engine.load_state_dict(st)
@@ -170,7 +170,7 @@ def _store_prepared(cache, cfg: dict, seed: int, engine, prep: dict) -> None:
         return
     Path(cache).mkdir(parents=True, exist_ok=True)
     path = Path(cache) / f"prep-{preparation_key(cfg, seed)}.npz"
-    _save_checkpoint(path, engine, {"preparation": prep, "seed": int(seed)})
+    save_checkpoint(path, engine, {"preparation": prep, "seed": int(seed)})
 
 
 def _prepared_packing(

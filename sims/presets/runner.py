@@ -20,16 +20,16 @@ import gsd.hoomd
 import numpy as np
 
 import forcenet
-from forcenet._safeio import OutputLock, display
 from forcenet.errors import FileFormatError, InputError, OutputExistsError
 from forcenet.io.gsd import TrajectoryWriter
+from forcenet.safeio import OutputLock, display
 from sims.base import Equilibrium
 from sims.grading import radii_uniform_by_mass
 from sims.presets._checkpoint import (
-    _read_checkpoint,
-    _restore_checkpointed_frames,
-    _save_checkpoint,
     checkpoint_path,
+    read_checkpoint,
+    restore_checkpointed_frames,
+    save_checkpoint,
 )
 from sims.presets._preparation import _prepared_packing
 from sims.presets.loading import build_path, expected_frames
@@ -293,7 +293,7 @@ class _StateProgress:
         self.total = total
         self._bar = None
         if enabled:
-            from forcenet._progress import progress_bar
+            from forcenet.progress import progress_bar
 
             self._bar = progress_bar(total=total, desc=name, unit="state")
 
@@ -320,7 +320,7 @@ class _StateProgress:
 
 def _matching_checkpoint(ckpt: Path, cfg: dict, seed: int) -> tuple[dict, dict]:
     """The arrays and record of checkpoint ``ckpt``; InputError if of another run."""
-    st, info = _read_checkpoint(ckpt)
+    st, info = read_checkpoint(ckpt)
     want = json.loads(json.dumps(cfg))
     if info.get("config") != want or info.get("seed") != seed:
         raise InputError(
@@ -355,7 +355,7 @@ def _resume_loading_path(engine, st: dict, info: dict, *, out: Path, threads: in
     engine.load_state_dict(st)
     engine.threads = threads
     prep = PrepareResult(**info["preparation"])
-    _restore_checkpointed_frames(
+    restore_checkpointed_frames(
         out, int(info["frames"]), lambda: _frame(engine, info["last_frame_meta"])
     )
     return prep, int(info["next_state"])
@@ -376,7 +376,7 @@ def _runner_record(cfg: dict, seed: int, prep, next_state: int, frames: int, met
 def _write_prepared_frame(writer, engine, ckpt: Path, cfg, seed: int, prep, common: dict):
     """Checkpoint the prepared packing, then write it as the first frame (stage prepare)."""
     meta = {**common, **porosity_metadata(prep), "stage": "prepare", "state_index": -1}
-    _save_checkpoint(ckpt, engine, _runner_record(cfg, seed, prep, 0, 1, meta))
+    save_checkpoint(ckpt, engine, _runner_record(cfg, seed, prep, 0, 1, meta))
     writer.append(_frame(engine, meta))
 
 
@@ -390,7 +390,7 @@ def _run_loading_path(
     def on_state(k, st, snap):
         m = {**meta, "stage": st.stage, "state_index": k}
         nframes[0] += 1 if st.write else 0
-        _save_checkpoint(ckpt, engine, _runner_record(cfg, seed, prep, k + 1, nframes[0], m))
+        save_checkpoint(ckpt, engine, _runner_record(cfg, seed, prep, k + 1, nframes[0], m))
         if st.write:
             writer.append(_frame(engine, m))
         bar.update(1)

@@ -37,7 +37,7 @@ def report_study(out, *, figures: bool = True, alpha: float = 0.05) -> dict:
     files = write_table(table, out)
     fig_path = None
     if figures:
-        from forcenet.plot._common import save
+        from forcenet.plot import save
         from forcenet.plot.study import study_panels
 
         titles = {k: m.title for k, m in METRICS.items()}
