@@ -273,3 +273,50 @@ def test_the_crossing_check_sees_a_planted_import(tmp_path):
         "from forcenet.report._format import fmt",
         "from forcenet._safeio import atomic_open",
     ]
+
+
+# -- every package re-exports the public names of its modules -------------------------------
+NAMESPACES = {
+    "forcenet.core.vec2": "a namespace of short 2D names (vec2.norm), ambiguous in forcenet.core",
+    "forcenet.cli": "the command line, not a library",
+}
+
+
+def _reexport_gaps():
+    import importlib
+    import pkgutil
+
+    import forcenet
+
+    gaps = {}
+    for info in pkgutil.walk_packages(forcenet.__path__, "forcenet."):
+        name = info.name
+        if not info.ispkg or any(p.startswith("_") for p in name.split(".")[1:]):
+            continue
+        if name in NAMESPACES or name == "forcenet.workflows":
+            continue  # workflows: its functions carry the names of their modules
+        pkg = importlib.import_module(name)
+        exported = set(getattr(pkg, "__all__", ()))
+        for sub in pkgutil.iter_modules(pkg.__path__, name + "."):
+            if sub.name.rpartition(".")[2].startswith("_") or sub.name in NAMESPACES:
+                continue
+            mod = importlib.import_module(sub.name)
+            missing = [n for n in getattr(mod, "__all__", ()) if n not in exported]
+            if missing:
+                gaps[sub.name] = missing
+    return gaps
+
+
+def test_packages_reexport_their_modules_public_names():
+    gaps = _reexport_gaps()
+    assert not gaps, f"public names missing from their package's __init__: {gaps}"
+
+
+def test_tests_are_named_after_behaviour_not_issue_items():
+    bad = []
+    for f in sorted((ROOT / "tests").glob("test_*.py")):
+        for k, line in enumerate(f.read_text().splitlines(), 1):
+            s = line.lstrip()
+            if s.startswith("def test_item") or s.startswith("def test_issue"):
+                bad.append(f"{f.name}:{k}: {s.split('(')[0]}")
+    assert not bad, "\n".join(bad)

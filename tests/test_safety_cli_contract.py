@@ -60,29 +60,29 @@ def _dead_pid() -> int:
     return p.pid
 
 
-# -- item 2: the figure format is checked before anything is computed ---------------------------
+# -- the figure format is checked before anything is computed ---------------------------
 @pytest.mark.parametrize("analysis", ["tails", "growth", "attachment"])
-def test_item2_bad_plot_format_refused_before_json_is_written(analysis, traj, tmp_path, capsys):
+def test_bad_plot_format_refused_before_json_is_written(analysis, traj, tmp_path, capsys):
     js, png = tmp_path / "a.json", tmp_path / "x.txt"
     line = _err(["analyze", analysis, traj, "--json", js, "--plot", png], capsys)
     assert "--plot" in line and "x.txt" in line and ".png" in line and ".pdf" in line
     assert not js.exists() and sorted(os.listdir(tmp_path)) == []
 
 
-def test_item2_plot_without_extension_names_the_users_path(traj, tmp_path, capsys):
+def test_plot_without_extension_names_the_users_path(traj, tmp_path, capsys):
     line = _err(["analyze", "tails", traj, "--plot", tmp_path / "noext"], capsys)
     assert "noext" in line and "no file extension" in line and ".png" in line
     assert "tmp" not in line.split("noext")[-1]  # not the temporary file's suffix
     assert os.listdir(tmp_path) == []
 
 
-def test_item2_plot_with_a_known_format_still_works(traj, tmp_path, capsys):
+def test_plot_with_a_known_format_still_works(traj, tmp_path, capsys):
     assert main(["analyze", "tails", str(traj), "--plot", str(tmp_path / "f.PDF")]) == 0
     assert (tmp_path / "f.PDF").read_bytes().startswith(b"%PDF")
 
 
-# -- item 4: any file the report would replace counts; a failed report leaves nothing ------------
-def test_item4_report_does_not_replace_a_users_report_md(traj, tmp_path, capsys):
+# -- any file the report would replace counts; a failed report leaves nothing ------------
+def test_report_does_not_replace_a_users_report_md(traj, tmp_path, capsys):
     d = tmp_path / "r7"
     d.mkdir()
     (d / "report.md").write_text("x\n")
@@ -91,7 +91,7 @@ def test_item4_report_does_not_replace_a_users_report_md(traj, tmp_path, capsys)
     assert (d / "report.md").read_text() == "x\n" and sorted(os.listdir(d)) == ["report.md"]
 
 
-def test_item4_report_does_not_replace_a_users_figure(traj, tmp_path, capsys):
+def test_report_does_not_replace_a_users_figure(traj, tmp_path, capsys):
     d = tmp_path / "rf"
     d.mkdir()
     (d / "tails.png").write_text("mine\n")
@@ -103,7 +103,7 @@ def test_item4_report_does_not_replace_a_users_figure(traj, tmp_path, capsys):
     assert (d / "tails.png").read_bytes().startswith(b"\x89PNG")
 
 
-def test_item4_html_name_counts_too(traj, tmp_path, capsys):
+def test_html_name_counts_too(traj, tmp_path, capsys):
     d = tmp_path / "rh"
     d.mkdir()
     (d / "report.html").write_text("mine")
@@ -112,7 +112,7 @@ def test_item4_html_name_counts_too(traj, tmp_path, capsys):
     assert (d / "report.html").read_text() == "mine"
 
 
-def test_item4_failed_report_leaves_no_empty_sets_folder(traj, tmp_path):
+def test_failed_report_leaves_no_empty_sets_folder(traj, tmp_path):
     limit = 100 * 1024  # ulimit -f 100
     for d, existed in ((tmp_path / "fzr", False), (tmp_path / "keep", True)):
         if existed:
@@ -131,7 +131,7 @@ def test_item4_failed_report_leaves_no_empty_sets_folder(traj, tmp_path):
             assert not d.exists(), sorted(os.listdir(d))
 
 
-def test_item4_staged_dir_discard_tidies_up(tmp_path):
+def test_staged_dir_discard_tidies_up(tmp_path):
     from forcenet._safeio import StagedDir
 
     with pytest.raises(RuntimeError):
@@ -149,9 +149,9 @@ def test_item4_staged_dir_discard_tidies_up(tmp_path):
     assert len(os.listdir(tmp_path / "done" / ".sets")) == 1
 
 
-# -- item 5: special files are never replaced, not even with --force ----------------------------
+# -- special files are never replaced, not even with --force ----------------------------
 @pytest.mark.parametrize("analysis", ["tails", "network"])
-def test_item5_force_does_not_replace_a_fifo(analysis, traj, tmp_path, capsys):
+def test_force_does_not_replace_a_fifo(analysis, traj, tmp_path, capsys):
     ff = tmp_path / "ff"
     os.mkfifo(ff)
     line = _err(["analyze", analysis, traj, "--json", ff, "--force"], capsys)
@@ -159,7 +159,7 @@ def test_item5_force_does_not_replace_a_fifo(analysis, traj, tmp_path, capsys):
     assert stat.S_ISFIFO(os.lstat(ff).st_mode)
 
 
-def test_item5_check_output_refuses_special_files(tmp_path):
+def test_check_output_refuses_special_files(tmp_path):
     import socket
 
     from forcenet._safeio import check_output
@@ -184,8 +184,8 @@ def test_item5_check_output_refuses_special_files(tmp_path):
     assert check_output(tmp_path / "plain", force=True) == str(tmp_path / "plain")
 
 
-# -- item 1: --ref-p refused instead of snapped, --seed validated up front ----------------------
-def test_item1_report_ref_p_far_from_every_frame_is_refused(tmp_path, capsys):
+# -- --ref-p refused instead of snapped, --seed validated up front ----------------------
+def test_report_ref_p_far_from_every_frame_is_refused(tmp_path, capsys):
     line = _err(["report", HYD, "--out", tmp_path / "r", "--ref-p", "1e9"], capsys)
     assert "--ref-p 1e+09 N/m is outside" in line and "quick-hydrostatic.gsd" in line
     line = _err(["report", HYD, "--out", tmp_path / "r", "--ref-p", "150"], capsys)
@@ -194,7 +194,7 @@ def test_item1_report_ref_p_far_from_every_frame_is_refused(tmp_path, capsys):
     assert not (tmp_path / "r").exists()
 
 
-def test_item1_report_ref_p_in_a_directory_names_the_file(traj, tmp_path, capsys):
+def test_report_ref_p_in_a_directory_names_the_file(traj, tmp_path, capsys):
     d = tmp_path / "runs"
     d.mkdir()
     shutil.copy(traj, d / "a.gsd")
@@ -203,7 +203,7 @@ def test_item1_report_ref_p_in_a_directory_names_the_file(traj, tmp_path, capsys
     assert "iso.gsd" in line and "--ref-p 200" in line
 
 
-def test_item1_report_ref_p_near_a_frame_is_used(traj, tmp_path, capsys):
+def test_report_ref_p_near_a_frame_is_used(traj, tmp_path, capsys):
     out = tmp_path / "r"
     argv = ["report", traj, "--out", out, "--ref-p", "205", "--no-compare", "--no-figures"]
     assert main([*map(str, argv), "--quiet"]) == 0
@@ -219,14 +219,14 @@ def test_item1_report_ref_p_near_a_frame_is_used(traj, tmp_path, capsys):
     ],
     ids=["report", "tails", "network"],
 )
-def test_item1_negative_seed_names_the_option(argv, traj, tmp_path, capsys):
+def test_negative_seed_names_the_option(argv, traj, tmp_path, capsys):
     line = _err([a.format(traj=traj, tmp=tmp_path) for a in argv], capsys)
     assert "--seed must be an integer >= 0, got -1" in line
     assert not (tmp_path / "r").exists()
 
 
-# -- item 3: staging folders of killed exports are removed by the next run ----------------------
-def test_item3_export_removes_the_staging_folder_of_a_dead_writer(traj, tmp_path, capsys):
+# -- staging folders of killed exports are removed by the next run ----------------------
+def test_export_removes_the_staging_folder_of_a_dead_writer(traj, tmp_path, capsys):
     dead = tmp_path / f".kx.{_dead_pid()}.abcd1234.tmp"
     dead.mkdir()
     (dead / "particles.csv").write_text("half")
@@ -239,7 +239,7 @@ def test_item3_export_removes_the_staging_folder_of_a_dead_writer(traj, tmp_path
     assert (tmp_path / "kx" / "frame.json").is_file()
 
 
-def test_item3_sigkilled_export_leftover_is_removed(tmp_path):
+def test_sigkilled_export_leftover_is_removed(tmp_path):
     p = subprocess.Popen(
         [*F, "export", str(ISO), "--csv", "kx"],
         cwd=tmp_path,
@@ -271,13 +271,13 @@ def test_item3_sigkilled_export_leftover_is_removed(tmp_path):
     assert [n for n in os.listdir(tmp_path) if n.startswith(".")] == []
 
 
-# -- item 6: write errors name the option and the file ------------------------------------------
-def test_item6_export_empty_csv_path(traj, capsys):
+# -- write errors name the option and the file ------------------------------------------
+def test_export_empty_csv_path(traj, capsys):
     line = _err(["export", traj, "--csv", ""], capsys)
     assert "--csv must name a directory, got an empty path" in line
 
 
-def test_item6_export_file_size_limit_names_csv_and_file(tmp_path):
+def test_export_file_size_limit_names_csv_and_file(tmp_path):
     limit = 100 * 1024
     r = subprocess.run(
         [*F, "export", str(ISO), "--csv", "kx"],
@@ -293,7 +293,7 @@ def test_item6_export_file_size_limit_names_csv_and_file(tmp_path):
     assert sorted(os.listdir(tmp_path)) == []  # no kx, no staging folder, no lock
 
 
-def test_item6_export_disk_full_names_csv_and_file(traj, tmp_path, capsys, monkeypatch):
+def test_export_disk_full_names_csv_and_file(traj, tmp_path, capsys, monkeypatch):
     import errno
 
     import forcenet.io.csv as fcsv
@@ -315,7 +315,7 @@ def test_item6_export_disk_full_names_csv_and_file(traj, tmp_path, capsys, monke
     assert sorted(os.listdir(tmp_path)) == []
 
 
-# -- item 7: convert validates what applies and refuses what does not ---------------------------
+# -- convert validates what applies and refuses what does not ---------------------------
 CONVERT_CSV = [
     (["--friction", "-1"], "--friction -1 does not apply to --csv"),
     (["--friction", "nan"], "--friction nan does not apply"),
@@ -333,7 +333,7 @@ CONVERT_CSV = [
 
 
 @pytest.mark.parametrize("extra, expect", CONVERT_CSV, ids=[" ".join(e) for e, _ in CONVERT_CSV])
-def test_item7_convert_csv_options(extra, expect, csvdir, tmp_path, capsys):
+def test_convert_csv_options(extra, expect, csvdir, tmp_path, capsys):
     line = _err(["convert", tmp_path / "o.gsd", "--csv", csvdir, *extra], capsys)
     assert expect in line, line
     assert not (tmp_path / "o.gsd").exists()
@@ -355,13 +355,13 @@ CONVERT_LAMMPS = [
 @pytest.mark.parametrize(
     "extra, expect", CONVERT_LAMMPS, ids=[" ".join(e) for e, _ in CONVERT_LAMMPS]
 )
-def test_item7_convert_lammps_options(extra, expect, tmp_path, capsys):
+def test_convert_lammps_options(extra, expect, tmp_path, capsys):
     argv = ["convert", tmp_path / "o.gsd", "--lammps", LAMMPS / "atoms.dump", LAMMPS / "pairs.dump"]
     assert expect in _err([*argv, *extra], capsys)
     assert not (tmp_path / "o.gsd").exists()
 
 
-def test_item7_convert_pegs_param_values(tmp_path, capsys):
+def test_convert_pegs_param_values(tmp_path, capsys):
     argv = ["convert", tmp_path / "o.gsd", "--from", "pegs", tmp_path / "x.mat"]
     assert "--param E=abc: expected KEY=NUMBER" in _err([*argv, "--param", "E=abc"], capsys)
     assert "--param E=nan: expected a finite number" in _err([*argv, "--param", "E=nan"], capsys)
@@ -371,12 +371,12 @@ def test_item7_convert_pegs_param_values(tmp_path, capsys):
     )
 
 
-def test_item7_convert_out_after_sources_explains_the_order(csvdir, tmp_path, capsys):
+def test_convert_out_after_sources_explains_the_order(csvdir, tmp_path, capsys):
     line = _err(["convert", "--csv", csvdir, tmp_path / "o.gsd"], capsys)
     assert "OUT.gsd is missing: give it before the sources" in line and "--csv DIR" in line
 
 
-def test_item7_convert_valid_options_still_work(csvdir, tmp_path, capsys):
+def test_convert_valid_options_still_work(csvdir, tmp_path, capsys):
     import forcenet
 
     argv = [str(a) for a in ("convert", tmp_path / "c.gsd", "--csv", csvdir, csvdir)]
@@ -387,8 +387,8 @@ def test_item7_convert_valid_options_still_work(csvdir, tmp_path, capsys):
         assert all(s.time >= 0 for s in t)
 
 
-# -- item 8: the smaller messages ---------------------------------------------------------------
-def test_item8_xmin_message_agrees_with_the_check(traj, capsys):
+# -- the smaller messages ---------------------------------------------------------------
+def test_xmin_message_agrees_with_the_check(traj, capsys):
     line = _err(["analyze", "tails", traj, "--xmin", "0"], capsys)
     assert "--xmin must be a finite number > 0 or 'ks', got '0'" in line
 
@@ -414,7 +414,7 @@ def _edit_contacts(src, dst, row, column, value):
         ("i", "-1", "contacts.csv:6: i = -1 is not a particle id"),
     ],
 )
-def test_item8_csv_contact_errors_name_file_and_row(
+def test_csv_contact_errors_name_file_and_row(
     column, value, expect, csvdir, tmp_path, capsys
 ):
     d = _edit_contacts(csvdir, tmp_path / "bad", 5, column, value)
@@ -422,7 +422,7 @@ def test_item8_csv_contact_errors_name_file_and_row(
     assert str(d) in line and expect in line, line
 
 
-def test_item8_export_non_empty_dir_names_force(traj, tmp_path, capsys):
+def test_export_non_empty_dir_names_force(traj, tmp_path, capsys):
     d = tmp_path / "kx"
     d.mkdir()
     (d / "mine.txt").write_text("x")
@@ -430,7 +430,7 @@ def test_item8_export_non_empty_dir_names_force(traj, tmp_path, capsys):
     assert "--csv" in line and "--force" in line and "overwrite=True" not in line
 
 
-def test_item8_convert_csv_without_frame_json_names_box(csvdir, tmp_path, capsys):
+def test_convert_csv_without_frame_json_names_box(csvdir, tmp_path, capsys):
     d = tmp_path / "nobox"
     shutil.copytree(csvdir, d)
     (d / "frame.json").unlink()
@@ -441,7 +441,7 @@ def test_item8_convert_csv_without_frame_json_names_box(csvdir, tmp_path, capsys
     assert main([str(a) for a in argv]) == 0
 
 
-def test_item8_collapse_message_has_plain_numbers(capsys):
+def test_collapse_message_has_plain_numbers(capsys):
     line = _err(["analyze", "growth", HYD, "--test", "collapse", "--to", "1"], capsys)
     assert "no spread" in line and "np." not in line
 
@@ -454,5 +454,5 @@ def test_item8_collapse_message_has_plain_numbers(capsys):
         ("--start", "4", "--start 4 out of range"),
     ],
 )
-def test_item8_attachment_refuses_out_of_range_frames(opt, value, expect, traj, capsys):
+def test_attachment_refuses_out_of_range_frames(opt, value, expect, traj, capsys):
     assert expect in _err(["analyze", "attachment", traj, opt, value], capsys)

@@ -90,7 +90,7 @@ def reference(tmp_path_factory):
     return out, d
 
 
-def test_item02_simulate_refuses_an_existing_trajectory(tmp_path, capsys):
+def test_simulate_refuses_an_existing_trajectory(tmp_path, capsys):
     from forcenet.cli import main
 
     out = tmp_path / "precious.gsd"
@@ -102,7 +102,7 @@ def test_item02_simulate_refuses_an_existing_trajectory(tmp_path, capsys):
     assert out.read_bytes() == before
 
 
-def test_item02_force_keeps_the_old_file_until_the_new_run_is_complete(tmp_path, reference):
+def test_force_keeps_the_old_file_until_the_new_run_is_complete(tmp_path, reference):
     out = tmp_path / "precious.gsd"
     write_trajectory(out, make_scaled_trajectory([100.0, 200.0, 300.0], n=30, seed=1))
     before = out.read_bytes()
@@ -118,7 +118,7 @@ def test_item02_force_keeps_the_old_file_until_the_new_run_is_complete(tmp_path,
     assert sorted(p.name for p in tmp_path.iterdir()) == ["precious.gsd"]
 
 
-def test_item03_second_writer_is_refused_with_the_pid(tmp_path, reference):
+def test_second_writer_is_refused_with_the_pid(tmp_path, reference):
     out = tmp_path / "run.gsd"
     first = subprocess.Popen(
         [*F, "simulate", *TINY, "--out", str(out)],
@@ -142,8 +142,8 @@ def test_item03_second_writer_is_refused_with_the_pid(tmp_path, reference):
     assert digest(out) == reference[1]  # the one writer's file is whole
 
 
-def test_item19_kill_during_preparation_resumes_bitwise(tmp_path, reference):
-    """Item 19: a kill during the preparation costs at most one check interval."""
+def test_kill_during_preparation_resumes_bitwise(tmp_path, reference):
+    """a kill during the preparation costs at most one check interval."""
     out = tmp_path / "k.gsd"
     r = simulate(out, env={"FORCENET_FAULT_KILL_AFTER": "3", "FORCENET_CHECKPOINT_SECONDS": "0"})
     assert r.returncode == -signal.SIGKILL
@@ -158,7 +158,7 @@ def test_item19_kill_during_preparation_resumes_bitwise(tmp_path, reference):
     assert not (tmp_path / "k.gsd.ckpt.npz").exists() and not (tmp_path / "k.gsd.lock").exists()
 
 
-def test_item19_resume_of_a_complete_file_says_so(reference, capsys):
+def test_resume_of_a_complete_file_says_so(reference, capsys):
     from forcenet.cli import main
 
     out, d = reference
@@ -169,7 +169,7 @@ def test_item19_resume_of_a_complete_file_says_so(reference, capsys):
     assert out.read_bytes() == before
 
 
-def test_item19_resume_of_another_runs_file_is_refused(reference, capsys):
+def test_resume_of_another_runs_file_is_refused(reference, capsys):
     from forcenet.cli import main
 
     out, _ = reference
@@ -179,7 +179,7 @@ def test_item19_resume_of_another_runs_file_is_refused(reference, capsys):
     assert rc == 2 and f"not a complete run of quick-hydrostatic with seed {other}" in err
 
 
-def test_item19_resume_of_a_file_killed_before_its_first_frame_starts_over(tmp_path, reference):
+def test_resume_of_a_file_killed_before_its_first_frame_starts_over(tmp_path, reference):
     """A kill after the file was opened but before any frame and checkpoint (seen in a
     study member): the empty file holds nothing to lose, so ``--resume`` runs afresh."""
     import gsd.hoomd
@@ -193,7 +193,7 @@ def test_item19_resume_of_a_file_killed_before_its_first_frame_starts_over(tmp_p
     assert digest(out) == reference[1]
 
 
-def test_item07_failed_checkpoint_write_leaves_no_temporary(tmp_path):
+def test_failed_checkpoint_write_leaves_no_temporary(tmp_path):
     """ulimit -f below the checkpoint's size (real subprocess): one line naming the
     checkpoint, no ``*.ckpt.npz.tmp`` left, an earlier checkpoint kept intact."""
     import textwrap
@@ -238,7 +238,7 @@ def _fake_finished(d, name, member, frames=3):
     (d / f"{name}.done.json").write_text(json.dumps({"frames": frames, "member": member}))
 
 
-def test_item04_members_die_with_the_ensemble_parent(tmp_path):
+def test_members_die_with_the_ensemble_parent(tmp_path):
     out = tmp_path / "ens"
     parent = subprocess.Popen(
         [
@@ -281,7 +281,7 @@ def test_item04_members_die_with_the_ensemble_parent(tmp_path):
         pytest.fail(f"member {member} outlived its killed parent")
 
 
-def test_item04_rerun_detects_a_live_members_lock(tmp_path):
+def test_rerun_detects_a_live_members_lock(tmp_path):
     from sims.ensemble import Member, run_ensemble
 
     m = Member("busy", "quick-hydrostatic", 1, n=40)
@@ -292,7 +292,7 @@ def test_item04_rerun_detects_a_live_members_lock(tmp_path):
     assert not (tmp_path / "busy.gsd").exists()  # not started a second time
 
 
-def test_item14_finished_member_matched_on_full_configuration(tmp_path):
+def test_finished_member_matched_on_full_configuration(tmp_path):
     from sims.ensemble import Member, run_member
 
     m300 = Member("m", "quick-hydrostatic", 1, n=300)
@@ -316,7 +316,7 @@ def test_item14_finished_member_matched_on_full_configuration(tmp_path):
     assert r["status"] == "failed" and "overrides {} there, {'mu': '0.3'} asked" in r["error"]
 
 
-def test_item14_ensemble_json_accumulates(tmp_path):
+def test_ensemble_json_accumulates(tmp_path):
     from sims.ensemble import Member, run_ensemble
 
     a, b = Member("a", "quick-hydrostatic", 1), Member("b", "quick-hydrostatic", 2)
@@ -330,7 +330,7 @@ def test_item14_ensemble_json_accumulates(tmp_path):
     assert names == ["a", "b"]
 
 
-def test_item14_ensemble_report_refuses_to_pool_configurations(tmp_path, capsys):
+def test_ensemble_report_refuses_to_pool_configurations(tmp_path, capsys):
     from forcenet.cli import main
 
     for k, mu in enumerate(["0.3", "0.3", "0.5", "0.5"]):
@@ -356,7 +356,7 @@ def test_item14_ensemble_report_refuses_to_pool_configurations(tmp_path, capsys)
     assert not (tmp_path / "rep").exists()
 
 
-def test_item15_timeout_is_reported_as_a_timeout(tmp_path):
+def test_timeout_is_reported_as_a_timeout(tmp_path):
     from sims.ensemble import Member, run_member
 
     t0 = time.time()
@@ -366,7 +366,7 @@ def test_item15_timeout_is_reported_as_a_timeout(tmp_path):
     assert time.time() - t0 < 30
 
 
-def test_item07_disk_full_json_leaves_nothing(tmp_path):
+def test_disk_full_json_leaves_nothing(tmp_path):
     """`--json` under ulimit -f: exit 2, one line naming the file, no truncated JSON."""
     traj = tmp_path / "t.gsd"
     write_trajectory(traj, make_scaled_trajectory([100.0, 200.0], n=60, seed=1))

@@ -170,7 +170,7 @@ def test_bad_library_input_names_the_value(call, expect):
 
 
 def test_pressures_scalar_is_one_state_not_a_traceback():
-    """Item 17: --set pressures=5 was a TypeError; now one state at 5 N/m."""
+    """--set pressures=5 was a TypeError; now one state at 5 N/m."""
     cfg = _preset(pressures="5")
     assert cfg["pressures"] == [5.0]
     assert _preset(pressures="[10, 300.5]")["pressures"] == [10.0, 300.5]
@@ -181,7 +181,7 @@ def test_pressures_scalar_is_one_state_not_a_traceback():
 
 
 def test_threads_above_core_count_warned(tmp_path, capsys):
-    """Item 16: --threads 64 on a small machine is warned about (before anything runs)."""
+    """--threads 64 on a small machine is warned about (before anything runs)."""
     n = (os.cpu_count() or 1) + 62
     rc = main(
         ["simulate", "--preset", "nope", "--out", str(tmp_path / "x.gsd"), "--threads", str(n)]
@@ -192,7 +192,7 @@ def test_threads_above_core_count_warned(tmp_path, capsys):
 
 
 def test_non_utf8_file_name(tmp_path, capsys):
-    """Item 18: a non-UTF-8 file name is named with an escape, never a codec error."""
+    """a non-UTF-8 file name is named with an escape, never a codec error."""
     name = os.fsdecode(b"r\xffn.gsd")
     p = os.path.join(os.fsdecode(bytes(tmp_path)), name)
     write_trajectory(p, make_scaled_trajectory([100.0, 200.0], n=20, seed=1))
@@ -205,7 +205,7 @@ def test_non_utf8_file_name(tmp_path, capsys):
 
 
 def test_json_to_readonly_path_fails_before_the_computation(traj, tmp_path, monkeypatch, capsys):
-    """Item 18: `analyze --json` to an unwritable place fails up front, not after the work."""
+    """`analyze --json` to an unwritable place fails up front, not after the work."""
     import forcenet.growth as growth
 
     called = []
@@ -225,7 +225,7 @@ def test_json_to_readonly_path_fails_before_the_computation(traj, tmp_path, monk
 
 @pytest.mark.parametrize("content", [b"", b"PK\x03\x04 truncated", b"\x80\x04garbage pickle"])
 def test_damaged_checkpoint_is_one_line_naming_it(tmp_path, capsys, content):
-    """Items 17/18: truncated or garbage OUT.ckpt.npz: no BadZipFile, no pickle text."""
+    """Truncated or garbage OUT.ckpt.npz: no BadZipFile, no pickle text."""
     out = tmp_path / "run.gsd"
     write_trajectory(out, make_scaled_trajectory([100.0], n=20, seed=1))
     (tmp_path / "run.gsd.ckpt.npz").write_bytes(content)
@@ -264,7 +264,7 @@ def test_truncated_real_checkpoint(tmp_path):
 
 @pytest.mark.parametrize("scale", [1e15, 1e20, 1e-200])
 def test_tails_at_any_force_scale(scale):
-    """Item 18: raw-unit tails of forces >= 1e15 N or <= 1e-200 N no longer fail in a
+    """raw-unit tails of forces >= 1e15 N or <= 1e-200 N no longer fail in a
     root finder; the fits of x and c*x agree (parameters mapped by the family's units)."""
     from forcenet import tails
     from forcenet.tails.fit import fit_family

@@ -40,7 +40,7 @@ def umask027():
 
 @pytest.fixture(scope="module")
 def mixed(tmp_path_factory):
-    """Item 9: frame 2 of quick-hydrostatic and frame 3 of quick-isobaric in one file."""
+    """frame 2 of quick-hydrostatic and frame 3 of quick-isobaric in one file."""
     with (
         forcenet.open(DATA / "quick-hydrostatic.gsd") as h,
         forcenet.open(DATA / "quick-isobaric.gsd") as i,
@@ -51,8 +51,8 @@ def mixed(tmp_path_factory):
     return p, a, b
 
 
-# -- item 7: nothing half-written -----------------------------------------------------------
-def test_item07_writer_with_non_json_metadata_leaves_no_file(tmp_path):
+# -- nothing half-written -----------------------------------------------------------
+def test_writer_with_non_json_metadata_leaves_no_file(tmp_path):
     p = tmp_path / "t.gsd"
     snap = make_scaled_trajectory([100.0], n=20, seed=1)[0]
     bad = snap.with_(metadata={"when": object()})
@@ -73,7 +73,7 @@ def test_item07_writer_with_non_json_metadata_leaves_no_file(tmp_path):
         assert len(t) == 0
 
 
-def test_item07_convert_refuses_its_own_input(tmp_path, capsys):
+def test_convert_refuses_its_own_input(tmp_path, capsys):
     atoms = tmp_path / "a.dump"
     atoms.write_bytes((REF / "atoms.dump").read_bytes())
     before = atoms.read_bytes()
@@ -96,8 +96,8 @@ def test_item07_convert_refuses_its_own_input(tmp_path, capsys):
     assert atoms.read_bytes() == before
 
 
-# -- item 8: the umask's permissions --------------------------------------------------------
-def test_item08_outputs_follow_the_umask(tmp_path, umask027, capsys):
+# -- the umask's permissions --------------------------------------------------------
+def test_outputs_follow_the_umask(tmp_path, umask027, capsys):
     traj = tmp_path / "t.gsd"
     write_trajectory(traj, make_scaled_trajectory([100.0, 200.0], n=30, seed=1))
     assert _mode(traj) == 0o640  # was 0o600 (mkstemp)
@@ -140,8 +140,8 @@ def test_export_to_a_directory_named_with_a_trailing_slash(tmp_path, capsys):
     assert main(["convert", str(back), "--csv", str(tmp_path / "new") + os.sep]) == 0
 
 
-# -- item 9: frames of different packings ----------------------------------------------------
-def test_item09_mixed_packings_refused_by_growth_cli(mixed, capsys):
+# -- frames of different packings ----------------------------------------------------
+def test_mixed_packings_refused_by_growth_cli(mixed, capsys):
     p, _, _ = mixed
     rc = main(["analyze", "growth", str(p), "--ref", "0", "--to", "1"])
     err = capsys.readouterr().err
@@ -149,7 +149,7 @@ def test_item09_mixed_packings_refused_by_growth_cli(mixed, capsys):
     assert "frames are from different runs: metadata preset 'quick-hydrostatic' vs " in err
 
 
-def test_item09_mixed_packings_refused_by_the_library(mixed):
+def test_mixed_packings_refused_by_the_library(mixed):
     from forcenet import growth
     from forcenet.network.dynamics import DynamicNetwork
 
@@ -168,7 +168,7 @@ def test_item09_mixed_packings_refused_by_the_library(mixed):
         check_same_system(a2, b2)
 
 
-def test_item09_frames_of_one_run_pass_with_a_wide_margin():
+def test_frames_of_one_run_pass_with_a_wide_margin():
     """The bound is over 40x the largest displacement between frames of one run.
 
     The factor is a property of the shipped realization (first frame to last, 10 to
@@ -188,14 +188,14 @@ def test_item09_frames_of_one_run_pass_with_a_wide_margin():
             check_same_system(frames[0], s)
 
 
-def test_item09_attachment_cli_refuses(mixed, capsys):
+def test_attachment_cli_refuses(mixed, capsys):
     p, _, _ = mixed
     rc = main(["analyze", "attachment", str(p)])
     assert rc == 2 and "different runs" in capsys.readouterr().err
 
 
-# -- item 11: box and duplicate pairs -------------------------------------------------------
-def test_item11_from_arrays_refuses_a_box_smaller_than_the_particles():
+# -- box and duplicate pairs -------------------------------------------------------
+def test_from_arrays_refuses_a_box_smaller_than_the_particles():
     with pytest.raises(
         InputError, match=r"box 0\.001 x 0\.001 m is smaller than the particles. ext"
     ):
@@ -208,14 +208,14 @@ def test_item11_from_arrays_refuses_a_box_smaller_than_the_particles():
         )
 
 
-def test_item11_from_arrays_refuses_duplicate_pairs():
+def test_from_arrays_refuses_duplicate_pairs():
     kw = dict(box=(4.0, 4.0), positions=[[0, 0], [1.9, 0], [0, 1.9]], radii=[1, 1, 1])
     with pytest.raises(InputError, match=r"contact \(0, 1\) 2 times"):
         Snapshot.from_arrays(**kw, pairs=[(0, 1), (1, 0)], fn=[1.0, 1.0])
     Snapshot.from_arrays(**kw, pairs=[(0, 1), (0, 2)], fn=[1.0, 1.0])  # distinct: fine
 
 
-def test_item11_convert_refuses_a_too_small_box(tmp_path, capsys):
+def test_convert_refuses_a_too_small_box(tmp_path, capsys):
     traj = tmp_path / "t.gsd"
     write_trajectory(traj, make_scaled_trajectory([100.0], n=30, seed=1))
     assert main(["export", str(traj), "--csv", str(tmp_path / "f")]) == 0
@@ -236,7 +236,7 @@ def test_item11_convert_refuses_a_too_small_box(tmp_path, capsys):
     assert not (tmp_path / "c.gsd").exists()
 
 
-# -- item 12: LAMMPS dumps with different time steps ----------------------------------------
+# -- LAMMPS dumps with different time steps ----------------------------------------
 def _first_step_only(src, dst):
     text = src.read_text()
     blocks = text.split("ITEM: TIMESTEP")
@@ -244,7 +244,7 @@ def _first_step_only(src, dst):
     return int(blocks[1].split()[0])
 
 
-def test_item12_lammps_steps_must_match(tmp_path, capsys):
+def test_lammps_steps_must_match(tmp_path, capsys):
     pairs = tmp_path / "pairs1.dump"
     kept = _first_step_only(REF / "pairs.dump", pairs)
     n_all = len(read_lammps(REF / "atoms.dump", REF / "pairs.dump"))
@@ -274,8 +274,8 @@ def test_item12_lammps_steps_must_match(tmp_path, capsys):
     assert rc == 0
 
 
-# -- item 18: convert --csv FILE --------------------------------------------------------------
-def test_item18_convert_csv_of_a_file_says_it_is_a_file(tmp_path, capsys):
+# -- convert --csv FILE --------------------------------------------------------------
+def test_convert_csv_of_a_file_says_it_is_a_file(tmp_path, capsys):
     f = tmp_path / "particles.csv"
     f.write_text("id,x,y,radius\n")
     rc = main(["convert", str(tmp_path / "c.gsd"), "--csv", str(f)])
@@ -283,7 +283,7 @@ def test_item18_convert_csv_of_a_file_says_it_is_a_file(tmp_path, capsys):
     assert rc == 2 and "particles.csv: is a file, expected a directory" in err
 
 
-def test_item01_hard_link_of_the_input_refused(tmp_path, capsys):
+def test_hard_link_of_the_input_refused(tmp_path, capsys):
     traj = tmp_path / "victim.gsd"
     write_trajectory(traj, make_scaled_trajectory([100.0, 200.0], n=30, seed=1))
     os.link(traj, tmp_path / "hard.json")

@@ -173,7 +173,7 @@ def test_report_refuses_existing_without_force(runs, tmp_path, capsys):
 
 
 def test_report_file_size_limit_is_an_error_and_keeps_old_figures(runs, tmp_path):
-    """Item 5: `ulimit -f 100` (100 KiB) during report: exit 2, one line, figures kept."""
+    """`ulimit -f 100` (100 KiB) during report: exit 2, one line, figures kept."""
     d = tmp_path / "rep"
     shutil.copytree(runs / "old", d, symlinks=True)
     before = _visible(d)

@@ -21,9 +21,9 @@ from forcenet.io.gsd import (
     write_trajectory,
 )
 from forcenet.io.lammps import LAMMPS_PAIR_COLUMNS, DumpFrame, read_lammps, read_lammps_dump
-from forcenet.io.pegs import read_pegs
+from forcenet.io.pegs import PEGS_FIELDS, read_pegs
 from forcenet.io.synthetic import make_packing, make_scaled_trajectory, scaled_sequence
-from forcenet.io.yade import read_legacy_vtk, read_yade
+from forcenet.io.yade import YADE_COLUMNS, VTKData, read_legacy_vtk, read_yade
 
 __all__ = [
     "SCHEMA_NAME",
@@ -45,6 +45,9 @@ __all__ = [
     "read_csv",
     "write_csv",
     "check_snapshot",
+    "PEGS_FIELDS",
+    "YADE_COLUMNS",
+    "VTKData",
     "make_packing",
     "make_scaled_trajectory",
     "scaled_sequence",

@@ -7,16 +7,26 @@ modules. matplotlib is imported lazily so that ``import forcenet`` stays light.
 - :mod:`forcenet.plot.tails` - force-distribution tails;
 - :mod:`forcenet.plot.network` - network statistics and force-network pictures;
 - :mod:`forcenet.plot.states` - a run's loading history;
-- :mod:`forcenet.plot.pooling` - pooled ensemble results.
+- :mod:`forcenet.plot.pooling` - pooled ensemble results;
+- :mod:`forcenet.plot.mesoscale` - communities, rigid clusters, persistence, their series;
+- :mod:`forcenet.plot.study` - a parameter study's metrics against its factor;
+- :mod:`forcenet.plot.fabric` - rose diagrams of the stress-force-fabric.
 """
 
 from forcenet.plot._common import save
+from forcenet.plot.fabric import rose_diagrams
 from forcenet.plot.growth import (
     collapse_cloud,
     deviatoric_panels,
     elastic_response,
     growth_path_profile,
     growth_scatter,
+)
+from forcenet.plot.mesoscale import (
+    community_picture,
+    network_series,
+    persistence_diagram,
+    rigid_cluster_picture,
 )
 from forcenet.plot.network import (
     attachment_kernel,
@@ -29,6 +39,7 @@ from forcenet.plot.network import (
 )
 from forcenet.plot.pooling import forest
 from forcenet.plot.states import report_states
+from forcenet.plot.study import FACTOR_LABELS, METRIC_YLABELS, study_metric, study_panels
 from forcenet.plot.tails import tails_ccdf, tails_figure, tails_pdf
 
 __all__ = [
@@ -50,4 +61,13 @@ __all__ = [
     "force_network",
     "report_states",
     "forest",
+    "rose_diagrams",
+    "community_picture",
+    "rigid_cluster_picture",
+    "persistence_diagram",
+    "network_series",
+    "study_metric",
+    "study_panels",
+    "FACTOR_LABELS",
+    "METRIC_YLABELS",
 ]

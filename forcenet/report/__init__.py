@@ -34,7 +34,7 @@ from __future__ import annotations
 
 from forcenet.report._format import SIG_DIGITS, fmt, fmt_ci, round_sig
 from forcenet.report.builder import build_report
-from forcenet.report.markdown import SUMMARY_COLUMNS as SUMMARY_COLUMNS
+from forcenet.report.markdown import SUMMARY_COLUMNS, render_markdown
 from forcenet.report.model import (
     SCHEMA,
     HypothesisTest,
@@ -42,6 +42,7 @@ from forcenet.report.model import (
     ReportOptions,
     RunInfo,
 )
+from forcenet.report.pooled import pooled_markdown, write_pooled
 from forcenet.report.runs import HYDROSTATIC_QP as HYDROSTATIC_QP
 from forcenet.report.sections.network import COMPARISON_COLUMNS as COMPARISON_COLUMNS
 from forcenet.report.writer import read_report, write_report
@@ -59,4 +60,8 @@ __all__ = [
     "fmt",
     "fmt_ci",
     "round_sig",
+    "SUMMARY_COLUMNS",
+    "render_markdown",
+    "pooled_markdown",
+    "write_pooled",
 ]

@@ -11,7 +11,7 @@
 Command line: ``forcenet study run FILE --out DIR`` and ``forcenet study report DIR``.
 """
 
-from forcenet.workflows.study.metrics import METRICS, extract
+from forcenet.workflows.study.metrics import METRICS, Metric, extract
 from forcenet.workflows.study.report import report_study
 from forcenet.workflows.study.runner import member_tests, run_study, study_status
 from forcenet.workflows.study.spec import (
@@ -22,7 +22,13 @@ from forcenet.workflows.study.spec import (
     load_study,
     parse_study,
 )
-from forcenet.workflows.study.table import StudyTable, pool_level, study_table, write_table
+from forcenet.workflows.study.table import (
+    COLUMNS,
+    StudyTable,
+    pool_level,
+    study_table,
+    write_table,
+)
 
 __all__ = [
     "METRICS",
@@ -41,4 +47,6 @@ __all__ = [
     "pool_level",
     "study_table",
     "write_table",
+    "Metric",
+    "COLUMNS",
 ]
