@@ -50,6 +50,13 @@ class Equilibrium:
             )
 
     def to_dict(self) -> dict:
+        """The criterion as a plain dict (the frame metadata records it).
+
+        Returns
+        -------
+        dict
+            ``unbalanced_ratio``, ``stress_tolerance``, ``min_steps``, ``max_steps``.
+        """
         return asdict(self)
 
 
@@ -59,6 +66,20 @@ class StressTarget:
 
     Each of ``sxx, syy, sxy`` is a stress target; ``None`` means that component is
     strain-controlled (held at zero strain rate).
+
+    Parameters
+    ----------
+    sxx : float or None
+        Target normal stress along x, N/m, finite and > 0; ``None``: strain-controlled.
+    syy : float or None
+        Target normal stress along y, N/m, finite and > 0; ``None``: strain-controlled.
+    sxy : float or None, default 0.0
+        Target shear stress, N/m, finite; ``None``: strain-controlled.
+
+    Raises
+    ------
+    forcenet.errors.InputError
+        When ``sxx`` or ``syy`` is not a finite stress > 0, or ``sxy`` is not finite.
     """
 
     sxx: float | None
@@ -75,10 +96,28 @@ class StressTarget:
 
     @classmethod
     def hydrostatic(cls, p: float) -> StressTarget:
+        """The isotropic target ``sxx = syy = p``, ``sxy = 0``.
+
+        Parameters
+        ----------
+        p : float
+            Pressure, N/m, finite and > 0.
+
+        Returns
+        -------
+        StressTarget
+            The target.
+        """
         return cls(p, p, 0.0)
 
     def matrix(self) -> np.ndarray:
-        """(2, 2) target tensor with NaN for strain-controlled components."""
+        """(2, 2) target tensor with NaN for strain-controlled components.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``[[sxx, sxy], [sxy, syy]]``, N/m, shape ``(2, 2)``.
+        """
         nan = float("nan")
         xx = nan if self.sxx is None else self.sxx
         yy = nan if self.syy is None else self.syy
@@ -96,13 +135,33 @@ class Engine(abc.ABC):
 
     @abc.abstractmethod
     def set_target(self, target: StressTarget) -> None:
-        """Set the stress (or strain-rate) targets the cell/walls servo towards."""
+        """Set the stress (or strain-rate) targets the cell/walls servo towards.
+
+        Parameters
+        ----------
+        target : StressTarget
+            The stress components to servo to, N/m (``None``: strain-controlled).
+        """
 
     @abc.abstractmethod
     def relax(self, criterion: Equilibrium, progress=None) -> dict:
         """Integrate until ``criterion`` holds; return the diagnostics dict
         (``unbalanced_ratio``, ``stress_error``, ``steps``, ...). Raises
-        ``forcenet.errors.SimulationError`` if ``max_steps`` is exceeded."""
+        ``forcenet.errors.SimulationError`` if ``max_steps`` is exceeded.
+
+        Parameters
+        ----------
+        criterion : Equilibrium
+            When the state counts as static equilibrium, and the step budget.
+        progress : callable, optional
+            Called with the diagnostics while relaxing (a progress display); ``None``
+            shows nothing.
+
+        Returns
+        -------
+        dict
+            The diagnostics of the relaxed state.
+        """
 
     @abc.abstractmethod
     def snapshot(self) -> Snapshot:
@@ -114,4 +173,10 @@ class Engine(abc.ABC):
 
     @abc.abstractmethod
     def load_state_dict(self, state: dict) -> None:
-        """Restore a state produced by :meth:`state_dict`."""
+        """Restore a state produced by :meth:`state_dict`.
+
+        Parameters
+        ----------
+        state : dict
+            Arrays and scalars as :meth:`state_dict` returns them.
+        """

@@ -114,6 +114,18 @@ class Member:
             raise InputError(f"threads must be >= 1, got {self.threads!r}")
 
     def command(self, out: Path) -> list[str]:
+        """The ``forcenet simulate`` command line that runs this member.
+
+        Parameters
+        ----------
+        out : pathlib.Path
+            The member's trajectory (``--out``; resumed if it exists).
+
+        Returns
+        -------
+        list of str
+            The arguments, the Python interpreter first.
+        """
         cmd = [
             sys.executable,
             "-m",
@@ -148,6 +160,25 @@ def make_members(
     valid, and each grid value (then each grid point) must be a valid override of the
     preset (:func:`sims.presets.get_preset`); the message names the value, e.g.
     ``--grid mu=abc: expected a number, got str 'abc'``.
+
+    Parameters
+    ----------
+    preset : str
+        Name of a preset of :mod:`sims.presets`.
+    seeds : iterable of int
+        Distinct seeds, one member each per grid point.
+    grid : dict, optional
+        Preset override name -> list of values (e.g. ``{"mu": [0.3, 0.5]}``); ``None``:
+        the preset as it is.
+    n : int, optional
+        Number of particles; ``None``: the preset's.
+    threads : int, default 1
+        Threads of each member's simulation.
+
+    Returns
+    -------
+    list of Member
+        One member per grid point and seed, grid points in sorted-key order.
 
     Raises
     ------
@@ -255,8 +286,20 @@ def is_finished(member: Member, out_dir) -> bool:
 def run_member(member: Member | dict, out_dir, timeout: float | None = None) -> dict:
     """Run one member to completion (or skip it if finished); never raises on failure.
 
-    Returns a dict with ``name``, ``status`` (``"done"``, ``"skipped"`` or
-    ``"failed"``), ``path``, ``frames``, ``seconds``, ``error`` and ``host``.
+    Parameters
+    ----------
+    member : Member or dict
+        The member (or its fields, as ``dataclasses.asdict`` gives them).
+    out_dir : str or os.PathLike
+        Directory of the member's trajectory, log and done marker.
+    timeout : float, optional
+        Wall-time limit, s; ``None``: none.
+
+    Returns
+    -------
+    dict
+        ``name``, ``status`` (``"done"``, ``"skipped"`` or ``"failed"``), ``path``,
+        ``frames``, ``seconds``, ``error``, ``host`` and ``member``.
     """
     if isinstance(member, dict):
         member = Member(**member)
@@ -448,6 +491,8 @@ def run_ensemble(
         ``distributed.Client``. Default: a local pool.
     workers : int
         Members run side by side locally.
+    progress : bool, default True
+        Show a progress bar of the finished members.
     timeout : float, optional
         Wall-time limit per member, s.
 
@@ -587,7 +632,23 @@ def _write_summary(out_dir: Path, names: list, results: dict) -> dict:
 
 
 def load_summary(out_dir) -> dict:
-    """The ``ensemble.json`` of a finished (or partly finished) ensemble."""
+    """The ``ensemble.json`` of a finished (or partly finished) ensemble.
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike
+        The ensemble's output directory.
+
+    Returns
+    -------
+    dict
+        The summary :func:`run_ensemble` wrote.
+
+    Raises
+    ------
+    forcenet.errors.InputError
+        When ``out_dir`` holds no ``ensemble.json``.
+    """
     p = Path(out_dir) / "ensemble.json"
     if not p.exists():
         raise InputError(f"{out_dir} holds no ensemble.json; run the ensemble first")

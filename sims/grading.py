@@ -43,6 +43,12 @@ def radii_uniform_by_mass(
     -------
     (n,) ndarray of float64, m
 
+    Raises
+    ------
+    forcenet.errors.InputError
+        When ``n`` is not an integer >= 1, a bound is not a finite radius > 0,
+        ``rmin > rmax``, or ``weighting`` is unknown.
+
     Examples
     --------
     >>> r = radii_uniform_by_mass(20000, 1e-3, 2e-3, weighting="r2", rng=1)

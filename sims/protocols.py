@@ -60,6 +60,14 @@ class State:
     write: bool = True
 
     def to_dict(self) -> dict:
+        """The state as a plain dict (the frame metadata records it).
+
+        Returns
+        -------
+        dict
+            ``sxx``, ``syy``, ``sxy`` (N/m, ``None``: strain-controlled), ``stage``,
+            ``write``.
+        """
         t = self.target
         return {"sxx": t.sxx, "syy": t.syy, "sxy": t.sxy, "stage": self.stage, "write": self.write}
 
@@ -81,6 +89,18 @@ def hydrostatic_path(pressures, *, stage: str = "hydrostatic") -> list[State]:
     ----------
     pressures : sequence of float, N/m
         Every entry > 0.
+    stage : str, default "hydrostatic"
+        Stage name written into the frames' metadata.
+
+    Returns
+    -------
+    list of State
+        One state per pressure.
+
+    Raises
+    ------
+    forcenet.errors.InputError
+        When ``pressures`` is empty or an entry is not a number > 0.
 
     Examples
     --------
@@ -119,6 +139,17 @@ def isobaric_path(
     write_ramp : bool
         Write the ramp states too (stage ``"isobaric-ramp"``); the increments are
         always written (stage ``"isobaric-increment"``).
+
+    Returns
+    -------
+    list of State
+        ``n_ramp`` ramp states, then ``n_increments`` increments.
+
+    Raises
+    ------
+    forcenet.errors.InputError
+        When ``p`` or ``dsigma`` is not > 0, ``q_over_p`` is outside [0, 1), the counts
+        are not integers in range, or an increment drives ``sigma_x`` to <= 0.
 
     Examples
     --------
@@ -163,6 +194,18 @@ def rotation_path(p: float, q_over_p: float, angles_deg, *, stage: str = "rotate
     angles_deg : sequence of float, degrees
         Rotation of the principal axes in each state.
     stage : str
+        Stage name written into the frames' metadata.
+
+    Returns
+    -------
+    list of State
+        One state per angle.
+
+    Raises
+    ------
+    forcenet.errors.InputError
+        When ``p`` is not > 0, ``q_over_p`` is outside (0, 1), or ``angles_deg`` is
+        empty or not finite.
 
     Examples
     --------
@@ -191,6 +234,27 @@ def cycle_path(
 
     Every increment of the unloading half has dp < 0 (Eq. 4 on unloading).
 
+    Parameters
+    ----------
+    p : float, N/m
+        Start and end pressure, > 0.
+    p_max : float, N/m
+        Largest pressure, > ``p``.
+    n : int
+        Number of equal steps of each half, >= 1.
+    stages : (str, str), default ("cycle-load", "cycle-unload")
+        Stage names of the loading and the unloading states.
+
+    Returns
+    -------
+    list of State
+        ``2 n`` hydrostatic states, each written.
+
+    Raises
+    ------
+    forcenet.errors.InputError
+        When a pressure is not > 0, ``p_max <= p`` or ``n`` is not an integer >= 1.
+
     Examples
     --------
     >>> [s.target.sxx for s in cycle_path(1000.0, 1020.0, 2)]
@@ -218,6 +282,24 @@ def stress_path(states, *, stage: str = "path") -> list[State]:
     ``None`` for a component makes it strain-controlled (zero strain rate). Closed
     cycles and paths whose principal axes rotate (non-zero ``sigma_xy``) are allowed.
 
+    Parameters
+    ----------
+    states : iterable
+        ``(sigma_xx, sigma_yy, sigma_xy)`` triples (N/m, ``None``: strain-controlled)
+        or :class:`State` objects (kept as they are).
+    stage : str, default "path"
+        Stage name of the states built from triples.
+
+    Returns
+    -------
+    list of State
+        One state per entry of ``states``.
+
+    Raises
+    ------
+    forcenet.errors.InputError
+        When ``states`` is empty, an entry is not a triple, or a stress is invalid.
+
     Examples
     --------
     >>> import math
@@ -241,7 +323,20 @@ def stress_path(states, *, stage: str = "path") -> list[State]:
 
 
 def annotate(snapshot: Snapshot, **metadata) -> Snapshot:
-    """A copy of ``snapshot`` with entries added to its metadata."""
+    """A copy of ``snapshot`` with entries added to its metadata.
+
+    Parameters
+    ----------
+    snapshot : Snapshot
+        The frame.
+    **metadata
+        Entries to add (replacing those of the same key).
+
+    Returns
+    -------
+    Snapshot
+        The copy.
+    """
     meta = dict(snapshot.metadata)
     meta.update(metadata)
     return snapshot.with_(metadata=meta)
@@ -381,7 +476,25 @@ class _StrengthWatch:
 
 @dataclass(frozen=True)
 class PrepareResult:
-    """Outcome of :func:`prepare` (JSON-serialisable through :meth:`to_dict`)."""
+    """Outcome of :func:`prepare` (JSON-serialisable through :meth:`to_dict`).
+
+    Attributes
+    ----------
+    pressure : float
+        The preparation pressure, N/m.
+    porosity_target : float or None
+        The 2D porosity asked for; ``None``: no target.
+    porosity_reached : float
+        The porosity of the prepared packing.
+    porosity_deviation : float or None
+        ``porosity_reached - porosity_target``; ``None`` without a target.
+    mu_prep : float
+        The preparation friction used.
+    attempts : list
+        One record per compaction tried (its ``mu_prep`` and porosity).
+    note : str
+        Why the target was not reached, if so; else ``""``.
+    """
 
     pressure: float
     porosity_target: float | None
@@ -392,9 +505,23 @@ class PrepareResult:
     note: str = ""
 
     def to_dict(self) -> dict:
+        """The result as a plain dict.
+
+        Returns
+        -------
+        dict
+            Field name -> value, JSON-serialisable.
+        """
         return asdict(self)
 
     def summary(self) -> str:
+        """One line: pressure, porosity reached and targeted, ``mu_prep`` and the note.
+
+        Returns
+        -------
+        str
+            The line.
+        """
         tgt = "none" if self.porosity_target is None else f"{self.porosity_target:.4f}"
         return (
             f"prepared at p={self.pressure:g} N/m: porosity {self.porosity_reached:.4f} "
@@ -491,6 +618,15 @@ def prepare(
     Returns
     -------
     PrepareResult
+        The pressure, porosities reached and targeted, friction used and attempts.
+
+    Raises
+    ------
+    forcenet.errors.InputError
+        When ``pressure`` is not > 0, or ``porosity``, ``mu``, ``mu_prep`` or
+        ``jam_steps`` is out of range.
+    forcenet.errors.SimulationError
+        When a relaxation reaches no equilibrium within ``criterion.max_steps``.
     """
     pressure = _positive(pressure, "pressure")
     if jam_steps is not None and (int(jam_steps) != jam_steps or jam_steps < 1):
@@ -612,7 +748,19 @@ def _porosity_note(porosity, reached, porosity_tol, attempts, can_set) -> str:
 
 
 def porosity_metadata(result: PrepareResult) -> dict:
-    """Frame metadata entries describing the preparation (target, reached, deviation)."""
+    """Frame metadata entries describing the preparation (target, reached, deviation).
+
+    Parameters
+    ----------
+    result : PrepareResult
+        What :func:`prepare` returned.
+
+    Returns
+    -------
+    dict
+        ``porosity_target``, ``porosity_reached``, ``porosity_deviation``,
+        ``porosity_note``, ``mu_prep``, ``prepare_pressure`` (N/m).
+    """
     return {
         "porosity_target": result.porosity_target,
         "porosity_reached": result.porosity_reached,

@@ -32,6 +32,18 @@ def make_gas(
     periodic : (bool, bool)
         Periodicity of the cell's axes (a non-periodic axis is bounded by walls;
         every disc then lies fully inside them).
+
+    Returns
+    -------
+    positions : (N, 2) ndarray of float64, m
+        Disc centres, inside the cell.
+    box : forcenet.core.box.Box
+        The cell.
+
+    Raises
+    ------
+    forcenet.errors.InputError
+        When ``packing_fraction`` is not in (0, 1).
     """
     rng = np.random.default_rng(rng)
     r = np.asarray(radii, dtype=np.float64)

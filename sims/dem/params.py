@@ -148,6 +148,14 @@ class DEMParams:
         return self.E / (2.0 * (1.0 - nu * nu)), self.E / (4.0 * (2.0 - nu) * (1.0 + nu))
 
     def to_dict(self) -> dict:
+        """The parameters as a plain dict (the frame metadata records it).
+
+        Returns
+        -------
+        dict
+            Field name -> value; ``contact_law`` and ``poisson`` only for Hertz-Mindlin
+            (linear metadata keeps its keys).
+        """
         d = asdict(self)
         if self.contact_law == "linear":
             # keys of the other law only when it is used: linear metadata unchanged
@@ -155,6 +163,23 @@ class DEMParams:
         return d
 
     def replace(self, **kw) -> DEMParams:
+        """A copy with some fields changed (validated like a new instance).
+
+        Parameters
+        ----------
+        **kw
+            Field names and their new values, in the units of the fields above.
+
+        Returns
+        -------
+        DEMParams
+            The new parameters.
+
+        Raises
+        ------
+        forcenet.errors.InputError
+            When a name is not a field, or a new value is refused by validation.
+        """
         unknown = set(kw) - {f.name for f in fields(self)}
         if unknown:
             raise InputError(

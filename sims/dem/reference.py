@@ -26,12 +26,19 @@ class ReferenceDEM:
     mass, inertia : (N,) kg, kg m^2
     h : (2, 2) cell matrix, m
     E, kt_ratio, mu, damping, dt : floats (Pa, -, -, -, s)
-    mode : 3 ints (1 = stress-controlled xx, yy, xy), target : 3 floats N/m
+    mode : 3 ints
+        1 = stress-controlled component xx, yy, xy; 0 = strain-controlled.
+    target : 3 floats, N/m
+        Stress targets of the stress-controlled components.
+    rate : 3 floats, 1/s
+        Velocity-gradient components of the strain-controlled ones.
     beta, maxstrain : servo gain and strain cap per step
-    contact_law : {"linear", "hertz_mindlin"}, poisson : float
+    contact_law : {"linear", "hertz_mindlin"}
         Hertz-Mindlin (``E`` Young's modulus): ``fn = 4/3 E* sqrt(R* ov) ov``,
         ``kt = 8 G* sqrt(R* ov)``, the tangential force (kept in ``spring``, N)
         updated by ``-kt vt dt`` and capped at ``mu fn``.
+    poisson : float
+        Poisson's ratio (Hertz-Mindlin only).
     """
 
     def __init__(
@@ -80,6 +87,22 @@ class ReferenceDEM:
         return Box(h[0, 0], h[1, 1], h[0, 1] / h[1, 1])
 
     def forces(self):
+        """Contact forces of the current state, without changing it.
+
+        Returns
+        -------
+        F : (N, 2) ndarray, N/m
+            Net contact force on every particle.
+        T : (N,) ndarray, N
+            Net contact torque on every particle.
+        sig : (3,) ndarray, N/m
+            Contact stress ``xx, yy, xy`` (pair sum over the cell area).
+        kaff : (3,) ndarray, N/m
+            Affine stiffness estimate of each component (the servo's gain).
+        spring : dict
+            ``(i, j)`` -> updated tangential history (elongation m, or force for
+            Hertz-Mindlin).
+        """
         n = self.x.shape[0]
         box = self._box()
         ii, jj = np.triu_indices(n, k=1)
@@ -132,6 +155,7 @@ class ReferenceDEM:
         return F, T, sig / area, kaff / area, new_spring
 
     def step(self):
+        """Advance one time step ``dt``: forces, cell servo, damped velocity Verlet."""
         dt = self.dt
         F, T, sig, kaff, self.spring = self.forces()
         self.stress = sig

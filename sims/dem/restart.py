@@ -99,7 +99,18 @@ def params_for(snapshot: Snapshot, params, param_type, *, source: str | None = N
 
 
 def contact_keys(i, j) -> np.ndarray:
-    """One int64 key per unordered pair ``(i, j)`` (the smaller id in the high bits)."""
+    """One int64 key per unordered pair ``(i, j)`` (the smaller id in the high bits).
+
+    Parameters
+    ----------
+    i, j : array_like of int
+        Particle ids of each pair (same shape), each < 2**31.
+
+    Returns
+    -------
+    numpy.ndarray
+        int64 keys, one per pair, equal for ``(i, j)`` and ``(j, i)``.
+    """
     i = np.asarray(i, np.int64)
     j = np.asarray(j, np.int64)
     lo, hi = np.minimum(i, j), np.maximum(i, j)
@@ -172,7 +183,13 @@ def refine_positions(
     positions : (N, 2) array_like, m, optional
         Start from these centres instead of the snapshot's.
     iterations : int
+        Largest number of Newton iterations.
     rtol : float
+        Tolerance on the centre distances, relative to ``r_i + r_j``.
+    contact_law : {"linear", "hertz_mindlin"}, default "linear"
+        The law whose overlap ``fn`` asks for.
+    poisson : float, default 0.3
+        Poisson's ratio (Hertz-Mindlin only).
 
     Returns
     -------
@@ -245,6 +262,19 @@ def spring_elongations(
     A tangential force beyond the Coulomb limit ``mu fn`` of the new law (another
     friction coefficient, or rounding in the file) is put on the cone first. With
     ``contact_law="hertz_mindlin"`` the state is the tangential force itself (N).
+
+    Parameters
+    ----------
+    snapshot : Snapshot
+        Radii (m) and contacts (``i, j, fn, ft``, N/m).
+    kt_ratio : float
+        Tangential over normal stiffness, kt / kn (linear law).
+    E : float, Pa
+        Contact modulus: ``kn = E 2 r_i r_j / (r_i + r_j)`` (linear law).
+    mu : float
+        Friction coefficient of the new law (the Coulomb cone).
+    contact_law : {"linear", "hertz_mindlin"}, default "linear"
+        The law whose tangential state is returned.
 
     Returns
     -------

@@ -128,6 +128,18 @@ def preparation_key(cfg: dict, seed: int) -> str:
     (jam pressure, porosity target, ``mu_prep``, ``fast_pressure``), the initial gas,
     the equilibrium criterion, the engine and the seed.
 
+    Parameters
+    ----------
+    cfg : dict
+        A preset configuration (:func:`sims.presets.get_preset`).
+    seed : int
+        The run's seed.
+
+    Returns
+    -------
+    str
+        The first 20 hexadecimal digits of the SHA-256 of those settings.
+
     Examples
     --------
     >>> from sims.presets import get_preset

@@ -16,7 +16,19 @@ __all__ = ["build_path", "compress_path", "expected_frames"]
 
 
 def build_path(cfg: dict):
-    """The loading path (list of :class:`sims.protocols.State`) of a configuration."""
+    """The loading path (list of :class:`sims.protocols.State`) of a configuration.
+
+    Parameters
+    ----------
+    cfg : dict
+        A preset configuration (:func:`sims.presets.get_preset`); its ``protocol``
+        (``hydrostatic``, ``cycle``, ``rotation`` or isobaric) chooses the path.
+
+    Returns
+    -------
+    list of sims.protocols.State
+        The states after the prepared packing, in order (pressures in N/m).
+    """
     if cfg["protocol"] == "hydrostatic":
         ps = list(cfg["pressures"])
         # the first state equals the preparation pressure: written as the prepared frame
@@ -71,6 +83,11 @@ def compress_path(jam_pressure: float, test_pressure: float, states=()) -> list:
         reading), else the kept states in increasing order and ``test_pressure``, each
         written with stage ``"compress"``.
 
+    Raises
+    ------
+    forcenet.errors.InputError
+        When ``jam_pressure`` exceeds ``test_pressure``.
+
     Examples
     --------
     >>> [s.target.sxx for s in compress_path(10.0, 1000.0, [200.0, 210.0])]
@@ -91,5 +108,16 @@ def compress_path(jam_pressure: float, test_pressure: float, states=()) -> list:
 
 
 def expected_frames(cfg: dict) -> int:
-    """Number of frames a complete run of configuration ``cfg`` writes."""
+    """Number of frames a complete run of configuration ``cfg`` writes.
+
+    Parameters
+    ----------
+    cfg : dict
+        A preset configuration (:func:`sims.presets.get_preset`).
+
+    Returns
+    -------
+    int
+        The prepared frame plus one per written state of :func:`build_path`.
+    """
     return 1 + sum(1 for st in build_path(cfg) if st.write)

@@ -40,7 +40,23 @@ __all__ = ["make_engine", "run_preset"]
 
 
 def make_engine(cfg: dict, seed: int, *, threads: int = 1):
-    """The DEM engine holding the initial random gas of a configuration."""
+    """The DEM engine holding the initial random gas of a configuration.
+
+    Parameters
+    ----------
+    cfg : dict
+        A preset configuration (:func:`sims.presets.get_preset`); ``engine = "pymunk"``
+        gives a :class:`~sims.pymunk_engine.PymunkEngine` instead.
+    seed : int
+        Seed of the radii and the gas.
+    threads : int, default 1
+        Worker threads of the DEM engine (results do not depend on it).
+
+    Returns
+    -------
+    sims.base.Engine
+        The engine, no target set yet.
+    """
     if cfg.get("engine", "dem") == "pymunk":
         from sims.pymunk_engine import make_preset_engine
 
@@ -301,8 +317,9 @@ class _StateProgress:
         """Show the diagnostics ``d`` of a relaxation at state ``k`` (None: preparation)."""
         if self._bar is not None:
             p = 0.5 * (d["sigma_xx"] + d["sigma_yy"])
+            where = "preparing the packing" if k is None else f"state {k + 1}/{self.total}"
             self._bar.set_postfix_str(
-                f"state {(k or 0) + 1}/{self.total} p={p:.4g} N/m "
+                f"{where} p={p:.4g} N/m "
                 f"unbalanced={d['unbalanced_ratio']:.2e}",
                 refresh=True,
             )

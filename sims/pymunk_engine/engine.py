@@ -214,6 +214,33 @@ class PymunkEngine(WallServoMixin, ContactForcesMixin, ForceIndeterminacyMixin, 
 
         ``gas_speed`` (mean diameters per ``tau``) gives the discs random initial
         velocities of that rms speed.
+
+        Parameters
+        ----------
+        n : int
+            Number of discs, >= 2.
+        params : PymunkParams, optional
+            Model parameters; ``None``: the defaults.
+        rmin, rmax : float, m
+            Bounds of the radii, ``0 < rmin <= rmax``.
+        weighting : {"r3", "r2"}, default "r3"
+            Mass weighting of the uniform-by-mass grading
+            (:func:`sims.grading.radii_uniform_by_mass`).
+        packing_fraction : float, default 0.35
+            Area fraction of the gas, in (0, 0.5].
+        aspect : float, default 1.0
+            Width over height of the walled cell, > 0.
+        target : StressTarget, optional
+            Wall stress targets, N/m; ``None``: none set yet.
+        seed : int, optional
+            Seed of the radii, positions and velocities.
+        gas_speed : float, default 0.0
+            rms initial speed, mean diameters per ``tau``.
+
+        Returns
+        -------
+        PymunkEngine
+            The engine, discs inside four walls.
         """
         rng = np.random.default_rng(seed)
         box, pos, rad = random_gas(
@@ -234,7 +261,18 @@ class PymunkEngine(WallServoMixin, ContactForcesMixin, ForceIndeterminacyMixin, 
 
     # -- targets and time scales ------------------------------------------------------------
     def set_target(self, target: StressTarget) -> None:
-        """Set wall stress targets (N/m); ``sxy`` must be 0 or None (flat walls)."""
+        """Set wall stress targets (N/m); ``sxy`` must be 0 or None (flat walls).
+
+        Parameters
+        ----------
+        target : StressTarget
+            Wall stresses ``sxx``, ``syy``, N/m (``None``: that wall pair held fixed).
+
+        Raises
+        ------
+        forcenet.errors.InputError
+            When ``target`` is not a :class:`StressTarget` or has a shear component.
+        """
         if not isinstance(target, StressTarget):
             raise InputError(f"target must be a StressTarget, got {type(target).__name__}")
         if target.sxy not in (None, 0.0):
@@ -271,6 +309,7 @@ class PymunkEngine(WallServoMixin, ContactForcesMixin, ForceIndeterminacyMixin, 
 
     @property
     def target(self) -> StressTarget:
+        """The current wall stress targets, N/m."""
         return self._target
 
     def _current_pressure_int(self) -> float:
@@ -287,6 +326,17 @@ class PymunkEngine(WallServoMixin, ContactForcesMixin, ForceIndeterminacyMixin, 
         ``damping``, ``wall_speed``, ``wall_mass``) at the next :meth:`set_target`,
         which is called here. ``density``, ``inertia`` and ``spatial_hash`` cannot
         change on a built engine.
+
+        Parameters
+        ----------
+        **kw
+            Fields of :class:`PymunkParams` and their new values (units as there).
+
+        Raises
+        ------
+        forcenet.errors.InputError
+            When a name is not a field, or is ``density``, ``inertia`` or
+            ``spatial_hash``.
         """
         fixed = {"density", "inertia", "spatial_hash"} & set(kw)
         if fixed:
@@ -305,7 +355,15 @@ class PymunkEngine(WallServoMixin, ContactForcesMixin, ForceIndeterminacyMixin, 
         self.set_target(self._target)
 
     def set_friction(self, mu: float, wall_mu: float | None = None) -> None:
-        """Change the friction coefficients (e.g. a reduced preparation friction)."""
+        """Change the friction coefficients (e.g. a reduced preparation friction).
+
+        Parameters
+        ----------
+        mu : float
+            Disc-disc friction coefficient, >= 0.
+        wall_mu : float, optional
+            Disc-wall friction coefficient; ``None``: unchanged.
+        """
         wall_mu = self.params.wall_mu if wall_mu is None else wall_mu
         self.params = replace(self.params, mu=float(mu), wall_mu=float(wall_mu))
         ms = math.sqrt(self.params.mu)
@@ -334,7 +392,13 @@ class PymunkEngine(WallServoMixin, ContactForcesMixin, ForceIndeterminacyMixin, 
         return self._t_int * self.T0
 
     def run(self, n: int = 1) -> None:
-        """Advance ``n`` time steps."""
+        """Advance ``n`` time steps.
+
+        Parameters
+        ----------
+        n : int, default 1
+            Number of time steps, >= 0.
+        """
         space = self.space
         dt = self._dt
         for _ in range(int(n)):
@@ -354,6 +418,27 @@ class PymunkEngine(WallServoMixin, ContactForcesMixin, ForceIndeterminacyMixin, 
         called with the diagnostics at every check. Raises SimulationError after
         ``criterion.max_steps`` steps, BlowUpError on NaN or an overlap beyond a
         tenth of a mean diameter.
+
+        Parameters
+        ----------
+        criterion : Equilibrium, optional
+            When the state counts as static equilibrium; ``None``: ``Equilibrium()``.
+        progress : callable, optional
+            Called with the diagnostics dict at every check.
+
+        Returns
+        -------
+        dict
+            The diagnostics of the relaxed state (stresses in N/m).
+
+        Raises
+        ------
+        forcenet.errors.InputError
+            When ``criterion`` is not an :class:`Equilibrium`.
+        forcenet.errors.BlowUpError
+            On non-finite positions or an overlap beyond a tenth of a mean diameter.
+        forcenet.errors.SimulationError
+            When no equilibrium is reached within ``criterion.max_steps`` steps.
         """
         crit = criterion or Equilibrium()
         if not isinstance(crit, Equilibrium):
@@ -412,6 +497,24 @@ class PymunkEngine(WallServoMixin, ContactForcesMixin, ForceIndeterminacyMixin, 
 
         The warm-start history of the run that made the snapshot is not in the file:
         forces are re-solved from scratch by the first steps.
+
+        Parameters
+        ----------
+        snapshot : Snapshot
+            A walled frame (positions and radii in m; its target stress, else its
+            pressure, N/m, becomes the target).
+        params : PymunkParams, optional
+            Model parameters; ``None``: those recorded in the snapshot's metadata.
+
+        Returns
+        -------
+        PymunkEngine
+            The engine, discs at rest.
+
+        Raises
+        ------
+        forcenet.errors.InputError
+            When ``snapshot`` is not a forcenet Snapshot.
         """
         if not isinstance(snapshot, Snapshot):
             raise InputError(f"snapshot must be a forcenet Snapshot, got {type(snapshot).__name__}")
@@ -448,6 +551,11 @@ class PymunkEngine(WallServoMixin, ContactForcesMixin, ForceIndeterminacyMixin, 
         ``wall_stress`` (4,) N/m, ``wall_position`` (4,) m of the inner faces,
         ``stress_contacts`` (disc-disc only) and ``stress_walls`` (from the wall
         forces and contact points) (2, 2) N/m.
+
+        Returns
+        -------
+        Snapshot
+            The frame, with diagnostics and metadata.
         """
         m = self._measure()
         d = self._diagnostics(m)
@@ -588,6 +696,13 @@ class PymunkEngine(WallServoMixin, ContactForcesMixin, ForceIndeterminacyMixin, 
 
         The space is stored as a pickle (pymunk's own format): load states only from
         files you trust.
+
+        Returns
+        -------
+        dict
+            ``space`` (pickled, uint8 array), ``radii``, ``step``, ``time``, ``target``
+            (N/m, NaN: wall pair held fixed), scales ``p_ref``, ``L0``, ``M0``, and the
+            parameters, metadata, seed and criterion.
         """
         t = self._target
         return {
@@ -612,14 +727,36 @@ class PymunkEngine(WallServoMixin, ContactForcesMixin, ForceIndeterminacyMixin, 
         }
 
     def load_state_dict(self, state: dict) -> None:
-        """Restore a state from :meth:`state_dict` (same number of discs)."""
+        """Restore a state from :meth:`state_dict` (same number of discs).
+
+        Parameters
+        ----------
+        state : dict
+            What :meth:`state_dict` returned (trusted input: it holds a pickle).
+
+        Raises
+        ------
+        forcenet.errors.InputError
+            When ``state`` holds another number of discs than the engine.
+        """
         if int(state["n_discs"]) != self.n:
             raise InputError(f"state has {int(state['n_discs'])} discs, engine has {self.n}")
         self._restore(state)
 
     @classmethod
     def from_state_dict(cls, state: dict) -> PymunkEngine:
-        """A new engine resumed from :meth:`state_dict`."""
+        """A new engine resumed from :meth:`state_dict`.
+
+        Parameters
+        ----------
+        state : dict
+            What :meth:`state_dict` returned (trusted input: it holds a pickle).
+
+        Returns
+        -------
+        PymunkEngine
+            The engine, in the saved state.
+        """
         _pymunk()
         eng = cls.__new__(cls)
         eng.n = int(state["n_discs"])

@@ -45,6 +45,14 @@ def random_gas(
         Walled box (``periodic=(False, False)``) centred on the origin.
     positions : (n, 2) ndarray of float64, m
     radii : (n,) ndarray of float64, m
+
+    Raises
+    ------
+    forcenet.errors.InputError
+        When ``n`` is not an integer >= 2, ``packing_fraction`` is outside (0, 0.5],
+        ``aspect`` is not > 0, or the grading is invalid.
+    forcenet.errors.SimulationError
+        When a disc finds no free place (absurd packing fractions only).
     """
     rng = np.random.default_rng(rng)
     if int(n) != n or n < 2:

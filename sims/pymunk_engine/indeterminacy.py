@@ -74,6 +74,13 @@ class IndeterminacyResult:
     n_contacts: int
 
     def summary(self) -> str:
+        """One line: the correlations, the solver noise and the smallest usable dp/p.
+
+        Returns
+        -------
+        str
+            The line.
+        """
         return (
             f"force indeterminacy (rigid pymunk solve, {self.n_contacts} contacts): "
             f"r(warm, cold) = {self.r_cold:.4f}, r(cold {self.iterations} it, cold "
@@ -83,10 +90,23 @@ class IndeterminacyResult:
         )
 
     def to_dict(self) -> dict:
+        """The result as a plain dict.
+
+        Returns
+        -------
+        dict
+            Field name -> value, JSON-serialisable.
+        """
         return asdict(self)
 
     def diagnostics(self) -> dict:
-        """Flat ``indeterminacy_*`` entries for a Snapshot's diagnostics."""
+        """Flat ``indeterminacy_*`` entries for a Snapshot's diagnostics.
+
+        Returns
+        -------
+        dict
+            ``indeterminacy_<field>`` -> value, one per field.
+        """
         return {f"indeterminacy_{k}": v for k, v in self.to_dict().items()}
 
 

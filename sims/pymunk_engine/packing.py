@@ -57,6 +57,13 @@ def prepare(
     PymunkEngine
         At static equilibrium under ``p``; its last relax diagnostics are in
         ``engine.snapshot().diagnostics``.
+
+    Raises
+    ------
+    forcenet.errors.InputError
+        When ``p`` is not a finite stress > 0, or a gas parameter is invalid.
+    forcenet.errors.SimulationError
+        When a relaxation reaches no equilibrium within ``criterion.max_steps``.
     """
     if not (np.isfinite(p) and p > 0):
         raise InputError(f"p must be a stress > 0 N/m, got {p!r}")
@@ -99,6 +106,21 @@ def preset_params(cfg: dict) -> PymunkParams:
     Keys of ``cfg["params"]`` that are PymunkParams fields are used (``mu`` among
     them); the elastic DEM keys (``E``, ``kt_ratio``) have no meaning for rigid
     discs and are ignored.
+
+    Parameters
+    ----------
+    cfg : dict
+        A preset configuration (:func:`sims.presets.get_preset`).
+
+    Returns
+    -------
+    PymunkParams
+        The parameters (defaults for the keys ``cfg`` does not set).
+
+    Raises
+    ------
+    forcenet.errors.InputError
+        When ``PymunkParams`` refuses the parameters.
     """
     names = set(PymunkParams.__dataclass_fields__)
     kw = {k: v for k, v in dict(cfg.get("params", {})).items() if k in names}
@@ -109,7 +131,21 @@ def preset_params(cfg: dict) -> PymunkParams:
 
 
 def make_preset_engine(cfg: dict, seed: int) -> PymunkEngine:
-    """The pymunk engine holding the initial gas of a :mod:`sims.presets` configuration."""
+    """The pymunk engine holding the initial gas of a :mod:`sims.presets` configuration.
+
+    Parameters
+    ----------
+    cfg : dict
+        A preset configuration with ``engine = "pymunk"``
+        (:func:`sims.presets.get_preset`).
+    seed : int
+        Seed of the radii, positions and velocities.
+
+    Returns
+    -------
+    PymunkEngine
+        The engine, its target the preparation pressure (N/m).
+    """
     g = cfg["grading"]
     eng = PymunkEngine.from_gas(
         cfg["n"],

@@ -107,4 +107,11 @@ class PymunkParams:
             raise InputError(f"PymunkParams.indeterminacy_iterations must be >= 1, got {it!r}")
 
     def to_dict(self) -> dict:
+        """The parameters as a plain dict (the frame metadata records it).
+
+        Returns
+        -------
+        dict
+            Field name -> value.
+        """
         return asdict(self)
