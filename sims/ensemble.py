@@ -34,7 +34,7 @@ from forcenet.safeio import OutputLock, atomic_open, display, make_dirs
 __all__ = [
     "Member",
     "make_members",
-    "check_out_dir",
+    "check_members_dir",
     "run_member",
     "run_ensemble",
     "load_summary",
@@ -366,7 +366,7 @@ def _other_configuration(member: Member, out_dir: Path) -> str | None:
     )
 
 
-def check_out_dir(members, out_dir) -> None:
+def check_members_dir(members, out_dir) -> None:
     """Refuse an ``out_dir`` the ensemble may not write into; nothing is written.
 
     Parameters
@@ -505,7 +505,7 @@ def run_ensemble(
     Raises
     ------
     InputError
-        Bad arguments, or ``out_dir`` is refused by :func:`check_out_dir` (another
+        Bad arguments, or ``out_dir`` is refused by :func:`check_members_dir` (another
         configuration's finished members, a pooled report); nothing is written then.
     """
     members = list(members)
@@ -519,7 +519,7 @@ def run_ensemble(
     finite = isinstance(timeout, int | float) and 0 < timeout < float("inf")
     if timeout is not None and not finite:
         raise InputError(f"timeout must be a number of seconds > 0, got {timeout!r}")
-    check_out_dir(members, out_dir)  # before anything is written
+    check_members_dir(members, out_dir)  # before anything is written
     out_dir = make_dirs(out_dir)
     with OutputLock(out_dir, kind="dir"):
         return _run_locked(members, names, out_dir, scheduler, workers, progress, timeout)

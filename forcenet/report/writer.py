@@ -11,7 +11,9 @@ from forcenet.errors import FileFormatError, InputError
 from forcenet.report.model import SCHEMA, Report
 
 
-def write_report(report: Report, out_dir, *, html: bool = False, dpi: int = 150, also=None) -> Path:
+def write_report(
+    report: Report, out_dir, *, html: bool = False, dpi: int = 150, write_more=None
+) -> Path:
     """Write ``report.md``, ``report.json``, the figures and optionally ``report.html``.
 
     The whole set is staged in ``out_dir/.sets/`` and switched in one step
@@ -30,7 +32,7 @@ def write_report(report: Report, out_dir, *, html: bool = False, dpi: int = 150,
         Also write ``report.html`` with the figures inline.
     dpi : int
         Resolution of the PNG figures.
-    also : callable(pathlib.Path), optional
+    write_more : callable(pathlib.Path), optional
         Writes more files of the same set into the staging folder it is given
         (e.g. the pooled ``ensemble.md``), so they switch together with the report.
 
@@ -110,9 +112,9 @@ def write_report(report: Report, out_dir, *, html: bool = False, dpi: int = 150,
                 (tmp / name).write_text(render(), encoding="utf-8")
             except OSError as exc:
                 raise write_error(out / name, exc) from None
-        if also is not None:
+        if write_more is not None:
             try:
-                also(tmp)
+                write_more(tmp)
             except FileFormatError as exc:  # name the output, not the staging folder
                 raise type(exc)(str(exc).replace(display(tmp), display(out))) from None
             except OSError as exc:

@@ -220,21 +220,23 @@ def paper_claims(report, *, preset: str = "quick") -> list[dict]:
     second = "isobaric-compressed" in runs
     readings = {f"reading_{k}": v.format(preset=preset) for k, v in READINGS.items()}
 
-    def both(first: dict, make) -> dict:
+    def with_second_reading(first: dict, make) -> dict:
         if first["run"] == "isobaric" and second:
             c2 = make("isobaric-compressed")
             first.update(ours_2=c2["ours"], ci_2=c2["ci"], verdict_2=c2["verdict"], **readings)
         return first
 
     out = [
-        both(
+        with_second_reading(
             _one_claim(report, claim, paper, test, run),
             lambda r2, a=(claim, paper, test): _one_claim(report, *a, r2),
         )
         for claim, paper, test, run in CLAIMS
     ]
     out += [
-        both(_porosity_claim(runs, run, paper), lambda r2, pp=paper: _porosity_claim(runs, r2, pp))
+        with_second_reading(
+            _porosity_claim(runs, run, paper), lambda r2, pp=paper: _porosity_claim(runs, r2, pp)
+        )
         for run, paper in _POROSITY
     ]
     return out

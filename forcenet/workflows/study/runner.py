@@ -192,7 +192,7 @@ def run_study(
     InputError
         ``out`` holds a different study (without ``force``), bad ``workers``/``threads``.
     """
-    from sims.ensemble import check_out_dir, run_ensemble
+    from sims.ensemble import check_members_dir, run_ensemble
 
     if int(workers) < 1 or int(threads) < 1:
         raise InputError(f"workers and threads must be >= 1, got {workers!r}, {threads!r}")
@@ -201,7 +201,7 @@ def run_study(
     members = _ensemble_members(spec, out, threads)
     mdir = out / "members"
     if simulate:  # finished members of another configuration: refused before any write
-        check_out_dir(members, mdir)
+        check_members_dir(members, mdir)
     _claim_dir(spec, out, force)
     if simulate:
         summary = run_ensemble(
