@@ -30,7 +30,7 @@ def _grid(items) -> dict:
 
 def _run(args) -> int:
     from forcenet.cli._common import warn_threads
-    from sims.ensemble import check_out_dir as check_members
+    from sims.ensemble import check_members_dir
     from sims.ensemble import make_members, run_ensemble
 
     if args.timeout is not None and not (0 < args.timeout < float("inf")):
@@ -46,7 +46,7 @@ def _run(args) -> int:
     # every value, and the output directory, checked before anything is written
     members = make_members(args.preset, seeds, grid, n=args.n, threads=args.threads)
     out = check_out_dir(args.out)
-    check_members(members, out)  # another configuration's members, a report: refused
+    check_members_dir(members, out)  # another configuration's members, a report: refused
     summary = run_ensemble(
         members,
         out,
@@ -222,7 +222,7 @@ def _write_reports(jobs, args) -> None:
         report = build_report([str(p) for p in group], progress=not args.no_progress, figures=False)
         pooled = pool_tests(report.tests)
         files = {}
-        write_report(report, dest, also=lambda d, p=pooled, f=files: f.update(write_pooled(p, d)))
+        write_report(report, dest, write_more=lambda d, p=pooled, f=files: f.update(write_pooled(p, d)))
         files = {
             k: (
                 [str(dest / Path(x).name) for x in v]

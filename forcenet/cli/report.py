@@ -103,7 +103,7 @@ def run(args) -> int:
         mesoscale=args.mesoscale,
         progress=not args.quiet,
     )
-    also, pooled_files = None, {}
+    write_pooled_files, pooled_files = None, {}
     groups = _configurations_of(src) if src.is_dir() and len(rep.runs) >= 2 else {}
     if len(groups) > 1:  # pooling would mix them: say so, write the per-run report only
         from forcenet.cli.ensemble import describe_configurations
@@ -123,15 +123,15 @@ def run(args) -> int:
         pooled = pool_tests(rep.tests)
         if pooled:
 
-            def also(stage):
+            def write_pooled_files(stage):
                 pooled_files.update(write_pooled(pooled, stage, figures=not args.no_figures))
 
     # the figures' names are known now: none may replace a file of the user's either
     figs = [name for name, _ in rep._figure_makers]
-    if also is not None and not args.no_figures:
+    if write_pooled_files is not None and not args.no_figures:
         names += [f"forest_{r.name}.png" for r in pooled]
     _refuse_replacing(out, [*names, *figs], args.force)
-    md = write_report(rep, out, html=args.html, also=also)
+    md = write_report(rep, out, html=args.html, write_more=write_pooled_files)
     if not args.quiet:
         print(rep.summary())
     print(md)
