@@ -195,6 +195,28 @@ def test_blow_up_names_the_partial_trajectory_and_checkpoint(tmp_path, monkeypat
     assert "\n" not in msg
 
 
+def test_preset_blow_up_names_the_trajectory_and_checkpoint_it_leaves(tmp_path, monkeypatch):
+    """A preset run that blows up on its loading path says what stays on disk: the
+    frames written so far and the checkpoint, and how to resume or start over."""
+    import sims.presets.runner as R
+    from forcenet.errors import BlowUpError
+
+    def blow_up_after_one_state(eng, path, *, on_state, **kw):
+        on_state(0, path[0], eng.snapshot())
+        raise BlowUpError("DEM integration blew up at step 9: overlap above 0.1 of a radius")
+
+    monkeypatch.setattr(R, "run_path", blow_up_after_one_state)
+    out = tmp_path / "run.gsd"
+    with pytest.raises(BlowUpError) as e:
+        R.run_preset("quick-hydrostatic", seed=1, out=out, n=60, progress=False)
+    msg = str(e.value)
+    ckpt = tmp_path / "run.gsd.ckpt.npz"
+    assert out.exists() and ckpt.exists()
+    assert msg.startswith("DEM integration blew up at step 9")
+    assert f"{out} (2 frame(s))" in msg and f"its checkpoint {ckpt}" in msg
+    assert "--resume" in msg and "--force" in msg and "\n" not in msg
+
+
 # -- the same through `simulate` (slow: two small simulations) ------------------------------
 TINY = [
     "--preset",

@@ -20,7 +20,7 @@ import gsd.hoomd
 import numpy as np
 
 import forcenet
-from forcenet.errors import FileFormatError, InputError, OutputExistsError
+from forcenet.errors import FileFormatError, InputError, OutputExistsError, SimulationError
 from forcenet.io.gsd import TrajectoryWriter
 from forcenet.safeio import OutputLock, display
 from sims.base import Equilibrium
@@ -412,15 +412,28 @@ def _run_loading_path(
             writer.append(_frame(engine, m))
         bar.update(1)
 
-    run_path(
-        engine,
-        path,
-        criterion=criterion,
-        writer=None,
-        start=start,
-        on_state=on_state,
-        progress=lambda k, st, d: bar.show(d, k + 1),
-    )
+    try:
+        run_path(
+            engine,
+            path,
+            criterion=criterion,
+            writer=None,
+            start=start,
+            on_state=on_state,
+            progress=lambda k, st, d: bar.show(d, k + 1),
+        )
+    except SimulationError as exc:  # a blow-up, a target beyond the packing: say what stays
+        out = ckpt.with_name(ckpt.name.removesuffix(".ckpt.npz"))
+        try:
+            new = type(exc)(
+                f"{exc}; the run so far stays: {display(out)} ({nframes[0]} frame(s)) and "
+                f"its checkpoint {display(ckpt)}. --resume retries from the last "
+                "checkpointed state (the same settings fail the same way); --force, or "
+                "removing both files, starts over"
+            )
+        except TypeError:  # an error class with another signature: as it is
+            raise exc from None
+        raise new from None
     return nframes[0]
 
 
