@@ -138,6 +138,27 @@ def _requested_pair(name: str, pair: tuple[int, int], n: int) -> tuple[int, int]
     return a % n, b % n
 
 
+def _consecutive_pairs(run: Run, kind: str, test: str) -> list[tuple[int, int]]:
+    """Consecutive frames ``(k, k + 1)`` both of ``kind``, with a stress change (the
+    increment ``test`` is measured on), or a DegenerateDataError saying why none is."""
+    n = len(run)
+    if n < 2:
+        raise DegenerateDataError(f"{test} needs two states; the trajectory has {n} frame")
+    kinds, f = run.kinds, run.frames
+
+    def changed(k):
+        a, b = f[k].stress, f[k + 1].stress
+        return float(np.abs(b - a).max()) > 1e-9 * abs(f[k].pressure)
+
+    pairs = [(k, k + 1) for k in range(n - 1) if kinds[k] == kinds[k + 1] == kind and changed(k)]
+    if not pairs:
+        raise DegenerateDataError(
+            f"no two consecutive {kind} frames with a stress change among the {n} frames "
+            f"(kinds: {', '.join(sorted(set(kinds)))}); {test} needs a {kind} increment"
+        )
+    return pairs
+
+
 def hydrostatic_pair(run: Run, options: ReportOptions) -> tuple[int, int]:
     """The frame pair of the Eq. 4 test: the options' choice, or the consecutive
     hydrostatic states with a pressure change whose first pressure is nearest
@@ -163,24 +184,9 @@ def hydrostatic_pair(run: Run, options: ReportOptions) -> tuple[int, int]:
         If the run has no suitable pair (the collector records the test as skipped).
     """
 
-    n = len(run)
     if options.hydrostatic_pair is not None:
-        return _requested_pair("hydrostatic_pair", options.hydrostatic_pair, n)
-    if n < 2:
-        raise DegenerateDataError(f"Eq. 4 needs two states; the trajectory has {n} frame")
-    kinds = run.kinds
-    pairs = [
-        (k, k + 1)
-        for k in range(n - 1)
-        if kinds[k] == kinds[k + 1] == "hydrostatic"
-        and abs(run.frames[k + 1].pressure - run.frames[k].pressure) > 1e-9 * run.frames[k].pressure
-    ]
-    if not pairs:
-        raise DegenerateDataError(
-            f"no two consecutive hydrostatic frames with a pressure change among the {n} "
-            f"frames (kinds: {', '.join(sorted(set(kinds)))}); Eq. 4 needs a hydrostatic "
-            "increment"
-        )
+        return _requested_pair("hydrostatic_pair", options.hydrostatic_pair, len(run))
+    pairs = _consecutive_pairs(run, "hydrostatic", "Eq. 4")
     p = np.array([run.frames[a].pressure for a, _ in pairs])
     return pairs[int(np.argmin(np.abs(np.log(p / options.ref_p))))]
 
@@ -530,18 +536,9 @@ def deviatoric_pair(run: Run, options: ReportOptions) -> tuple[int, int]:
         If the run has no suitable pair (the collector records the test as skipped).
     """
 
-    n = len(run)
     if options.deviatoric_pair is not None:
-        return _requested_pair("deviatoric_pair", options.deviatoric_pair, n)
-    if n < 2:
-        raise DegenerateDataError(f"Eq. 6 needs two states; the trajectory has {n} frame")
-    pairs = [(k, k + 1) for k in range(n - 1) if run.kinds[k] == run.kinds[k + 1] == "deviatoric"]
-    if not pairs:
-        raise DegenerateDataError(
-            f"no deviatoric increment: no two consecutive deviatoric frames among the {n} "
-            f"frames (kinds: {', '.join(sorted(set(run.kinds)))})"
-        )
-    return pairs[-1]
+        return _requested_pair("deviatoric_pair", options.deviatoric_pair, len(run))
+    return _consecutive_pairs(run, "deviatoric", "Eq. 6")[-1]
 
 
 def collect_deviatoric(ctx: _Context) -> None:
