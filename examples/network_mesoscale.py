@@ -60,7 +60,21 @@ def main() -> None:
     ap.add_argument("--trajectory", action="append", required=True)
     ap.add_argument("--shuffles", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--rigid-sliding",
+        metavar="PNG",
+        help="only draw the rigid clusters of frame 3 of the first trajectory with 70%% of "
+        "its contacts forced to slide (np.random.default_rng(5)) into PNG, and stop",
+    )
     a = ap.parse_args()
+    if a.rigid_sliding:
+        with forcenet.open(a.trajectory[0]) as tr:
+            s = tr[3]
+        sliding = np.random.default_rng(5).random(len(s.contacts)) < 0.7
+        rc = rigid_clusters(s, sliding=sliding)
+        save(mesoscale.rigid_cluster_picture(s, rc), a.rigid_sliding)
+        print(rc.summary())
+        return
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     res = {"trajectories": {}}
