@@ -15,7 +15,13 @@ from forcenet.core.matching import (
     check_same_system,
     match_contacts,
 )
-from forcenet.core.snapshot import Snapshot, coordination_number, love_weber_stress, porosity
+from forcenet.core.snapshot import (
+    Snapshot,
+    check_cell_holds,
+    coordination_number,
+    love_weber_stress,
+    porosity,
+)
 
 __all__ = [
     "Box",
@@ -26,6 +32,7 @@ __all__ = [
     "check_same_system",
     "match_contacts",
     "Snapshot",
+    "check_cell_holds",
     "coordination_number",
     "love_weber_stress",
     "porosity",

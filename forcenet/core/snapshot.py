@@ -22,7 +22,47 @@ from forcenet.core.box import Box
 from forcenet.core.contacts import ContactSet, prune_rattlers
 from forcenet.errors import InputError, ShapeError
 
-__all__ = ["Snapshot", "love_weber_stress", "porosity", "coordination_number"]
+__all__ = [
+    "Snapshot",
+    "check_cell_holds",
+    "love_weber_stress",
+    "porosity",
+    "coordination_number",
+]
+
+
+def check_cell_holds(box: Box, positions, radii) -> None:
+    """Refuse a cell smaller than the particles it is meant to hold.
+
+    Positions may be unwrapped by less than half a cell, so the particles' extent may
+    reach 1.5 cells; beyond that the box is not theirs.
+
+    Parameters
+    ----------
+    box : Box
+        The periodic cell (m).
+    positions : (N, 2) ndarray of float64, m
+        Particle centres.
+    radii : (N,) ndarray of float64, m
+        Particle radii.
+
+    Raises
+    ------
+    InputError
+        The particles' extent exceeds 1.5 times the cell; the message gives the porosity
+        the box would mean.
+    """
+    pos, rad = np.asarray(positions, float), np.asarray(radii, float)
+    if not len(pos):
+        return
+    span = pos.max(axis=0) - pos.min(axis=0) + 2.0 * float(rad.max())
+    if np.any(span > 1.5 * np.array([box.Lx, box.Ly])):
+        phi = 1.0 - float(np.pi * np.sum(rad * rad)) / box.area
+        raise InputError(
+            f"box {box.Lx:.6g} x {box.Ly:.6g} m is smaller than the particles' extent "
+            f"{span[0]:.6g} x {span[1]:.6g} m (porosity would be {phi:.5g}); expected "
+            "the cell that holds them"
+        )
 
 
 def love_weber_stress(box: Box, contacts: ContactSet) -> np.ndarray:
@@ -268,15 +308,7 @@ class Snapshot:
         rad = _validate.array(radii, "radii", (n,))
         if np.any(rad <= 0):
             raise InputError(f"radii must be > 0 m, got min {float(rad.min())!r}")
-        if n:  # the cell must hold the particles (positions may be unwrapped by < 1/2 cell)
-            span = pos.max(axis=0) - pos.min(axis=0) + 2.0 * float(rad.max())
-            if np.any(span > 1.5 * np.array([box.Lx, box.Ly])):
-                phi = 1.0 - float(np.pi * np.sum(rad**2)) / box.area
-                raise InputError(
-                    f"box {box.Lx:.6g} x {box.Ly:.6g} m is smaller than the particles' extent "
-                    f"{span[0]:.6g} x {span[1]:.6g} m (porosity would be {phi:.5g}); expected "
-                    "the cell that holds them"
-                )
+        check_cell_holds(box, pos, rad)
         if len(pairs):
             pf = _validate.array(pairs, "pairs", (None, 2))
             if np.any(pf != np.round(pf)):

@@ -33,7 +33,7 @@ from forcenet._safeio import dir_mode, remove_stale_temps, write_error
 from forcenet.core import vec2
 from forcenet.core.box import Box
 from forcenet.core.contacts import ContactSet
-from forcenet.core.snapshot import Snapshot
+from forcenet.core.snapshot import Snapshot, check_cell_holds
 from forcenet.errors import FileFormatError, InputError
 from forcenet.io._common import _as_int, check_cell, check_forces, check_lengths
 
@@ -293,6 +293,7 @@ def read_csv(directory, *, box=None) -> Snapshot:
         if {"image_x", "image_y"} <= set(con)
         else None
     )
+    check_cell_holds(box, pos, radii)  # a far too small box: said as such, first
     _check_geometry(cpath, box, box_from, pos, radii, con, i, j, image, normal)
     snap = Snapshot.from_arrays(
         box=box,
