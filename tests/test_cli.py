@@ -115,7 +115,7 @@ def test_debug_shows_the_exception(bad_file):
 
 def test_export_round_trip(traj_path, tmp_path, capsys):
     out_dir = tmp_path / "csv"
-    rc, out, err = run(["export", traj_path, "--frame", "1", "--csv", out_dir], capsys)
+    rc, out, err = run(["export", traj_path, "--frame", "1", "--out", out_dir], capsys)
     assert rc == 0 and err == ""
     assert "wrote frame 1 (step 1, N=60" in out
     with forcenet.open(traj_path) as t:
@@ -161,7 +161,7 @@ def test_export_requires_csv(traj_path, capsys):
         main(["export", str(traj_path)])
     assert exc.value.code == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "the following arguments are required: --csv" in err
+    assert err.count("\n") == 1 and "one of the arguments --out --csv is required" in err
 
 
 def test_python_m_forcenet_subprocess(bad_file, traj_path):

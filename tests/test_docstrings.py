@@ -1,7 +1,8 @@
 """numpydoc validation of forcenet's public API.
 
-Every public function, class and method of every public ``forcenet`` module (and the
-public names that private modules export through ``__all__``) is checked with
+Every public function, class and method of every public module of ``forcenet`` (the
+command-line modules ``forcenet.cli`` included) and of ``sims``, and the public names that
+private modules of both packages export through ``__all__``, is checked with
 ``numpydoc.validate``:
 
 - GL08: it has a docstring;
@@ -30,17 +31,19 @@ numpydoc_validate = pytest.importorskip("numpydoc.validate")
 from numpydoc.docscrape import NumpyDocString  # noqa: E402
 
 CODES = ("GL08", "PR01", "PR02", "RT01")
-SKIP_MODULES = ("forcenet.cli", "forcenet.__main__")
+PACKAGES = ("forcenet", "sims")
+# ``python -m forcenet`` entry point: a script, no API
+SKIP_MODULES = ("forcenet.__main__",)
 
 
 def _public_modules():
-    import forcenet
-
-    yield forcenet
-    for info in pkgutil.walk_packages(forcenet.__path__, "forcenet."):
-        if info.name.startswith(SKIP_MODULES):
-            continue
-        yield importlib.import_module(info.name)
+    for name in PACKAGES:
+        pkg = importlib.import_module(name)
+        yield pkg
+        for info in pkgutil.walk_packages(pkg.__path__, name + "."):
+            if info.name.startswith(SKIP_MODULES):
+                continue
+            yield importlib.import_module(info.name)
 
 
 def _public_objects():
@@ -128,7 +131,13 @@ def test_the_walk_finds_the_public_api():
     assert "forcenet.core.snapshot.Snapshot" in OBJECTS
     assert "forcenet.growth.twostate.hydrostatic_growth" in OBJECTS
     assert "forcenet.growth._common.principal_frame" in OBJECTS  # exported by __all__
-    assert len(OBJECTS) > 300
+    assert "forcenet.cli.main" in OBJECTS
+    assert "forcenet.cli.convert.run" in OBJECTS
+    assert "forcenet.cli._common.check_seed" in OBJECTS  # exported by __all__
+    assert "sims.dem.engine.DEMEngine.relax" in OBJECTS
+    assert "sims.protocols.stress_path" in OBJECTS
+    assert "sims.presets._checkpoint.checkpoint_path" in OBJECTS  # exported by __all__
+    assert len(OBJECTS) > 450
 
 
 def test_validator_catches_an_undocumented_parameter(monkeypatch):

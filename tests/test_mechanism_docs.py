@@ -200,3 +200,18 @@ def test_a_changed_number_fails(shipped):
     moved = json.loads(json.dumps(data))
     moved["levels"][0]["dem"]["eq6_x"]["estimate"] += 0.01
     assert check_doc(text, moved) != []
+
+
+def test_readme_mechanism_sentence_matches_the_json():
+    """The README's one-paragraph summary of the mechanism, against docs/data/mechanism.json."""
+    import json
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    readme = (root / "README.md").read_text()
+    d = json.loads((root / "docs" / "data" / "mechanism.json").read_text())
+    jam = [lv for lv in d["levels"] if lv["study"] == "jam-ratio"]
+    worst = max(abs(v["mean"]) for lv in jam for v in lv["pred_minus_dem"].values())
+    assert round(worst, 3) == 0.016 and "within 0.016" in readme
+    kt = next(lv for lv in d["levels"] if lv["study"] == "mechanism-kt001")
+    assert round(kt["pred_minus_dem"]["eq6_y"]["mean"], 2) == 0.11 and "by 0.11" in readme

@@ -277,10 +277,10 @@ def test_export_empty_csv_path(traj, capsys):
     assert "--csv must name a directory, got an empty path" in line
 
 
-def test_export_file_size_limit_names_csv_and_file(tmp_path):
+def test_export_file_size_limit_names_out_and_file(tmp_path):
     limit = 100 * 1024
     r = subprocess.run(
-        [*F, "export", str(ISO), "--csv", "kx"],
+        [*F, "export", str(ISO), "--out", "kx"],
         cwd=tmp_path,
         capture_output=True,
         text=True,
@@ -289,7 +289,7 @@ def test_export_file_size_limit_names_csv_and_file(tmp_path):
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "Errno" not in r.stderr, r.stderr
-    assert lines[0].startswith("forcenet: error: --csv kx: kx/") and "file too large" in lines[0]
+    assert lines[0].startswith("forcenet: error: --out kx: kx/") and "file too large" in lines[0]
     assert sorted(os.listdir(tmp_path)) == []  # no kx, no staging folder, no lock
 
 

@@ -9,12 +9,26 @@ and Newman nonparametric estimates beside it.
 
 from __future__ import annotations
 
-import sys
-
-from forcenet.cli._common import add_force, check_outputs, save_figure, write_json
+from forcenet.cli._common import (
+    add_force,
+    add_json,
+    add_which,
+    check_outputs,
+    deprecated,
+    save_figure,
+    write_json,
+)
 
 
 def register_analyze(subparsers) -> None:
+    """Add the ``analyze attachment`` command and its options to the command-line parser.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-parsers of ``forcenet analyze``; gains ``attachment``, whose
+        ``func`` default is :func:`run`.
+    """
     p = subparsers.add_parser(
         "attachment",
         help="preferential-attachment kernel of contact births (ML, JNB, Newman)",
@@ -40,18 +54,33 @@ def register_analyze(subparsers) -> None:
         default=None,
         help="deprecated: confidence level; use --alpha (= 1 - level)",
     )
-    p.add_argument(
-        "--normal-only",
-        action="store_true",
-        help="strengths from the normal force fn instead of |f|",
-    )
-    p.add_argument("--json", metavar="OUT", help="write the results as JSON to OUT")
+    add_which(p, "the strengths s")
+    add_json(p)
     p.add_argument("--plot", metavar="PNG", help="write the kernel figure to PNG")
     add_force(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
+    """Run ``forcenet analyze attachment`` on parsed options.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options of the parser :func:`register_analyze` defines.
+
+    Returns
+    -------
+    int
+        The exit status, 0 on success (:func:`forcenet.cli.main` turns errors into 2).
+
+    Raises
+    ------
+    forcenet.errors.InputError
+        When an option value is out of its range (one line naming the option).
+    forcenet.errors.DegenerateDataError
+        When the selected frames are fewer than two.
+    """
     import forcenet
     from forcenet.errors import DegenerateDataError, InputError
     from forcenet.network import attachment
@@ -62,7 +91,7 @@ def run(args) -> int:
     if args.level is not None:
         if not 0 < args.level < 1:
             raise InputError(f"--level must lie in (0, 1), got {args.level!r}")
-        print("forcenet: --level is deprecated; use --alpha (= 1 - level)", file=sys.stderr)
+        deprecated("--level L", "--alpha A (A = 1 - L)")
         args.alpha = 1.0 - args.level
     if not 0 < args.alpha < 1:
         raise InputError(f"--alpha must lie in (0, 1), got {args.alpha!r}")

@@ -9,11 +9,27 @@ optionally writes JSON and the rose diagrams.
 
 from __future__ import annotations
 
-from forcenet.cli._common import add_force, check_outputs, check_seed, save_figure, write_json
+from forcenet.cli._common import (
+    add_force,
+    add_json,
+    check_outputs,
+    check_seed,
+    save_figure,
+    to_stdout,
+    write_json,
+)
 from forcenet.errors import InputError
 
 
 def register_analyze(subparsers) -> None:
+    """Add the ``analyze fabric`` command and its options to the command-line parser.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-parsers of ``forcenet analyze``; gains ``fabric``, whose
+        ``func`` default is :func:`run`.
+    """
     p = subparsers.add_parser(
         "fabric",
         help="stress-force-fabric of one frame: anisotropies a_c, a_n, a_t, a_l; weak/strong",
@@ -31,13 +47,30 @@ def register_analyze(subparsers) -> None:
     )
     p.add_argument("--alpha", type=float, default=0.05, help="1 - confidence level (0.05)")
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap (0)")
-    p.add_argument("--json", metavar="OUT", help="write the results as JSON to OUT")
+    add_json(p)
     p.add_argument("--plot", metavar="PNG", help="write the rose diagrams to PNG")
     add_force(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
+    """Run ``forcenet analyze fabric`` on parsed options.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options of the parser :func:`register_analyze` defines.
+
+    Returns
+    -------
+    int
+        The exit status, 0 on success (:func:`forcenet.cli.main` turns errors into 2).
+
+    Raises
+    ------
+    forcenet.errors.InputError
+        When an option value is out of its range (one line naming the option).
+    """
     import forcenet
     from forcenet.network import fabric
 
@@ -75,7 +108,8 @@ def run(args) -> int:
             "partial_stresses": part.to_dict() if part else None,
         }
         write_json(args.json, out, indent=2, allow_nan=False)
-        print(f"wrote {args.json}")
+        if not to_stdout(args.json):
+            print(f"wrote {args.json}")
     if args.plot:
         from forcenet.plot.fabric import rose_diagrams
 

@@ -15,10 +15,13 @@ import numpy as np
 from forcenet.cli._common import (
     P_TOL,
     add_force,
+    add_json,
+    add_which,
     check_outputs,
     nearest_frame,
     plain_numbers,
     save_figure,
+    to_stdout,
     write_json,
 )
 from forcenet.errors import DegenerateDataError, InputError
@@ -27,6 +30,14 @@ TESTS = ("auto", "hydrostatic", "deviatoric", "collapse")
 
 
 def register_analyze(subparsers) -> None:
+    """Add the ``analyze growth`` command and its options to the command-line parser.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-parsers of ``forcenet analyze``; gains ``growth``, whose
+        ``func`` default is :func:`run`.
+    """
     p = subparsers.add_parser(
         "growth",
         help="preferential-growth tests (Eqs. 4-6 of the paper) between frames or along a path",
@@ -37,7 +48,8 @@ def register_analyze(subparsers) -> None:
     )
     p.add_argument("file", help="trajectory file (.gsd)")
     sel = p.add_argument_group(
-        "frame selection (default: --ref 0 --to 1; without --to, --path runs from --ref "
+        "frame selection (default: the consecutive pair with the smallest relative "
+        "increment, printed; without --to, --path runs from --ref "
         "to the end and collapse compares every frame with --ref)"
     )
     sel.add_argument("--ref", type=int, metavar="K", help="reference frame index")
@@ -65,11 +77,7 @@ def register_analyze(subparsers) -> None:
         action="store_true",
         help="slopes for every consecutive pair of frames from --ref to --to",
     )
-    p.add_argument(
-        "--normal-only",
-        action="store_true",
-        help="use the normal force fn instead of the total magnitude |f|",
-    )
+    add_which(p, "the growth tests")
     p.add_argument("--alpha", type=float, default=0.05, help="1 - confidence level (0.05)")
     p.add_argument("--bins", type=int, default=10, help="log-spaced bins of f (10)")
     sel.add_argument(
@@ -95,7 +103,7 @@ def register_analyze(subparsers) -> None:
         "states, SD_REF,SD_CUR, or 'pegs' (each PeGS contact's two-sided scatter)",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of SIMEX's added noise (default 0)")
-    p.add_argument("--json", metavar="OUT", help="write the results as JSON to OUT")
+    add_json(p)
     p.add_argument(
         "--plot",
         metavar="PNG",
@@ -118,6 +126,9 @@ def _select(args, traj, whole: bool) -> tuple[int, int, dict]:
     if args.to is not None and args.to_p is not None:
         raise InputError("give either --to or --to-p, not both")
     info: dict = {}
+    given = (args.ref, args.to, args.ref_p, args.to_p)
+    if not whole and all(v is None for v in given):
+        return _default_pair(args, traj)
     pressures = None
     if args.ref_p is not None or args.to_p is not None:
         pressures = np.array([s.pressure for s in traj])
@@ -145,6 +156,56 @@ def _select(args, traj, whole: bool) -> tuple[int, int, dict]:
     if k0 == k1:
         raise InputError(f"reference and later frame are the same (frame {k0}); choose two")
     return k0, k1, info
+
+
+def _default_pair(args, traj) -> tuple[int, int, dict]:
+    """No frames given: the consecutive pair with the smallest relative increment of the
+    kind the test needs (Eqs. 4 and 6 linearise a small increment; a pair such as
+    10 -> 100 N/m, dp/p = 9, is far outside it). Prints which pair and why."""
+    want = None if args.test == "auto" else args.test
+    best = None
+    for k in range(len(traj) - 1):
+        a, b = traj[k], traj[k + 1]
+        kind = _kind(a, b)
+        sa, sb = np.diag(a.stress), np.diag(b.stress)
+        if kind == "hydrostatic":
+            rel = abs(b.pressure - a.pressure) / abs(a.pressure) if a.pressure else np.inf
+        else:
+            rel = float(np.max(np.abs(sb - sa) / np.abs(sa))) if np.all(sa) else np.inf
+        if (want is None or kind == want) and 0 < rel < np.inf and (best is None or rel < best[0]):
+            best = (rel, k, kind, a.pressure, b.pressure)
+    if best is None:
+        what = f"a {want} increment" if want else "a stress increment"
+        raise InputError(
+            f"{args.file}: no consecutive pair of frames holds {what}; choose the frames "
+            "with --ref K --to K2 (or --ref-p P --to-p P2)"
+        )
+    rel, k, kind, p0, p1 = best
+    ratio = "dp/p" if kind == "hydrostatic" else "max dsigma_i/sigma_i"
+    print(
+        f"frames {k} -> {k + 1} (p = {p0:.4g} -> {p1:.4g} N/m, {ratio} = {rel:.3g}): by "
+        f"default the consecutive {kind} pair with the smallest increment (the tests "
+        "linearise a small one); choose others with --ref/--to or --ref-p/--to-p"
+    )
+    return k, k + 1, {"default": "smallest consecutive increment", "increment": rel}
+
+
+#: dp/p above which a pair of frames is no small increment (Eq. 4 linearises df/f = dp/p)
+LARGE_INCREMENT = 0.5
+
+
+def _large_increment_note(a, b, k0: int, k1: int) -> None:
+    """A note when the chosen hydrostatic pair is a large increment: a slope or R^2 far
+    from the paper's then measures the nonlinearity, not preferential growth."""
+    if _kind(a, b) != "hydrostatic" or not a.pressure:
+        return
+    rel = abs(b.pressure - a.pressure) / abs(a.pressure)
+    if rel > LARGE_INCREMENT:
+        print(
+            f"note: frames {k0} -> {k1} are a large increment (dp/p = {rel:.3g}); Eq. 4 "
+            "linearises df/f = dp/p for a small one, so expect a slope and R^2 away from 1 "
+            "(without --ref/--to the smallest consecutive increment is taken)"
+        )
 
 
 def _kind(a, b) -> str:
@@ -194,6 +255,23 @@ def _rigid_warning(a, b) -> str | None:
 
 
 def run(args) -> int:
+    """Run ``forcenet analyze growth`` on parsed options.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options of the parser :func:`register_analyze` defines.
+
+    Returns
+    -------
+    int
+        The exit status, 0 on success (:func:`forcenet.cli.main` turns errors into 2).
+
+    Raises
+    ------
+    forcenet.errors.InputError
+        When an option value is out of its range (one line naming the option).
+    """
     which = "normal" if args.normal_only else "total"
     if not 0 < args.alpha < 1:
         raise InputError(f"--alpha must lie in (0, 1), got {args.alpha!r}")
@@ -241,6 +319,8 @@ def _run(args, which: str) -> int:
     with forcenet.open(args.file) as traj:
         whole = args.path or args.test == "collapse"
         k0, k1, info = _select(args, traj, whole)
+        if not whole and "default" not in info:
+            _large_increment_note(traj[k0], traj[k1], k0, k1)
         out["frames"] = {"ref": k0, "to": k1, **info}
         res = out["results"]
         texts = []
@@ -306,7 +386,8 @@ def _run(args, which: str) -> int:
     print("\n\n".join(texts))
     if args.json:
         write_json(args.json, out, indent=2, allow_nan=False)
-        print(f"wrote {args.json}")
+        if not to_stdout(args.json):
+            print(f"wrote {args.json}")
     if args.plot:
         import matplotlib
 

@@ -11,15 +11,25 @@ from __future__ import annotations
 
 from forcenet.cli._common import (
     add_force,
+    add_json,
     check_frame_values,
     check_outputs,
     check_seed,
+    to_stdout,
     write_json,
 )
 from forcenet.errors import InputError
 
 
 def register_analyze(subparsers) -> None:
+    """Add the ``analyze network`` command and its options to the command-line parser.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-parsers of ``forcenet analyze``; gains ``network``, whose
+        ``func`` default is :func:`run`.
+    """
     p = subparsers.add_parser(
         "network",
         help="mesoscale network measures: communities, cycles, rigid clusters, persistence",
@@ -46,12 +56,29 @@ def register_analyze(subparsers) -> None:
         "diagrams (slow at N = 5000)",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the optimiser and shuffles (0)")
-    p.add_argument("--json", metavar="OUT", help="write the results as JSON to OUT")
+    add_json(p)
     add_force(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
+    """Run ``forcenet analyze network`` on parsed options.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options of the parser :func:`register_analyze` defines.
+
+    Returns
+    -------
+    int
+        The exit status, 0 on success (:func:`forcenet.cli.main` turns errors into 2).
+
+    Raises
+    ------
+    forcenet.errors.InputError
+        When an option value is out of its range (one line naming the option).
+    """
     import forcenet
     from forcenet.network import series
 
@@ -110,7 +137,8 @@ def run(args) -> int:
                 )
     if args.json:
         write_json(args.json, out, indent=2, allow_nan=False)
-        print(f"wrote {args.json}")
+        if not to_stdout(args.json):
+            print(f"wrote {args.json}")
     return 0
 
 

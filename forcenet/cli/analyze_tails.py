@@ -10,11 +10,28 @@ optionally writes JSON and the CCDF / P(f/<f>) figure.
 from __future__ import annotations
 
 from forcenet import _json
-from forcenet.cli._common import add_force, check_outputs, check_seed, save_figure, write_json
+from forcenet.cli._common import (
+    add_force,
+    add_json,
+    add_which,
+    check_outputs,
+    check_seed,
+    save_figure,
+    to_stdout,
+    write_json,
+)
 from forcenet.errors import InputError
 
 
 def register_analyze(subparsers) -> None:
+    """Add the ``analyze tails`` command and its options to the command-line parser.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-parsers of ``forcenet analyze``; gains ``tails``, whose
+        ``func`` default is :func:`run`.
+    """
     p = subparsers.add_parser(
         "tails",
         help="force-distribution tails of one frame: six families, LR tests, bootstrap GoF",
@@ -39,9 +56,7 @@ def register_analyze(subparsers) -> None:
         help="family fitted at each xmin candidate of the scan (power_law)",
     )
     p.add_argument("--raw", action="store_true", help="analyse f in N instead of f/<f>")
-    p.add_argument(
-        "--normal-only", action="store_true", help="use the normal force fn instead of |f|"
-    )
+    add_which(p, "the force distribution")
     p.add_argument(
         "--bootstrap",
         type=int,
@@ -50,13 +65,30 @@ def register_analyze(subparsers) -> None:
         help="resamples of the bootstrap goodness-of-fit test of the best family (0: skip)",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap (0)")
-    p.add_argument("--json", metavar="OUT", help="write the results as JSON to OUT")
+    add_json(p)
     p.add_argument("--plot", metavar="PNG", help="write the three-panel tail figure to PNG")
     add_force(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
+    """Run ``forcenet analyze tails`` on parsed options.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options of the parser :func:`register_analyze` defines.
+
+    Returns
+    -------
+    int
+        The exit status, 0 on success (:func:`forcenet.cli.main` turns errors into 2).
+
+    Raises
+    ------
+    forcenet.errors.InputError
+        When an option value is out of its range (one line naming the option).
+    """
     import contextlib
 
     from forcenet._safeio import OutputLock
@@ -117,7 +149,8 @@ def _analyse(args) -> int:
             **res.to_dict(),
         }
         write_json(args.json, out, indent=2, default=_json.default, allow_nan=False)
-        print(f"wrote {args.json}")
+        if not to_stdout(args.json):
+            print(f"wrote {args.json}")
     if args.plot:
         from forcenet import plot
 

@@ -12,12 +12,21 @@ from forcenet.cli._common import plain
 
 
 def register(subparsers) -> None:
+    """Add the ``convert`` command and its options to the command-line parser.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-parsers of ``forcenet``'s commands
+        (:func:`forcenet.cli.build_parser`); gains ``convert``, whose ``func`` default
+        is :func:`run`.
+    """
     p = subparsers.add_parser(
         "convert",
         help="turn LAMMPS granular dumps or CSV frames into a forcenet trajectory",
         description="Read LAMMPS granular output (a `dump custom` atom file and a `dump "
         "local` pair file, see forcenet.io.lammps) or CSV frame directories (the layout of "
-        "`forcenet export --csv`) and write them as one forcenet GSD trajectory, which every "
+        "`forcenet export --out`) and write them as one forcenet GSD trajectory, which every "
         "other command reads. OUT is written completely or not at all.",
     )
     _add_sources(p)
@@ -57,7 +66,10 @@ def _add_sources(p) -> None:
         metavar=("FORMAT", "FILE"),
         help="'yade SPHERES.vtk INTRS.vtk CELL.vtk [...]' (yade.export.VTKExporter files, "
         "one state per triple, see forcenet.io.yade) or 'pegs SOLVED.mat [...]' (PeGS "
-        "solver output, one image each, see forcenet.io.pegs)",
+        "solver output, one image each, see forcenet.io.pegs) or 'hoomd FILE.gsd [...]' "
+        "(plain HOOMD-blue GSD files of 2D discs: contacts from the overlapping discs, "
+        "forces from the linear law fn = kn * overlap with --param kn=N_PER_M, ft = 0; "
+        "see forcenet.io.hoomd)",
     )
 
 
@@ -159,6 +171,7 @@ APPLIES = {
     "csv": {"box"},
     "yade": {"param", "length_scale", "force_scale", "time_scale", "friction"},
     "pegs": {"param", "length_scale"},
+    "hoomd": {"param", "length_scale"},
 }
 _DEFAULTS = {
     "force_scale": 1.0,
@@ -168,7 +181,13 @@ _DEFAULTS = {
 }
 # every source option, in one fixed order (the union of APPLIES)
 _SOURCE_OPTIONS = tuple(sorted(set().union(*APPLIES.values())))
-_SOURCE = {"lammps": "--lammps", "csv": "--csv", "yade": "--from yade", "pegs": "--from pegs"}
+_SOURCE = {
+    "lammps": "--lammps",
+    "csv": "--csv",
+    "yade": "--from yade",
+    "pegs": "--from pegs",
+    "hoomd": "--from hoomd",
+}
 
 
 def _flag(dest: str) -> str:
@@ -194,8 +213,14 @@ def _check_options(args) -> dict:
         source = "csv"
     else:
         source = str(args.from_[0]).lower()
-        if source not in ("yade", "pegs"):
-            raise InputError(f"--from: unknown format {args.from_[0]!r}; expected 'yade' or 'pegs'")
+        if source not in ("yade", "pegs", "hoomd"):
+            from forcenet.cli._common import did_you_mean
+
+            raise InputError(
+                f"--from: unknown format {args.from_[0]!r}"
+                f"{did_you_mean(source, ('yade', 'pegs', 'hoomd'))} (expected yade, pegs or "
+                "hoomd)"
+            )
     for dest in _SOURCE_OPTIONS:
         value = getattr(args, dest)
         if value is not None and dest not in APPLIES[source]:
@@ -254,6 +279,18 @@ def _parse_params(items) -> dict:
 
 
 def run(args) -> int:
+    """Run ``forcenet convert`` on parsed options.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options of the parser :func:`register` defines.
+
+    Returns
+    -------
+    int
+        The exit status, 0 on success (:func:`forcenet.cli.main` turns errors into 2).
+    """
     params = _check_options(args)
     inputs = [*(args.lammps or []), *(getattr(args, "from_", None) or [])[1:]]
     for d in args.csv or []:
@@ -400,4 +437,26 @@ def _read_from(args, params: dict) -> list:
             read_pegs(f, length_scale=args.length_scale, params=params or None, step=k)
             for k, f in enumerate(files)
         ]
-    raise InputError(f"--from: unknown format {fmt!r}; expected 'yade' or 'pegs'")
+    if fmt == "hoomd":
+        from forcenet.io.hoomd import read_hoomd
+
+        if not files:
+            raise InputError("--from hoomd takes one or more HOOMD GSD files")
+        if "kn" not in params:
+            raise InputError(
+                "--from hoomd needs --param kn=N_PER_M: HOOMD files hold no contact forces, "
+                "so they come from the linear law fn = kn * overlap (ft = 0)"
+            )
+        kn = params.pop("kn")
+        if not kn > 0:
+            raise InputError(f"--param kn={plain(kn)}: expected a stiffness > 0 N/m")
+        snaps = []
+        for f in files:
+            snaps += read_hoomd(
+                f,
+                kn=kn,
+                length_scale=1.0 if args.length_scale is None else args.length_scale,
+                params=params or None,
+            )
+        return snaps
+    raise InputError(f"--from: unknown format {fmt!r}; expected yade, pegs or hoomd")

@@ -5,7 +5,15 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from forcenet.cli._common import check_out_dir, parse_seeds
+from forcenet.cli._common import (
+    add_json,
+    add_progress,
+    check_out_dir,
+    check_outputs,
+    check_preset,
+    parse_seeds,
+    write_json,
+)
 from forcenet.errors import InputError, OutputIsInputError
 
 
@@ -30,8 +38,7 @@ def _grid(items) -> dict:
 
 def _run(args) -> int:
     from forcenet.cli._common import warn_threads
-    from sims.ensemble import check_members_dir
-    from sims.ensemble import make_members, run_ensemble
+    from sims.ensemble import check_members_dir, make_members, run_ensemble
 
     if args.timeout is not None and not (0 < args.timeout < float("inf")):
         raise InputError(f"--timeout must be a number of seconds > 0, got {args.timeout!r}")
@@ -41,6 +48,7 @@ def _run(args) -> int:
         raise InputError(f"--threads must be >= 1, got {args.threads}")
     if args.n is not None and args.n < 2:
         raise InputError(f"--n must be >= 2 particles, got {args.n}")
+    check_preset(args.preset)
     seeds, grid = parse_seeds(args.seeds), _grid(args.grid)
     warn_threads(args.threads * args.workers)
     # every value, and the output directory, checked before anything is written
@@ -111,14 +119,42 @@ def _describe(tag: str, others=()) -> str:
 
 
 def describe_configurations(groups: dict) -> str:
-    """``"<configuration>: <k> member(s); ..."`` of :func:`configurations` groups."""
+    """``"<configuration>: <k> member(s); ..."`` of :func:`configurations` groups.
+
+    Parameters
+    ----------
+    groups : dict
+        JSON configuration tag -> list of trajectories, as :func:`configurations`
+        returns.
+
+    Returns
+    -------
+    str
+        One ``"<configuration>: <k> member(s)"`` item per group, joined by ``"; "``;
+        a configuration names its preset, N, overrides and the parameters in which it
+        differs from the other groups.
+    """
     return "; ".join(f"{_describe(t, groups)}: {len(g)} member(s)" for t, g in groups.items())
 
 
 def configurations(src: Path, paths) -> dict:
     """Trajectories grouped by configuration (everything but the seed): the
     ``ensemble.done.json`` marker's member record, else the first frame's preset, N and
-    parameters. Keys are JSON tags (:func:`describe_configurations`)."""
+    parameters. Keys are JSON tags (:func:`describe_configurations`).
+
+    Parameters
+    ----------
+    src : pathlib.Path
+        The directory the trajectories were found in (unused by the grouping).
+    paths : iterable of pathlib.Path
+        The ``*.gsd`` trajectories to group.
+
+    Returns
+    -------
+    dict
+        JSON tag of a configuration -> list of its trajectories, in the order of
+        ``paths``.
+    """
     return _configurations(src, paths)
 
 
@@ -155,6 +191,7 @@ def _report(args) -> int:
     # record of every member) and the report's pooled ensemble.json would collide
     _refuse_run_dir(Path(args.out))
     out = check_out_dir(args.out, inputs=[src])
+    check_outputs(args, [src], "json")  # --json PATH: refused up front like --out
     done = sorted(
         p.with_name(p.name.replace(".done.json", ".gsd")) for p in src.glob("*.done.json")
     )
@@ -215,6 +252,7 @@ def _write_reports(jobs, args) -> None:
     from forcenet.report import build_report, write_report
     from forcenet.report.pooled import write_pooled
 
+    written = {}
     for tag, group, dest in jobs:
         if len(group) < 2:
             print(f"{_describe(tag)}: only {len(group)} member, not pooled")
@@ -222,7 +260,9 @@ def _write_reports(jobs, args) -> None:
         report = build_report([str(p) for p in group], progress=not args.no_progress, figures=False)
         pooled = pool_tests(report.tests)
         files = {}
-        write_report(report, dest, write_more=lambda d, p=pooled, f=files: f.update(write_pooled(p, d)))
+        write_report(
+            report, dest, write_more=lambda d, p=pooled, f=files: f.update(write_pooled(p, d))
+        )
         files = {
             k: (
                 [str(dest / Path(x).name) for x in v]
@@ -231,15 +271,27 @@ def _write_reports(jobs, args) -> None:
             )
             for k, v in files.items()
         }
-        if args.json:
-            print(json.dumps(files))
+        written[_describe(tag)] = files
         print(
             f"pooled {len(pooled)} tests over {len(group)} members ({_describe(tag)}): "
             f"{files['markdown']}"
         )
+    if args.json:  # the files of one configuration, or {configuration: files} (--split)
+        write_json(args.json, next(iter(written.values())) if len(written) == 1 else written)
 
 
 def register(subparsers) -> None:
+    """Add the ``ensemble`` command and its options to the command-line parser.
+
+    Its actions are ``ensemble run`` and ``ensemble report``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-parsers of ``forcenet``'s commands
+        (:func:`forcenet.cli.build_parser`); gains ``ensemble``, each of whose actions
+        has its runner as ``func`` default.
+    """
     p = subparsers.add_parser("ensemble", help="run an ensemble of simulations; pool its tests")
     sub = p.add_subparsers(dest="ensemble_command", metavar="ACTION")
     sub.required = True
@@ -262,17 +314,17 @@ def register(subparsers) -> None:
     r.add_argument("--workers", type=int, default=2, help="members side by side locally")
     r.add_argument("--threads", type=int, default=1, help="engine threads per member")
     r.add_argument("--timeout", type=float, default=None, help="wall-time limit per member, s")
-    r.add_argument("--no-progress", action="store_true")
+    add_progress(r)
     r.set_defaults(func=_run)
     q = sub.add_parser("report", help="per-member report plus random-effects pooled tests")
-    q.add_argument("directory", help="an ensemble output directory")
+    q.add_argument("directory", nargs="?", help="an ensemble output directory")
     q.add_argument(
         "--out",
         required=True,
         help="report directory; not an ensemble run directory (its ensemble.json is the "
         "run's record of its members), e.g. DIRECTORY-report",
     )
-    q.add_argument("--json", action="store_true", help="print the written files as JSON")
+    add_json(q, "the written files (per configuration with --split)")
     q.add_argument(
         "--split",
         action="store_true",
@@ -280,5 +332,5 @@ def register(subparsers) -> None:
         "(OUT/config-K) instead of an error",
     )
     q.add_argument("--force", action="store_true", help="replace reports already in OUT")
-    q.add_argument("--no-progress", action="store_true")
-    q.set_defaults(func=_report)
+    add_progress(q)
+    q.set_defaults(func=_report, json_positional="directory")

@@ -1,4 +1,4 @@
-"""``forcenet export FILE --frame K --csv DIR``: one frame as CSV tables."""
+"""``forcenet export FILE --frame K --out DIR``: one frame as CSV tables."""
 
 from __future__ import annotations
 
@@ -6,6 +6,15 @@ import os
 
 
 def register(subparsers) -> None:
+    """Add the ``export`` command and its options to the command-line parser.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-parsers of ``forcenet``'s commands
+        (:func:`forcenet.cli.build_parser`); gains ``export``, whose ``func`` default
+        is :func:`run`.
+    """
     p = subparsers.add_parser(
         "export",
         help="write one frame of a trajectory as particles.csv, contacts.csv, frame.json",
@@ -21,21 +30,51 @@ def register(subparsers) -> None:
         metavar="K",
         help="frame index, negative counts from the end (default -1, the last)",
     )
-    p.add_argument("--csv", required=True, metavar="DIR", help="output directory")
+    dest = p.add_mutually_exclusive_group(required=True)
+    dest.add_argument("--out", metavar="DIR", help="output directory")
+    dest.add_argument(
+        "--csv", metavar="DIR", help="deprecated spelling of --out DIR (still accepted)"
+    )
     p.add_argument("--force", action="store_true", help="overwrite files in an existing DIR")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
+    """Run ``forcenet export`` on parsed options.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options of the parser :func:`register` defines.
+
+    Returns
+    -------
+    int
+        The exit status, 0 on success (:func:`forcenet.cli.main` turns errors into 2).
+
+    Raises
+    ------
+    forcenet.errors.OutputExistsError
+        When the ``--csv`` directory exists, is not empty and ``--force`` is not given.
+    forcenet.errors.WriteError
+        When the ``--csv`` directory cannot be written.
+    """
     from forcenet._safeio import OutputLock, check_output, display
+    from forcenet.cli._common import deprecated
     from forcenet.errors import OutputExistsError, WriteError
     from forcenet.io.csv import write_csv
 
-    # the output first: nothing is read, computed or written for a bad --csv
-    csv_dir = check_output(args.csv, inputs=[args.file], kind="dir", option="--csv")
+    if args.csv is not None:  # the old spelling (argparse refuses both at once)
+        deprecated("--csv DIR", "--out DIR")
+        args.out, opt = args.csv, "--csv"
+    else:
+        opt = "--out"
+    args.csv = args.out
+    # the output first: nothing is read, computed or written for a bad --out
+    csv_dir = check_output(args.csv, inputs=[args.file], kind="dir", option=opt)
     if os.path.isdir(csv_dir) and os.listdir(csv_dir) and not args.force:
         raise OutputExistsError(
-            f"--csv {display(csv_dir)}: exists and is not empty (use --force to overwrite "
+            f"{opt} {display(csv_dir)}: exists and is not empty (use --force to overwrite "
             "the CSV files in it)"
         )
     snap, n = _read_frame(args)
@@ -43,7 +82,7 @@ def run(args) -> int:
         try:
             write_csv(snap, args.csv, overwrite=args.force)
         except WriteError as exc:
-            raise WriteError(f"--csv {display(csv_dir)}: {exc}") from None
+            raise WriteError(f"{opt} {display(csv_dir)}: {exc}") from None
     k = args.frame % n
     print(
         f"wrote frame {k} (step {snap.step}, N={snap.n_particles}, "

@@ -2,11 +2,21 @@
 
 from __future__ import annotations
 
-import json
 import sys
+
+from forcenet.cli._common import add_force, add_json, check_outputs, to_stdout, write_json
 
 
 def register(subparsers) -> None:
+    """Add the ``info`` command and its options to the command-line parser.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-parsers of ``forcenet``'s commands
+        (:func:`forcenet.cli.build_parser`); gains ``info``, whose ``func`` default
+        is :func:`run`.
+    """
     p = subparsers.add_parser(
         "info",
         help="summarise a trajectory: frames, particles, contacts, stresses, schema",
@@ -15,8 +25,8 @@ def register(subparsers) -> None:
         "per frame: step, time, N, contacts M, coordination z = 2M/N, pressure p and the "
         "stress components (N/m, compression positive).",
     )
-    p.add_argument("file", help="trajectory file (.gsd)")
-    p.add_argument("--json", action="store_true", help="print one JSON object instead")
+    p.add_argument("file", nargs="?", help="trajectory file (.gsd)")
+    add_json(p, "the summary (every frame's row)")
     p.add_argument(
         "--max-rows",
         type=int,
@@ -24,7 +34,8 @@ def register(subparsers) -> None:
         metavar="K",
         help="print at most K frame rows (first and last halves; default 40, 0 = all)",
     )
-    p.set_defaults(func=run)
+    add_force(p)
+    p.set_defaults(func=run, json_positional="file")
 
 
 def _frame_row(k: int, s) -> dict:
@@ -50,7 +61,21 @@ def _frame_row(k: int, s) -> dict:
 
 
 def summarise(path) -> dict:
-    """Everything ``forcenet info`` prints, as a JSON-ready dict."""
+    """Everything ``forcenet info`` prints, as a JSON-ready dict.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The forcenet trajectory (GSD file).
+
+    Returns
+    -------
+    dict
+        ``file``, ``schema`` (name, version, writer), ``frames``,
+        ``incomplete_frames``, ``metadata``, ``box`` (of the first frame) and ``rows``
+        (one per frame: step, time, N, contacts, z, pressure p and stress
+        components in N/m).
+    """
     from forcenet.io.gsd import Trajectory
 
     with Trajectory(path) as t:
@@ -79,17 +104,35 @@ def _fmt(v, width=11):
 
 
 def run(args) -> int:
-    from forcenet.errors import InputError
+    """Run ``forcenet info`` on parsed options.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options of the parser :func:`register` defines.
+
+    Returns
+    -------
+    int
+        The exit status, 0 on success (:func:`forcenet.cli.main` turns errors into 2).
+
+    Raises
+    ------
+    forcenet.errors.InputError
+        When an option value is out of its range (one line naming the option).
+    """
     from forcenet._json import default as _json_default
+    from forcenet.errors import InputError
 
     if args.max_rows < 0:
         raise InputError(f"--max-rows must be >= 0, got {args.max_rows}")
+    check_outputs(args, [args.file], "json")  # --json PATH: refused before reading
     info = summarise(args.file)
     out = sys.stdout
     if args.json:
-        json.dump(info, out, default=_json_default, indent=1)
-        out.write("\n")
-        return 0
+        write_json(args.json, info, default=_json_default, indent=1)
+        if to_stdout(args.json):
+            return 0
     meta = info["metadata"]
     v = ".".join(map(str, info["schema"]["version"]))
     print(f"file:    {info['file']}", file=out)

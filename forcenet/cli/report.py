@@ -6,12 +6,23 @@ import os
 import sys
 from pathlib import Path
 
+from forcenet.cli._common import add_progress
+
 #: The report's own file names, known before anything is computed (figures are added
 #: once the report is built; a directory report adds the pooled ``ensemble.*``).
 REPORT_NAMES = ("report.md", "report.json")
 
 
 def register(subparsers) -> None:
+    """Add the ``report`` command and its options to the command-line parser.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-parsers of ``forcenet``'s commands
+        (:func:`forcenet.cli.build_parser`); gains ``report``, whose ``func`` default
+        is :func:`run`.
+    """
     p = subparsers.add_parser(
         "report",
         help="run every applicable test on a trajectory; write report.md/json and figures",
@@ -58,6 +69,7 @@ def register(subparsers) -> None:
         "persistence; docs/network-mesoscale.md)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    add_progress(p)
     p.add_argument(
         "--force", action="store_true", help="replace a report already in DIR (in one step)"
     )
@@ -65,6 +77,29 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    """Run ``forcenet report`` on parsed options.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options of the parser :func:`register` defines.
+
+    Returns
+    -------
+    int
+        The exit status, 0 on success (:func:`forcenet.cli.main` turns errors into 2).
+
+    Raises
+    ------
+    forcenet.errors.FileFormatError
+        When the trajectory does not exist, or a directory holds no ``*.gsd`` file.
+    forcenet.errors.InputError
+        When an option value is out of its range (one line naming the option).
+    forcenet.errors.OutputExistsError
+        When the output directory already holds a report and ``--force`` is not given.
+    forcenet.errors.LockedError
+        When another forcenet run is writing the output directory.
+    """
     from forcenet._safeio import OutputLock, StagedDir, check_output
     from forcenet.cli._common import check_seed
     from forcenet.errors import FileFormatError, InputError, LockedError, OutputExistsError
@@ -101,7 +136,7 @@ def run(args) -> int:
         figures=not args.no_figures,
         compare=not args.no_compare,
         mesoscale=args.mesoscale,
-        progress=not args.quiet,
+        progress=not (args.quiet or args.no_progress),
     )
     write_pooled_files, pooled_files = None, {}
     groups = _configurations_of(src) if src.is_dir() and len(rep.runs) >= 2 else {}

@@ -2,13 +2,24 @@
 
 from __future__ import annotations
 
+from forcenet.cli._common import add_progress
+
 
 def register(subparsers) -> None:
+    """Add the ``reproduce`` command and its options to the command-line parser.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-parsers of ``forcenet``'s commands
+        (:func:`forcenet.cli.build_parser`); gains ``reproduce``, whose ``func`` default
+        is :func:`run`.
+    """
     p = subparsers.add_parser(
         "reproduce",
         help="simulate the paper's hydrostatic and isobaric paths, report, compare claims",
         description="Run the {preset}-hydrostatic and {preset}-isobaric simulations, then the "
-        "report on both, and print each claim of the paper next to our number with its 95%% "
+        "report on both, and print each claim of the paper next to our number with its 95% "
         "CI. With --seeds, one reproduction per seed and each claim pooled over the seeds "
         "(random effects). Rerunning skips finished stages (finished trajectories, an "
         "up-to-date report) and continues an interrupted simulation from its checkpoint.",
@@ -31,11 +42,28 @@ def register(subparsers) -> None:
     p.add_argument("--threads", type=int, default=None, help="engine threads")
     p.add_argument("--html", action="store_true", help="also write report.html")
     p.add_argument("--force", action="store_true", help="redo every stage")
-    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_progress(p, quiet="nothing more (the claims table and the report's path still print)")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
+    """Run ``forcenet reproduce`` on parsed options.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options of the parser :func:`register` defines.
+
+    Returns
+    -------
+    int
+        The exit status, 0 on success (:func:`forcenet.cli.main` turns errors into 2).
+
+    Raises
+    ------
+    forcenet.errors.InputError
+        When an option value is out of its range (one line naming the option).
+    """
     from forcenet.cli._common import check_out_dir
     from forcenet.errors import InputError
     from forcenet.workflows.reproduce import reproduce

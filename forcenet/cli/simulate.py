@@ -17,11 +17,19 @@ links, even with ``--force``) or lies in a missing directory, a frame outside th
 
 from __future__ import annotations
 
-import json
 import os
+import time
 
+from forcenet._progress import compile_notice
 from forcenet._safeio import check_output, display, same_file
-from forcenet.cli._common import warn_threads
+from forcenet.cli._common import (
+    add_json,
+    add_progress,
+    check_outputs,
+    check_preset,
+    warn_threads,
+    write_json,
+)
 from forcenet.errors import FileFormatError, InputError, OutputIsInputError
 
 #: Options that only mean something with a preset (``--from`` refuses them), and why.
@@ -31,8 +39,22 @@ _PRESET_ONLY = {
     "engine": "a packing is continued with the DEM engine",
     "prep_cache": "a continued packing is not prepared",
 }
+#: The presets, as ``--help`` lists them without importing ``sims`` (a test checks them
+#: against ``sims.presets.PRESETS``).
+PRESET_NAMES = (
+    "quick-hydrostatic",
+    "quick-isobaric",
+    "quick-isobaric-compressed",
+    "quick-rotation",
+    "quick-cycle",
+    "paper-hydrostatic",
+    "paper-isobaric",
+    "paper-isobaric-compressed",
+)
+
 #: Options that only mean something with ``--from`` (a preset refuses them), and why.
 _FROM_ONLY = {
+    "frame": "a preset starts from its own prepared packing",
     "path": "a preset's loading path is part of the preset (change it with --set)",
     "shear": "a preset's cell holds sigma_xy = 0",
 }
@@ -77,12 +99,42 @@ def _parse_set(items) -> dict:
     return out
 
 
+def _list_presets() -> None:
+    """One line per preset: name, N, protocol, what it does, measured run time."""
+    from sims.presets import PRESETS
+    from sims.presets.table import DESCRIPTIONS, RUN_TIMES, RUN_TIMES_MEASURED
+
+    width = max(map(len, PRESETS))
+    for name, cfg in PRESETS.items():
+        t = RUN_TIMES.get(name)
+        took = "not measured" if t is None else f"~{t:.0f} s" if t < 120 else f"~{t / 60:.0f} min"
+        print(f"{name:<{width}}  N={cfg['n']:<5} {took:>12}  {DESCRIPTIONS.get(name, '')}")
+    print(f"run times: {RUN_TIMES_MEASURED}")
+
+
+def _expected(args) -> None:
+    """Have the run's progress display show how long the preset took when measured."""
+    from forcenet._progress import expect
+    from sims.presets.table import RUN_TIMES
+
+    t = RUN_TIMES.get(args.preset)
+    if t is None or args.n is not None or args.set or args.engine or args.resume:
+        return  # no measurement of this configuration
+    expect(args.preset, t)  # shown when the run's progress display starts
+
+
+def _took(t0: float, compiled: dict) -> str:
+    """`` in T s`` (and the compilation share) for the final summary line."""
+    el = time.monotonic() - t0
+    c = compiled.get("compile_s", 0.0)
+    return f" in {el:.1f} s" + (f" ({c:.0f} s of it compiling the engine)" if c >= 0.5 else "")
+
+
 def _run(args) -> int:
     from sims.presets import MAX_PARTICLES, PRESETS, run_preset
 
     if args.list:
-        for name, cfg in PRESETS.items():
-            print(f"{name}: N={cfg['n']}, protocol={cfg['protocol']}")
+        _list_presets()
         return 0
     if getattr(args, "from_", None):
         return _run_from(args)
@@ -97,40 +149,62 @@ def _run(args) -> int:
     if args.n is not None and args.n > MAX_PARTICLES:
         raise InputError(f"--n must be at most {MAX_PARTICLES} particles, got {args.n}")
     _check_threads(args)
+    check_preset(args.preset)
     _check_out(args)
+    check_outputs(args, [], "json")  # --json PATH: refused before the run
     if args.prep_cache is not None:
         check_output(args.prep_cache, kind="dir", force=True, option="--prep-cache")
+    t0 = time.monotonic()
+    if not args.no_progress:
+        _expected(args)
     try:
-        res = run_preset(
-            args.preset,
-            seed=seed,
-            out=args.out,
-            n=args.n,
-            threads=args.threads,
-            resume=args.resume,
-            force=args.force,
-            overrides={**_parse_set(args.set), **({"engine": args.engine} if args.engine else {})},
-            progress=not args.no_progress,
-            prep_cache=args.prep_cache,
-        )
+        with compile_notice(disable=args.no_progress) as compiled:
+            res = run_preset(
+                args.preset,
+                seed=seed,
+                out=args.out,
+                n=args.n,
+                threads=args.threads,
+                resume=args.resume,
+                force=args.force,
+                overrides={
+                    **_parse_set(args.set),
+                    **({"engine": args.engine} if args.engine else {}),
+                },
+                progress=not args.no_progress,
+                prep_cache=args.prep_cache,
+            )
     except MemoryError:
         n = args.n if args.n is not None else PRESETS.get(args.preset, {}).get("n")
         raise InputError(
             f"--preset {args.preset} with {n} particles: out of memory; use a smaller --n"
         ) from None
+    finally:
+        from forcenet._progress import EXPECTED
+
+        EXPECTED.pop(args.preset, None)  # a refused run leaves no expectation behind
     if res.get("complete"):
         print(f"{res['out']} is complete ({res['frames']} frames); nothing to resume")
         return 0
     prep = res["preparation"]
-    print(f"wrote {res['frames']} frames to {res['out']}")
+    print(f"wrote {res['frames']} frames to {res['out']}{_took(t0, compiled)}")
     if prep.get("note"):
         print(f"note: {prep['note']}")
     if args.json:
-        print(json.dumps({"frames": res["frames"], "out": res["out"], "preparation": prep}))
+        write_json(args.json, {"frames": res["frames"], "out": res["out"], "preparation": prep})
     return 0
 
 
 def register(subparsers) -> None:
+    """Add the ``simulate`` command and its options to the command-line parser.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-parsers of ``forcenet``'s commands
+        (:func:`forcenet.cli.build_parser`); gains ``simulate``, whose ``func``
+        default is the command's runner.
+    """
     p = subparsers.add_parser(
         "simulate",
         help="run a DEM preset into a GSD trajectory",
@@ -138,7 +212,7 @@ def register(subparsers) -> None:
     )
     p.add_argument(
         "--preset",
-        help="paper-hydrostatic, paper-isobaric, quick-hydrostatic, quick-isobaric (see --list)",
+        help=", ".join(PRESET_NAMES) + " (--list: what each does and how long it takes)",
     )
     p.add_argument(
         "--engine",
@@ -176,15 +250,24 @@ def register(subparsers) -> None:
         help="reuse (or store) the prepared packing in DIR, keyed by a hash of the "
         "preparation parameters and the seed",
     )
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--json", action="store_true", help="print a JSON summary")
+    add_progress(p, quiet="nothing more (only the lines naming OUT print)")
+    add_json(p, "a summary (frames, OUT, preparation)")
     p.add_argument("--list", action="store_true", help="list the presets and exit")
     p.add_argument(
         "--from",
         dest="from_",
         metavar="FILE[:FRAME]",
-        help="continue a static packing from a trajectory (default: its last frame; "
+        help="continue a static packing from a trajectory (default: its last frame, or "
+        "--frame K; "
         "e.g. one written by `forcenet convert --from yade`) instead of a preset",
+    )
+    p.add_argument(
+        "--frame",
+        type=int,
+        default=None,
+        metavar="K",
+        help="with --from FILE: the frame to continue (negative counts from the end; "
+        "same as --from FILE:K)",
     )
     p.add_argument(
         "--path",
@@ -275,9 +358,17 @@ def _run_from(args) -> int:
     crit, params = _from_sets(args.set)
     criterion = Equilibrium(**crit)
     src, frame = _source(args.from_)
+    if args.frame is not None:
+        if src != args.from_ and frame != args.frame:
+            raise InputError(
+                f"--from {display(args.from_)} names frame {frame} and --frame names "
+                f"{args.frame}; give the frame once"
+            )
+        frame = args.frame
     kind, _, rest = args.path.partition(":")
     inputs = [src, *([rest] if kind == "file" and rest else [])]
     _check_out(args, inputs)
+    check_outputs(args, inputs, "json")
     out = os.fspath(args.out)
     staged = os.path.join(os.path.dirname(out), f".{os.path.basename(out)}.partial.gsd")
     for f in (staged, staged + ".ckpt.npz"):
@@ -296,11 +387,11 @@ def _run_from(args) -> int:
         if args.no_progress:
             return
         if not bars:
-            from tqdm import tqdm
+            from forcenet._progress import progress_bar
 
-            bars.append(tqdm(total=len(states) + 1, desc="states", unit="state"))
-        bars[0].n = k
-        bars[0].set_postfix(unbalanced=f"{d['unbalanced_ratio']:.2e}", refresh=True)
+            bars.append(progress_bar(total=len(states) + 1, desc="states", unit="state"))
+        bars[0].update(k - bars[0].n)
+        bars[0].set_postfix_str(f"unbalanced={d['unbalanced_ratio']:.2e}", refresh=True)
 
     key = {
         "from": os.path.abspath(src),
@@ -309,28 +400,33 @@ def _run_from(args) -> int:
         "shear": shear,
         "set": {**crit, **params},
     }
-    res = continue_into(
-        args.out,
-        snap,
-        states,
-        run_key=key,
-        params=params or None,
-        criterion=criterion,
-        threads=args.threads,
-        shear=shear,
-        metadata={"path": args.path, "continued_file": src, "continued_frame": frame},
-        progress=progress,
-        resume=args.resume,
-        force=args.force,
-    )
+    t0 = time.monotonic()
+    with compile_notice(disable=args.no_progress) as compiled:
+        res = continue_into(
+            args.out,
+            snap,
+            states,
+            run_key=key,
+            params=params or None,
+            criterion=criterion,
+            threads=args.threads,
+            shear=shear,
+            metadata={"path": args.path, "continued_file": src, "continued_frame": frame},
+            progress=progress,
+            resume=args.resume,
+            force=args.force,
+        )
     if bars:
-        bars[0].n = len(states) + 1
+        bars[0].update(len(states) + 1 - bars[0].n)
         bars[0].close()
     if res["complete"]:
         print(f"{args.out} is complete ({res['frames']} frames); nothing to resume")
     else:
         again = f", resumed at state {res['resumed_at']}" if res["resumed_at"] else ""
-        print(f"wrote {res['frames']} frames to {args.out} (start + {len(states)} state(s){again})")
+        print(
+            f"wrote {res['frames']} frames to {args.out} (start + {len(states)} "
+            f"state(s){again}){_took(t0, compiled)}"
+        )
     if args.json:
-        print(json.dumps({"frames": res["frames"], "out": args.out}))
+        write_json(args.json, {"frames": res["frames"], "out": args.out})
     return 0

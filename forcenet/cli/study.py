@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from forcenet.cli._common import add_progress
+
 
 def _run(args) -> int:
     from forcenet.cli._common import check_out_dir
@@ -51,6 +53,17 @@ def _report(args) -> int:
 
 
 def register(subparsers) -> None:
+    """Add the ``study`` command and its options to the command-line parser.
+
+    Its actions are ``study run`` and ``study report``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-parsers of ``forcenet``'s commands
+        (:func:`forcenet.cli.build_parser`); gains ``study``, each of whose actions
+        has its runner as ``func`` default.
+    """
     p = subparsers.add_parser(
         "study",
         help="run a parameter study from a TOML file; pool its tests per level",
@@ -80,10 +93,10 @@ def register(subparsers) -> None:
         action="store_true",
         help="simulate nothing; compute the tests of the members already finished",
     )
-    r.add_argument("--no-progress", action="store_true")
+    add_progress(r)
     r.set_defaults(func=_run)
     q = sub.add_parser("report", help="pooled table (CSV, JSON) and figures of a study")
     q.add_argument("directory", help="a study directory")
     q.add_argument("--no-figures", action="store_true")
-    q.add_argument("--quiet", action="store_true", help="do not print the table")
+    add_progress(q, quiet="do not print the pooled table")
     q.set_defaults(func=_report)

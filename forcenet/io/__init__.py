@@ -3,7 +3,7 @@ seeded synthetic systems.
 
 - :mod:`forcenet.io.gsd` - crash-safe GSD trajectories (schema in ``docs/schema.md``);
 - :mod:`forcenet.io.lammps`, :mod:`forcenet.io.csv`, :mod:`forcenet.io.yade`,
-  :mod:`forcenet.io.pegs` - importers (``docs/importers.md``);
+  :mod:`forcenet.io.pegs`, :mod:`forcenet.io.hoomd` - importers (``docs/importers.md``);
 - :mod:`forcenet.io.synthetic` - seeded synthetic packings for tests and docs.
 """
 
@@ -20,6 +20,7 @@ from forcenet.io.gsd import (
     trajectory_digest,
     write_trajectory,
 )
+from forcenet.io.hoomd import read_hoomd
 from forcenet.io.lammps import LAMMPS_PAIR_COLUMNS, DumpFrame, read_lammps, read_lammps_dump
 from forcenet.io.pegs import PEGS_FIELDS, read_pegs
 from forcenet.io.synthetic import make_packing, make_scaled_trajectory, scaled_sequence
@@ -42,6 +43,7 @@ __all__ = [
     "read_yade",
     "read_legacy_vtk",
     "read_pegs",
+    "read_hoomd",
     "read_csv",
     "write_csv",
     "check_snapshot",

@@ -148,7 +148,8 @@ def _check_schema(path: str, f, frame: int) -> tuple[int, int]:
     if not f.chunk_exists(frame, name):
         raise SchemaError(
             f"{path}: frame {frame} has no {name} chunk; not a forcenet trajectory "
-            "(a plain HOOMD/GSD file?)"
+            "(a plain HOOMD/GSD file? import it with `forcenet convert OUT.gsd --from hoomd "
+            "FILE --param kn=N_PER_M`)"
         )
     try:
         info = _decode_json(_read_chunk(path, f, frame, name))

@@ -135,6 +135,41 @@ READINGS: dict[str, str] = {
     ),
 }
 
+#: One line per preset for ``forcenet simulate --list``: what the run does.
+DESCRIPTIONS: dict[str, str] = {
+    "quick-hydrostatic": "hydrostatic compression 0.01 -> 1 kN/m in 6 states (Eqs. 4, 5; Fig. 2)",
+    "quick-isobaric": "isobaric stress path at p = 1 kN/m, q/p -> 0.1 (Eq. 6; Figs. 3, 4)",
+    "quick-isobaric-compressed": "isobaric path on a sample jammed at 0.01 kN/m, then "
+    "compressed to 1 kN/m",
+    "quick-rotation": "principal stress axes rotating 90 degrees in 5-degree steps at "
+    "p = 1 kN/m, q/p = 0.1",
+    "quick-cycle": "hydrostatic load-unload cycle 1 -> 1.1 -> 1 kN/m in 5 + 5 states",
+    "paper-hydrostatic": "the paper's hydrostatic test, N = 5000, 0.01 -> 1 kN/m in 10 states",
+    "paper-isobaric": "the paper's isobaric test, N = 5000, p = 1 kN/m, q/p -> 0.1",
+    "paper-isobaric-compressed": "the paper's isobaric test on a sample jammed at 0.01 kN/m "
+    "and compressed to 1 kN/m",
+}
+
+#: Wall time of one run of each preset (s, seed 1, 1 thread, numba cache warm), as
+#: measured by :data:`RUN_TIMES_MEASURED`; ``forcenet simulate --list`` shows them.
+RUN_TIMES: dict[str, float] = {
+    "quick-hydrostatic": 6.8,
+    "quick-isobaric": 6.8,
+    "quick-isobaric-compressed": 12.8,
+    "quick-rotation": 10.3,
+    "quick-cycle": 9.4,
+    "paper-hydrostatic": 39.4,
+    "paper-isobaric": 54.8,
+    "paper-isobaric-compressed": 76.8,
+}
+#: How :data:`RUN_TIMES` were measured.
+RUN_TIMES_MEASURED = (
+    "wall time of `forcenet simulate --preset NAME --out NAME.gsd --no-progress` "
+    "(seed 1, --threads 1, compiled engine cached) on a 2-core AMD EPYC shared with "
+    "other jobs, 2026-12-25; the first run after an install adds the engine's compilation, "
+    "70 s measured the same way with an empty NUMBA_CACHE_DIR"
+)
+
 
 def _param_names(engine: str = "dem"):
     if engine == "pymunk":
@@ -212,7 +247,24 @@ def get_preset(name: str, *, n: int | None = None, overrides: dict | None = None
     pressure, >= 1: sets the jam pressure from the test pressure), ``compress`` (list of
     intermediate hydrostatic states of the stage ``compress``, N/m).
 
-    Raises InputError for an unknown preset, an unknown key or an invalid value.
+    Parameters
+    ----------
+    name : str
+        A key of ``PRESETS``.
+    n : int, optional
+        Number of particles, in ``[2, MAX_PARTICLES]``; ``None``: the preset's.
+    overrides : dict, optional
+        Key -> value (a number, string or list, or its text from ``--set``), as above.
+
+    Returns
+    -------
+    dict
+        The configuration, validated (:func:`validate`).
+
+    Raises
+    ------
+    forcenet.errors.InputError
+        For an unknown preset, an unknown key or an invalid value.
     """
     if name not in PRESETS:
         raise InputError(f"unknown preset {name!r}; expected one of {sorted(PRESETS)}")
@@ -273,7 +325,19 @@ def get_preset(name: str, *, n: int | None = None, overrides: dict | None = None
 
 
 def validate(cfg: dict) -> None:
-    """Check every value of a preset configuration (InputError before anything runs)."""
+    """Check every value of a preset configuration (InputError before anything runs).
+
+    Parameters
+    ----------
+    cfg : dict
+        A preset configuration; ``prepare["jam_steps"]`` is stored as an ``int``.
+
+    Raises
+    ------
+    forcenet.errors.InputError
+        For a value out of range: model parameters, grading, equilibrium criterion,
+        preparation, ``compress`` states, gas packing fraction or loading path.
+    """
     from sims.dem.engine import DEMParams
 
     try:
