@@ -46,9 +46,9 @@ def _loops():
     from sims.dem.kernels import _run_steps as k
 
     @njit
-    def loop_pair(n, ps, mass, h, L, pk, pb, spring, dt, prm, cb, part, buf):
+    def loop_pair(n, pairs):
         for _ in range(n):
-            k._pair_step_serial(ps, mass, h, L, pk, pb, spring, dt, prm, cb, part, False, buf)
+            k._pair_step_serial(pairs)
 
     @njit
     def loop_integrate(n, leap):
@@ -97,8 +97,11 @@ def main(argv=None):
 
     def pair():
         e = eng
-        loop_pair(args.steps, e._ps, e.mass, e.h, e.L, e._pk, e._pb, e.spring, dt, e.prm, e._cb,
-                  e._part8, e._wbuf)  # fmt: skip
+        pairs = k.PairStep(
+            e._ps, e.mass, e.h, e.L, e._pk, e._pb, e.spring, e.prm, e._cb, e._part8, e._wbuf,
+            dt, False,
+        )  # fmt: skip
+        loop_pair(args.steps, pairs)
 
     def integrate():
         # positions are restored afterwards: the loop integrates with frozen forces

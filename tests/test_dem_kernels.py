@@ -29,22 +29,24 @@ def _pair_call(pos, vel, omega, radii, spring, dt, mu=0.5, ktr=1.0, L=None):
     sp_out = np.zeros(1)
     part = np.zeros((K.NCHUNK, 8))
     K.pair_forces(
-        np.array(pos, float),
-        np.array(vel, float),
-        np.array(omega, float),
-        np.array(radii, float),
-        np.ones(1),
-        h,
-        L,
-        pi,
-        pj,
-        img,
-        np.array([spring], float),
-        sp_out,
-        dt,
-        prm,
-        *out,
-        part,
+        K.PairForces(
+            np.array(pos, float),
+            np.array(vel, float),
+            np.array(omega, float),
+            np.array(radii, float),
+            np.ones(1),
+            h,
+            L,
+            pi,
+            pj,
+            img,
+            np.array([spring], float),
+            sp_out,
+            prm,
+            *out,
+            part,
+            dt,
+        )
     )
     return out, sp_out[0], part
 
@@ -279,8 +281,10 @@ def test_time_step_pair_kernel_is_bitwise_the_per_pair_kernel(packing, zeta):
         spring[:] = eng.spring
         step = K._pair_loop._pair_step_serial if serial else K.pair_step
         step(
-            ps, eng.mass, eng.h, eng.L, eng._pk, eng._pb, spring, eng.fire[K.F_DT],
-            eng.prm, cb, part, True, eng._wbuf,
+            K.PairStep(
+                ps, eng.mass, eng.h, eng.L, eng._pk, eng._pb, spring, eng.prm, cb, part,
+                eng._wbuf, eng.fire[K.F_DT], True,
+            )
         )  # fmt: skip
         force = np.empty_like(force_ref)
         torque = np.empty_like(torque_ref)

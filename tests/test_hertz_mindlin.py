@@ -38,22 +38,24 @@ def _pair_call(pos, vel, omega, radii, ft0, dt, mu=MU):
     sp_out = np.zeros(1)
     part = np.zeros((K.NCHUNK, 8))
     K.pair_forces(
-        np.array(pos, float),
-        np.array(vel, float),
-        np.array(omega, float),
-        np.array(radii, float),
-        np.ones(1),
-        np.eye(2),
-        np.zeros((2, 2)),
-        np.array([0]),
-        np.array([1]),
-        np.zeros((1, 2), np.int64),
-        np.array([ft0], float),
-        sp_out,
-        dt,
-        prm,
-        *out,
-        part,
+        K.PairForces(
+            np.array(pos, float),
+            np.array(vel, float),
+            np.array(omega, float),
+            np.array(radii, float),
+            np.ones(1),
+            np.eye(2),
+            np.zeros((2, 2)),
+            np.array([0]),
+            np.array([1]),
+            np.zeros((1, 2), np.int64),
+            np.array([ft0], float),
+            sp_out,
+            prm,
+            *out,
+            part,
+            dt,
+        )
     )
     return out, sp_out[0], part
 

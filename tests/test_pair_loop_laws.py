@@ -54,8 +54,10 @@ def test_time_step_pair_kernel_follows_the_law_bitwise(packing, zeta):
         spring = eng.spring.copy()
         part = np.zeros_like(part_ref)
         step(
-            ps, eng.mass, eng.h, eng.L, eng._pk, eng._pb, spring, eng.fire[K.F_DT],
-            eng.prm, cb, part, True, eng._wbuf,
+            K.PairStep(
+                ps, eng.mass, eng.h, eng.L, eng._pk, eng._pb, spring, eng.prm, cb, part,
+                eng._wbuf, eng.fire[K.F_DT], True,
+            )
         )  # fmt: skip
         force = np.empty_like(force_ref)
         torque = np.empty_like(torque_ref)

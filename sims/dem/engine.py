@@ -479,27 +479,24 @@ class DEMEngine(_SnapshotExport, _SnapshotImport, Engine):
         s = self._scratch
         spring_tmp = np.empty_like(self.spring)
         k.pair_forces(  # the law of self.prm[P_LAW]
-            self.pos,
-            self.vel,
-            self.omega,
-            self.radii,
-            self.meff,
-            self.h,
-            self.L,
-            self.pi,
-            self.pj,
-            self.img,
-            self.spring,
-            spring_tmp,
-            self.fire[k.F_DT],
-            self.prm,
-            s[0],
-            s[1],
-            s[2],
-            s[3],
-            s[4],
-            s[5],
-            self._part8,
+            k.PairForces(
+                self.pos,
+                self.vel,
+                self.omega,
+                self.radii,
+                self.meff,
+                self.h,
+                self.L,
+                self.pi,
+                self.pj,
+                self.img,
+                self.spring,
+                spring_tmp,
+                self.prm,
+                *s,
+                self._part8,
+                self.fire[k.F_DT],
+            )
         )
         force = np.zeros((self.n, 2))
         torque = np.zeros(self.n)
@@ -508,21 +505,23 @@ class DEMEngine(_SnapshotExport, _SnapshotImport, Engine):
         self._wall_ovmax = 0.0
         if self.has_walls:
             k.wall_forces(
-                self.pos,
-                self.vel,
-                self.omega,
-                self.radii,
-                self.h,
-                self.L,
-                self.per,
-                self.sw,
-                self._sw_tmp,
-                self.fire[k.F_DT],
-                self.prm,
-                self.wfn,
-                self.wft,
-                self.wf,
-                self._partw,
+                k.WallContacts(
+                    self.pos,
+                    self.vel,
+                    self.omega,
+                    self.radii,
+                    self.h,
+                    self.L,
+                    self.per,
+                    self.sw,
+                    self._sw_tmp,
+                    self.prm,
+                    self.wfn,
+                    self.wft,
+                    self.wf,
+                    self._partw,
+                    self.fire[k.F_DT],
+                )
             )
             pw = self._partw
             self._wall_sig = pw[:, k.CW_SXX : k.CW_SXY + 1].sum(axis=0)  # xx, yy, xy

@@ -104,7 +104,7 @@ from sims.dem.kernels._pair_list import (
     transfer_springs,
     wrap_positions,
 )
-from sims.dem.kernels._pair_loop import NW, B, pair_forces, pair_step
+from sims.dem.kernels._pair_loop import NW, B, PairForces, PairStep, pair_forces, pair_step
 from sims.dem.kernels._run_steps import (
     Cell,
     Control,
@@ -114,15 +114,18 @@ from sims.dem.kernels._run_steps import (
     Walls,
     run_steps,
 )
-from sims.dem.kernels._walls import wall_forces
+from sims.dem.kernels._walls import WallContacts, wall_forces
 
 __all__ = [
     "Cell",
     "Control",
     "Leapfrog",
+    "PairForces",
     "PairList",
+    "PairStep",
     "Particles",
     "Scratch",
+    "WallContacts",
     "Walls",
     "BLOW_NAN",
     "BLOW_OVERLAP",

@@ -17,6 +17,8 @@ from numba import njit, prange
 
 from sims.dem.kernels._layout import (
     NCHUNK,
+    P_BETA,
+    P_MAXSTRAIN,
     PS_II,
     PS_IM,
     PS_VX,
@@ -284,14 +286,19 @@ step_integrate, _step_integrate_serial = serial_and_parallel(_step_integrate)
 
 
 @njit(cache=True)
-def servo(h, L, sig, kaff, mode, target, rate, beta, maxstrain, dt):
-    """Velocity gradient of the cell for the next step.
+def servo(L, sig, kaff, control, dt):
+    """Velocity gradient ``L`` of the cell for the next step, from the stress ``sig``
+    and affine stiffness ``kaff`` (xx, yy, xy) and the targets of ``control`` (a
+    :class:`sims.dem.kernels.Control`: ``mode``, ``target``, ``rate``, and the gain
+    ``prm[P_BETA]`` and cap ``prm[P_MAXSTRAIN]``).
 
     Components (xx, yy, xy) with ``mode == 1`` are stress-controlled: the strain
     increment per step is ``beta (sigma - target) / K_affine`` (capped at
     ``maxstrain``), which expands the cell when it is over-compressed (compression
     positive). ``mode == 0`` components follow the prescribed strain rate.
     """
+    mode, target, rate = control.mode, control.target, control.rate
+    beta, maxstrain = control.prm[P_BETA], control.prm[P_MAXSTRAIN]
     comp = ((0, 0), (1, 1), (0, 1))
     for a in range(3):
         r, c = comp[a]

@@ -8,13 +8,16 @@ velocity, the law, viscous damping); :func:`pair_forces` evaluates every pair fo
 diagnostics and snapshots (per-pair output arrays), :func:`pair_step` inside the time
 step (rows per particle, see :func:`sims.dem.kernels.build_pair_tables`), with the
 serial form :func:`_pair_step_serial` used on one thread. Both kernels read the law from
-``prm[P_LAW]``.
+``prm[P_LAW]`` and take their arrays as one structure (:class:`PairForces`,
+:class:`PairStep`).
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
+import numpy as np
 from numba import get_thread_id, njit, prange
 
 from sims.dem.kernels._hertz_mindlin_law import hertz_mindlin, hertz_mindlin_params
@@ -89,11 +92,71 @@ def _store_partials(part, c, sxx, syy, sxy, kxx, kyy, kxy, ovmax, ncont):
     part[c, C_NCONTACT] = ncont
 
 
+class PairForces(NamedTuple):
+    """The state and outputs of :func:`pair_forces` (every pair of the list, one row each).
+
+    Parameters
+    ----------
+    pos, vel : (N, 2) ndarray of float64
+        Centres (m) and velocities about the affine field (m/s).
+    omega : (N,) ndarray of float64, rad/s
+        Spins.
+    radii : (N,) ndarray of float64, m
+    meff_pair : (M,) ndarray of float64, kg
+        Effective mass of each pair (read for viscous damping only).
+    h : (2, 2) ndarray of float64, m
+        Upper-triangular cell matrix.
+    L : (2, 2) ndarray of float64, 1/s
+        Velocity gradient of the cell.
+    pi, pj : (M,) ndarray of int
+        Pair ends, ``i < j``.
+    img : (M, 2) ndarray of int
+        Pair images.
+    spring_in : (M,) ndarray of float64
+        Tangential history (m for the linear law, N for Hertz-Mindlin).
+    spring_out : (M,) ndarray of float64
+        Receives the advanced history (may be ``spring_in`` itself).
+    prm : (N_PRM,) ndarray of float64
+        Model parameters at the ``P_*`` indices (the law at ``P_LAW``).
+    fn_out, ft_out, fx_out, fy_out, ti_out, tj_out : (M,) ndarray of float64
+        Receive each pair's normal and tangential force, its force on j (x, y) and the
+        torques on i and j.
+    part : (NCHUNK, 8) ndarray of float64
+        Receives the chunk partial sums (columns ``C_*``).
+    dt : float
+        Time step, s.
+    """
+
+    pos: np.ndarray
+    vel: np.ndarray
+    omega: np.ndarray
+    radii: np.ndarray
+    meff_pair: np.ndarray
+    h: np.ndarray
+    L: np.ndarray
+    pi: np.ndarray
+    pj: np.ndarray
+    img: np.ndarray
+    spring_in: np.ndarray
+    spring_out: np.ndarray
+    prm: np.ndarray
+    fn_out: np.ndarray
+    ft_out: np.ndarray
+    fx_out: np.ndarray
+    fy_out: np.ndarray
+    ti_out: np.ndarray
+    tj_out: np.ndarray
+    part: np.ndarray
+    dt: float
+
+
 @njit(cache=True, inline="always")
-def _pair_forces_loop(law, lp, a, zeta, dt, part):
-    # the loop of pair_forces under one law; ``a`` holds its arrays in argument order
+def _pair_forces_loop(law, lp, a):
+    # the loop of pair_forces under one law; ``a``: the fields of a PairForces as a
+    # plain tuple, unpacked here, before the prange loop (see pair_forces)
     pos, vel, omega, radii, meff_pair, h, L, pi, pj, img, spring_in, spring_out = a[:12]
-    fn_out, ft_out, fx_out, fy_out, ti_out, tj_out = a[12:]
+    prm, fn_out, ft_out, fx_out, fy_out, ti_out, tj_out, part, dt = a[12:]
+    zeta = prm[P_ZETA]
     h00, h01, h11 = h[0, 0], h[0, 1], h[1, 1]
     L00, L01, L11 = L[0, 0], L[0, 1], L[1, 1]
     npair = pi.shape[0]
@@ -146,47 +209,26 @@ def _pair_forces_loop(law, lp, a, zeta, dt, part):
 
 
 @njit(cache=True, parallel=True)
-def pair_forces(
-    pos,
-    vel,
-    omega,
-    radii,
-    meff_pair,
-    h,
-    L,
-    pi,
-    pj,
-    img,
-    spring_in,
-    spring_out,
-    dt,
-    prm,
-    fn_out,
-    ft_out,
-    fx_out,
-    fy_out,
-    ti_out,
-    tj_out,
-    part,
-):
+def pair_forces(s):
     """Contact forces of every pair at the current positions, under the law of
-    ``prm[P_LAW]``.
+    ``s.prm[P_LAW]``; ``s`` a :class:`PairForces`.
 
-    The tangential history is advanced over ``dt`` (the linear law's spring elongation,
-    m; the Hertz-Mindlin tangential force, N), capped at the Coulomb limit, and written
-    to ``spring_out`` (which may be ``spring_in`` itself, or a scratch array to evaluate
-    forces without changing the state).
+    The tangential history is advanced over ``s.dt`` (the linear law's spring
+    elongation, m; the Hertz-Mindlin tangential force, N), capped at the Coulomb limit,
+    and written to ``s.spring_out`` (which may be ``s.spring_in`` itself, or a scratch
+    array to evaluate forces without changing the state).
 
-    ``part`` (NCHUNK, 8) receives chunk partial sums: sigma_xx, sigma_yy,
+    ``s.part`` (NCHUNK, 8) receives chunk partial sums: sigma_xx, sigma_yy,
     sigma_xy (times area), K_xx, K_yy, K_xy (times area, with the law's tangent
     stiffnesses), max overlap/radius, number of contacts (columns ``C_*``).
     """
-    a = (pos, vel, omega, radii, meff_pair, h, L, pi, pj, img, spring_in, spring_out)
-    a = a + (fn_out, ft_out, fx_out, fy_out, ti_out, tj_out)
-    if prm[P_LAW] == LAW_HERTZ_MINDLIN:
-        _pair_forces_loop(hertz_mindlin, hertz_mindlin_params(prm), a, prm[P_ZETA], dt, part)
+    # the fields as a plain tuple, unpacked before the loop: numba loses writes through
+    # a named tuple's arrays inside a prange loop (numba issues 5872, 7135, 10338)
+    a = s[:]
+    if s.prm[P_LAW] == LAW_HERTZ_MINDLIN:
+        _pair_forces_loop(hertz_mindlin, hertz_mindlin_params(s.prm), a)
     else:
-        _pair_forces_loop(linear, linear_params(prm), a, prm[P_ZETA], dt, part)
+        _pair_forces_loop(linear, linear_params(s.prm), a)
 
 
 # The time step's pair kernel works on blocks of B pairs in three passes: gather the
@@ -286,12 +328,62 @@ def _stiffness_block(law, lp, nb, w):
         w_kxy[t] = (kn * nx * nx + kt * tx * tx) * dy * dy if touch else 0.0
 
 
+class PairStep(NamedTuple):
+    """The state of :func:`pair_step` (the time step's pair kernel).
+
+    Parameters
+    ----------
+    ps : (N, N_PS) ndarray of float64
+        Packed particle state (columns ``PS_*``).
+    mass : (N,) ndarray of float64, kg
+        Masses (read for viscous damping only).
+    h : (2, 2) ndarray of float64, m
+        Upper-triangular cell matrix.
+    L : (2, 2) ndarray of float64, 1/s
+        Velocity gradient of the cell.
+    pk : (M, 4) ndarray of int32
+        Pair ends and their rows of ``cb`` (:func:`sims.dem.kernels.build_pair_tables`).
+    pb : (M, 4) ndarray of int8
+        Pair images (columns 0 and 1).
+    spring : (M,) ndarray of float64
+        Tangential history (updated).
+    prm : (N_PRM,) ndarray of float64
+        Model parameters at the ``P_*`` indices (the law at ``P_LAW``).
+    cb : (2M, 3) ndarray of float64, N and N m
+        Receives the force and torque rows on i and on j.
+    part : (NCHUNK, 8) ndarray of float64
+        Receives the chunk partial sums (columns ``C_*``).
+    buf : (threads, NW, B) ndarray of float64
+        Work vectors, one block per thread.
+    dt : float
+        Time step, s.
+    ksum : bool
+        Accumulate the affine-stiffness sums (else ``part[:, 3:6]`` are zero).
+    """
+
+    ps: np.ndarray
+    mass: np.ndarray
+    h: np.ndarray
+    L: np.ndarray
+    pk: np.ndarray
+    pb: np.ndarray
+    spring: np.ndarray
+    prm: np.ndarray
+    cb: np.ndarray
+    part: np.ndarray
+    buf: np.ndarray
+    dt: float
+    ksum: bool
+
+
 @njit(cache=True, inline="always", error_model="numpy")
-def _pair_step_loop(law, lp, a, zeta, dt, ksum, part):
-    # the loop of pair_step under one law; ``a`` holds its arrays in argument order.
-    # The force on i goes to row pk[p, 2] of ``cb``, the force on j to row pk[p, 3];
-    # ``ksum``: accumulate the affine-stiffness sums (only the stress servo reads them)
-    ps, mass, h, L, pk, pb, spring, cb, buf = a
+def _pair_step_loop(law, lp, a):
+    # the loop of pair_step under one law; ``a``: the fields of a PairStep as a plain
+    # tuple, unpacked here, before the prange loop (see pair_step). The force on i goes
+    # to row pk[p, 2] of ``cb``, the force on j to row pk[p, 3]; ``ksum``: accumulate
+    # the affine-stiffness sums (only the stress servo reads them)
+    ps, mass, h, L, pk, pb, spring, prm, cb, part, buf, dt, ksum = a
+    zeta = prm[P_ZETA]
     for c in prange(NCHUNK):
         w = buf[get_thread_id()]
         lo, hi = _chunk(pk.shape[0], c)
@@ -334,18 +426,20 @@ def _pair_step_loop(law, lp, a, zeta, dt, ksum, part):
         _store_partials(part, c, sxx, syy, sxy, kxx, kyy, kxy, ovmax, ncont)
 
 
-def _pair_step(ps, mass, h, L, pk, pb, spring, dt, prm, cb, part, ksum, buf):
-    """Time-step form of :func:`pair_forces` (law of ``prm[P_LAW]``): updates ``spring``
-    in place and writes each pair's force and torque on i to row ``pk[p, 2]`` of ``cb``
-    (2M, 3) and on j to row ``pk[p, 3]``; ``part`` as in :func:`pair_forces`, except that
-    the affine-stiffness sums ``part[:, 3:6]`` are zero unless ``ksum``. ``ps`` is the
-    packed particle state (columns ``PS_*``; ``mass`` is read for viscous damping only),
-    ``buf`` (threads, NW, B) the work vectors of each thread."""
-    a = (ps, mass, h, L, pk, pb, spring, cb, buf)
-    if prm[P_LAW] == LAW_HERTZ_MINDLIN:
-        _pair_step_loop(hertz_mindlin, hertz_mindlin_params(prm), a, prm[P_ZETA], dt, ksum, part)
+def _pair_step(s):
+    """Time-step form of :func:`pair_forces` (law of ``s.prm[P_LAW]``); ``s`` a
+    :class:`PairStep`. Updates ``s.spring`` in place and writes each pair's force and
+    torque on i to row ``pk[p, 2]`` of ``s.cb`` (2M, 3) and on j to row ``pk[p, 3]``;
+    ``s.part`` as in :func:`pair_forces`, except that the affine-stiffness sums
+    ``part[:, 3:6]`` are zero unless ``s.ksum``. ``s.ps`` is the packed particle state
+    (columns ``PS_*``; ``s.mass`` is read for viscous damping only), ``s.buf``
+    (threads, NW, B) the work vectors of each thread."""
+    # a plain tuple, unpacked before the loop, as in pair_forces
+    a = s[:]
+    if s.prm[P_LAW] == LAW_HERTZ_MINDLIN:
+        _pair_step_loop(hertz_mindlin, hertz_mindlin_params(s.prm), a)
     else:
-        _pair_step_loop(linear, linear_params(prm), a, prm[P_ZETA], dt, ksum, part)
+        _pair_step_loop(linear, linear_params(s.prm), a)
 
 
 pair_step, _pair_step_serial = serial_and_parallel(_pair_step, error_model="numpy")

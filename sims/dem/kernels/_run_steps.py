@@ -55,9 +55,7 @@ from sims.dem.kernels._layout import (
     NCHUNK,
     OK,
     P_ALPHA,
-    P_BETA,
     P_LAW,
-    P_MAXSTRAIN,
     P_OVDT,
     P_OVMAX,
     P_RMAX,
@@ -82,8 +80,8 @@ from sims.dem.kernels._layout import (
     S_SYY,
     S_TIME,
 )
-from sims.dem.kernels._pair_loop import _pair_step_serial, pair_step
-from sims.dem.kernels._walls import wall_forces
+from sims.dem.kernels._pair_loop import PairStep, _pair_step_serial, pair_step
+from sims.dem.kernels._walls import WallContacts, wall_forces
 
 
 class Particles(NamedTuple):
@@ -382,7 +380,7 @@ def _run_loop(nsteps, particles, cell, pairs, walls, control, stats, scratch, se
     h, L, h0inv = cell
     rptr, pk, pb, cb, spring, pos0 = pairs
     per, sw, wfn, wft, wf = walls
-    prm, mode, target, rate, fire = control
+    prm, mode, _, _, fire = control
     force, torque, part8, part5, part2, partw, ps, buf = scratch
     skin = prm[P_SKIN]
     has_walls = per[0] == 0 or per[1] == 0
@@ -400,16 +398,21 @@ def _run_loop(nsteps, particles, cell, pairs, walls, control, stats, scratch, se
     while done < nsteps:
         dt = fire[F_DT]
         area = h[0, 0] * h[1, 1]
+        pairs_now = PairStep(ps, mass, h, L, pk, pb, spring, prm, cb, part8, buf, dt, ksum)
         if serial:
-            _pair_step_serial(ps, mass, h, L, pk, pb, spring, dt, prm, cb, part8, ksum, buf)
+            _pair_step_serial(pairs_now)
         else:
-            pair_step(ps, mass, h, L, pk, pb, spring, dt, prm, cb, part8, ksum, buf)
+            pair_step(pairs_now)
         for a in range(3):
             sig[a] = 0.0
             kaff[a] = 0.0
         ovmax, ncont = _pair_partials(part8, sig, kaff)
         if has_walls:
-            wall_forces(pos, vel, omega, radii, h, L, per, sw, sw, dt, prm, wfn, wft, wf, partw)
+            wall_forces(
+                WallContacts(
+                    pos, vel, omega, radii, h, L, per, sw, sw, prm, wfn, wft, wf, partw, dt
+                )
+            )
             ovmax = _add_wall_partials(partw, sig, ovmax)
         for a in range(3):
             sig[a] /= area
@@ -431,7 +434,7 @@ def _run_loop(nsteps, particles, cell, pairs, walls, control, stats, scratch, se
             gather_rows(rptr, cb, wf, force, torque)
             mix_a, cv, cw = _fire_update(fire, vel, omega, force, torque, part5, ps)
             dt = fire[F_DT]
-        servo(h, L, sig, kaff, mode, target, rate, prm[P_BETA], prm[P_MAXSTRAIN], dt)
+        servo(L, sig, kaff, control, dt)
         _advance_cell(h, L, dt, h0inv, M)
         leap = Leapfrog(
             ps, pos, vel, omega, force, torque, rptr, cb, wf, pos0, M, L, part2,

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
+import numpy as np
 from numba import njit, prange
 
 from sims.dem.kernels._layout import (
@@ -17,9 +20,53 @@ from sims.dem.kernels._layout import (
 )
 
 
+class WallContacts(NamedTuple):
+    """The state and outputs of :func:`wall_forces`.
+
+    Parameters
+    ----------
+    pos, vel, omega, radii, h, L : ndarray of float64
+        The particles' centres, velocities, spins and radii, the cell matrix and its
+        velocity gradient, as in :class:`sims.dem.kernels.PairForces`.
+    per : (2,) ndarray of int64
+        1 for a periodic axis, 0 for an axis bounded by walls.
+    sw_in : (N, 4) ndarray of float64, m
+        Tangential springs of the wall contacts.
+    sw_out : (N, 4) ndarray of float64, m
+        Receives the advanced springs (may be ``sw_in`` itself).
+    prm : (N_PRM,) ndarray of float64
+        Model parameters at the ``P_*`` indices.
+    wfn, wft : (N, 4) ndarray of float64, N
+        Receive the normal and tangential wall forces.
+    wf : (N, 3) ndarray of float64, N and N m
+        Receives the wall force (x, y) and torque on each particle.
+    part : (NCHUNK, 4) ndarray of float64
+        Receives the chunk partial sums (columns ``CW_*``).
+    dt : float
+        Time step over which the springs advance, s.
+    """
+
+    pos: np.ndarray
+    vel: np.ndarray
+    omega: np.ndarray
+    radii: np.ndarray
+    h: np.ndarray
+    L: np.ndarray
+    per: np.ndarray
+    sw_in: np.ndarray
+    sw_out: np.ndarray
+    prm: np.ndarray
+    wfn: np.ndarray
+    wft: np.ndarray
+    wf: np.ndarray
+    part: np.ndarray
+    dt: float
+
+
 @njit(cache=True, parallel=True)
-def wall_forces(pos, vel, omega, radii, h, L, per, sw_in, sw_out, dt, prm, wfn, wft, wf, part):
-    """Contacts of the particles with the flat walls of the non-periodic axes.
+def wall_forces(s):
+    """Contacts of the particles with the flat walls of the non-periodic axes; ``s`` a
+    :class:`WallContacts`.
 
     Walls sit at ``-L/2`` and ``+L/2`` of each non-periodic axis and move with the
     cell's affine field. Column ``2 a + s`` of ``sw``/``wfn``/``wft`` is the wall
@@ -29,6 +76,9 @@ def wall_forces(pos, vel, omega, radii, h, L, per, sw_in, sw_out, dt, prm, wfn, 
     each particle; ``part`` (NCHUNK, 4) the chunk partial sums of the wall terms of
     the stress (times area: xx, yy, xy) and the max overlap ratio (columns ``CW_*``).
     """
+    # the fields as locals before the loop: numba loses writes through a named tuple's
+    # arrays inside a prange loop (numba issues 5872, 7135, 10338)
+    pos, vel, omega, radii, h, L, per, sw_in, sw_out, prm, wfn, wft, wf, part, dt = s[:]
     E, ktr, wmu = prm[P_E], prm[P_KTR], prm[P_WMU]
     n = pos.shape[0]
     for c in prange(NCHUNK):
@@ -66,17 +116,17 @@ def wall_forces(pos, vel, omega, radii, h, L, per, sw_in, sw_out, dt, prm, wfn, 
                     dvx = -vel[k, 0] + L[0, 0] * al * nx + L[0, 1] * al * ny
                     dvy = -vel[k, 1] + L[1, 1] * al * ny
                     vt = dvx * tx + dvy * ty - omega[k] * al
-                    s = sw_in[k, col] + vt * dt
+                    sk = sw_in[k, col] + vt * dt
                     fn = kn * ov
-                    ft = -kt * s
+                    ft = -kt * sk
                     fmax = wmu * fn
                     if ft > fmax:
                         ft = fmax
-                        s = -ft / kt if kt > 0.0 else 0.0
+                        sk = -ft / kt if kt > 0.0 else 0.0
                     elif ft < -fmax:
                         ft = -fmax
-                        s = -ft / kt if kt > 0.0 else 0.0
-                    sw_out[k, col] = s
+                        sk = -ft / kt if kt > 0.0 else 0.0
+                    sw_out[k, col] = sk
                     wfn[k, col] = fn
                     wft[k, col] = ft
                     fx = fn * nx + ft * tx  # force on the wall
