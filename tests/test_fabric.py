@@ -95,9 +95,7 @@ def test_rotating_the_packing_rotates_the_directions_only():
 def test_partial_stresses_add_up_and_weak_forces_are_the_small_ones():
     s = _series(a_c=0.1, a_n=0.4, a_t=0.1)
     part = partial_stresses(s, mu=0.5)
-    total = np.einsum(
-        "ci,cj->ij", s.contacts.forces(), np.asarray(s.contacts.branch)
-    ) / s.box.area
+    total = np.einsum("ci,cj->ij", s.contacts.forces(), np.asarray(s.contacts.branch)) / s.box.area
     assert_allclose(part.weak + part.strong, total, rtol=1e-12, atol=1e-12)
     assert 0 < part.pressure_share_weak < part.contact_share_weak < 1
     # weak contacts of this series lie near theta = pi/2, the minor axis: they carry less q
@@ -189,3 +187,24 @@ def test_docs_fabric_numbers_come_from_the_shipped_file():
     wp = [r["partial_stresses"]["pressure_share_weak"] for r in rows]
     assert 0.195 <= min(wq) and max(wq) < 0.245 and "20-24% of q" in doc
     assert all(0.285 <= x < 0.295 for x in wp) and "29% of p" in doc
+
+
+@pytest.mark.skipif(not (DATA / "quick-isobaric.gsd").exists(), reason="no shipped data")
+def test_report_records_the_relation_and_study_metrics_read_it():
+    from forcenet.report import build_report
+    from forcenet.workflows.study.metrics import METRICS
+
+    rep = build_report(DATA / "quick-isobaric.gsd", figures=False, attachment=False, compare=False)
+    t = rep.test("stress_force_fabric")
+    assert t.status == "ok" and t.frames == (10,) and t.prediction == 0
+    d = t.to_dict()
+    direct = fabric_anisotropy(forcenet.open(DATA / "quick-isobaric.gsd")[10], n_boot=400, rng=0)
+    assert d["exact"]["estimate"] == pytest.approx(direct.relative_error, rel=1e-12)
+    assert METRICS["fabric_a_n"].read(d) == (d["details"]["a_n"], d["details"]["a_n_ci"])
+    assert METRICS["fabric_relation"].read(d)[0] == d["exact"]["estimate"]
+    assert METRICS["weak_deviator_share"].read(d)[0] == pytest.approx(0.2, abs=0.01)
+    hydro = build_report(
+        DATA / "quick-hydrostatic.gsd", figures=False, attachment=False, compare=False
+    )
+    s = hydro.test("stress_force_fabric")
+    assert s.status == "skipped" and "deviatoric" in s.reason

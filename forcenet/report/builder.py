@@ -18,6 +18,7 @@ from forcenet.report.model import Report, ReportOptions
 from forcenet.report.runs import load_run, run_section
 from forcenet.report.sections._common import _collect, _Context
 from forcenet.report.sections.elastic import SPEC_ELASTIC, collect_elastic
+from forcenet.report.sections.fabric import SPEC_FABRIC, collect_fabric
 from forcenet.report.sections.growth import (
     SPEC_EQ4,
     SPEC_EQ5,
@@ -51,6 +52,7 @@ _COLLECTORS: list[tuple[Callable, tuple]] = [
     (collect_path, (SPEC_PATH,)),
     (collect_attachment, tuple(SPEC_ATTACH.values())),
     (collect_tails, (SPEC_TAIL, SPEC_TAIL_SHAPE)),
+    (collect_fabric, (SPEC_FABRIC,)),
     (collect_comparison, ()),
     (collect_mesoscale, ()),
 ]

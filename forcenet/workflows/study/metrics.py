@@ -18,7 +18,11 @@ tests (``report.json`` form), with its 95% CI where the analysis gives one:
 - ``tail_vuong_z`` (number; grows as sqrt(n)), ``tail_llr_per_contact`` (Vuong's
   log-likelihood ratio per tail contact with its CI: the size-free effect),
   ``tail_beta`` (stretched-exponential shape, 1 = the paper's exponential) and
-  ``tail_family`` (the best-fitting family, categorical).
+  ``tail_family`` (the best-fitting family, categorical);
+- ``fabric_relation`` (relative error of q/p = (a_c + a_n + a_t)/2), ``fabric_a_c``,
+  ``fabric_a_n``, ``fabric_a_t`` (the anisotropies along the stress axis, with their
+  block-bootstrap CIs) and ``weak_deviator_share`` (``stress_force_fabric``, at the
+  Eq. 6 reference state).
 
 A metric without a CI is pooled over seeds by the mean and its t interval
 (see :mod:`forcenet.workflows.study.table`).
@@ -119,6 +123,16 @@ def _last_point(key: str):
     return read
 
 
+def _anis(key: str):
+    def read(t: dict):
+        d = t.get("details") or {}
+        if d.get(key) is None:
+            return None
+        return d[key], d.get(f"{key}_ci")
+
+    return read
+
+
 def _family(t: dict):
     fam = (t.get("details") or {}).get("best_family")
     return (fam, None) if fam is not None else None
@@ -195,6 +209,29 @@ METRICS: dict[str, Metric] = {
             "tail_beta", "force_tail_shape", "tail shape beta (1 = exponential)", 1.0, _estimate
         ),
         Metric("tail_family", "force_tail", "best tail family", None, _family, categorical=True),
+        Metric(
+            "fabric_relation",
+            "stress_force_fabric",
+            "(a_c + a_n + a_t)/(2 q/p) - 1",
+            0.0,
+            _estimate,
+        ),
+        Metric(
+            "fabric_a_c", "stress_force_fabric", "a_c along the stress axis", None, _anis("a_c")
+        ),
+        Metric(
+            "fabric_a_n", "stress_force_fabric", "a_n along the stress axis", None, _anis("a_n")
+        ),
+        Metric(
+            "fabric_a_t", "stress_force_fabric", "a_t along the stress axis", None, _anis("a_t")
+        ),
+        Metric(
+            "weak_deviator_share",
+            "stress_force_fabric",
+            "share of q carried by the weak contacts",
+            None,
+            _detail("weak_deviator_share"),
+        ),
     )
 }
 
