@@ -160,7 +160,8 @@ def test_docs_fabric_numbers_come_from_the_shipped_file():
     doc = (root / "docs" / "fabric.md").read_text()
     d = json.loads((root / "docs" / "data" / "fabric" / "quick-isobaric.json").read_text())
     rows = [r for r in d["states"] if r["fabric"]["tested"]]
-    table = [ln for ln in doc.splitlines() if ln.startswith("| ") and ln[2].isdigit()]
+    path_section = doc.split("## Over seeds")[0]
+    table = [ln for ln in path_section.splitlines() if ln.startswith("| ") and ln[2].isdigit()]
     assert len(table) == len(rows)
 
     def pr(a):
@@ -208,3 +209,27 @@ def test_report_records_the_relation_and_study_metrics_read_it():
     )
     s = hydro.test("stress_force_fabric")
     assert s.status == "skipped" and "deviatoric" in s.reason
+
+
+def test_docs_fabric_jam_ratio_table_comes_from_the_shipped_study_table():
+    root = Path(__file__).resolve().parents[1]
+    doc = (root / "docs" / "fabric.md").read_text()
+    d = json.loads((root / "docs" / "data" / "studies" / "jam-ratio.table.json").read_text())
+    rows = {(r["level"], r["metric"]): r for r in d["rows"]}
+
+    def f(r, digits=3):
+        return f"{r['estimate']:.{digits}f} [{r['ci_lo']:.{digits}f}, {r['ci_hi']:.{digits}f}]"
+
+    for ratio in (1, 2, 10, 100):
+        lv = f"jam_ratio={ratio}"
+        line = (
+            f"| {ratio} | {f(rows[(lv, 'fabric_relation')])} | {f(rows[(lv, 'fabric_a_c')])} | "
+            f"{f(rows[(lv, 'fabric_a_n')])} | {f(rows[(lv, 'fabric_a_t')])} | "
+            f"{f(rows[(lv, 'weak_deviator_share')], 2)} |"
+        )
+        assert line in doc, line
+        rel = rows[(lv, "fabric_relation")]
+        assert rel["ci_lo"] < 0 < rel["ci_hi"] and rows[(lv, "fabric_a_c")]["ci_lo"] < 0
+    w = {r: rows[(f"jam_ratio={r}", "weak_deviator_share")]["estimate"] for r in (1, 10, 100)}
+    assert round(w[1], 2) == 0.13 and round(w[10], 2) == round(w[100], 2) == -0.28
+    assert "carry 13% of q" in doc and "they carry -28%" in doc
