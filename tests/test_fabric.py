@@ -233,3 +233,33 @@ def test_docs_fabric_jam_ratio_table_comes_from_the_shipped_study_table():
     w = {r: rows[(f"jam_ratio={r}", "weak_deviator_share")]["estimate"] for r in (1, 10, 100)}
     assert round(w[1], 2) == 0.13 and round(w[10], 2) == round(w[100], 2) == -0.28
     assert "carry 13% of q" in doc and "they carry -28%" in doc
+
+
+def test_docs_fabric_q_over_p_table_comes_from_the_shipped_study_table():
+    root = Path(__file__).resolve().parents[1]
+    doc = (root / "docs" / "fabric.md").read_text()
+    d = json.loads((root / "docs" / "data" / "studies" / "q-over-p.table.json").read_text())
+    rows = {(r["level"], r["metric"]): r for r in d["rows"]}
+
+    def f(r, digits=3):
+        return f"{r['estimate']:.{digits}f} [{r['ci_lo']:.{digits}f}, {r['ci_hi']:.{digits}f}]"
+
+    for q in ("0.1", "0.2", "0.3", "0.4"):
+        lv = f"q_over_p={q}"
+        line = (
+            f"| {q} | {f(rows[(lv, 'fabric_relation')])} | {f(rows[(lv, 'fabric_a_c')])} | "
+            f"{f(rows[(lv, 'fabric_a_n')])} | {f(rows[(lv, 'fabric_a_t')])} | "
+            f"{f(rows[(lv, 'weak_deviator_share')])} |"
+        )
+        assert line in doc, line
+    w01 = rows[("q_over_p=0.1", "weak_deviator_share")]["estimate"]
+    w04 = rows[("q_over_p=0.4", "weak_deviator_share")]["estimate"]
+    assert round(100 * w01) == 12 and round(100 * w04) == 2 and "12% at q/p = 0.1 to 2%" in doc
+    r04 = rows[("q_over_p=0.4", "fabric_relation")]
+    assert (
+        f"{100 * r04['estimate']:.1f}% [{100 * r04['ci_lo']:.1f}%, {100 * r04['ci_hi']:.1f}%]"
+        in doc
+    )
+    for q in ("0.1", "0.2", "0.3"):
+        r = rows[(f"q_over_p={q}", "fabric_relation")]
+        assert r["ci_lo"] < 0 < r["ci_hi"]
