@@ -21,6 +21,7 @@ from forcenet.errors import InputError, WriteError
 
 __all__ = [
     "check_frame_values",
+    "frame_index",
     "check_out_dir",
     "check_preset",
     "P_TOL",
@@ -41,6 +42,36 @@ __all__ = [
     "write_json",
     "warn_threads",
 ]
+
+
+def frame_index(k: int, n: int, file=None, option: str = "--frame") -> int:
+    """``k`` (negative from the end) as an index into ``n`` frames, or one InputError line.
+
+    Parameters
+    ----------
+    k : int
+        The frame the user asked for.
+    n : int
+        Frames in the trajectory.
+    file : str or os.PathLike, optional
+        Named in the message when given.
+    option : str, default "--frame"
+        The option that gave ``k`` (named in the message).
+
+    Returns
+    -------
+    int
+        ``k % n``.
+
+    Raises
+    ------
+    forcenet.errors.InputError
+        When ``k`` is outside ``[-n, n)``.
+    """
+    if not -n <= k < n:
+        where = "" if file is None else f" of {file}"
+        raise InputError(f"{option} {k} out of range for {n} frame(s){where}")
+    return k % n
 
 
 def check_frame_values(file, k: int, snapshot) -> None:

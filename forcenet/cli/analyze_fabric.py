@@ -14,6 +14,7 @@ from forcenet.cli._common import (
     add_json,
     check_outputs,
     check_seed,
+    frame_index,
     save_figure,
     to_stdout,
     write_json,
@@ -83,10 +84,7 @@ def run(args) -> int:
     check_seed(args.seed)
     check_outputs(args, [args.file], "json", "plot")  # before any computation
     with forcenet.open(args.file) as traj:
-        n = len(traj)
-        if not -n <= args.frame < n:
-            raise InputError(f"--frame {args.frame} out of range for {n} frame(s) of {args.file}")
-        k = args.frame % n
+        k = frame_index(args.frame, len(traj), args.file)
         snap = traj[k]
     fab = fabric.fabric_anisotropy(
         snap, alpha=args.alpha, n_boot=args.bootstrap, blocks=args.blocks, rng=args.seed

@@ -15,6 +15,7 @@ from forcenet.cli._common import (
     check_frame_values,
     check_outputs,
     check_seed,
+    frame_index,
     to_stdout,
     write_json,
 )
@@ -105,9 +106,7 @@ def run(args) -> int:
             print(res.summary())
             out = {"file": str(args.file), **res.to_dict()}
         else:
-            if not -n <= args.frame < n:
-                raise InputError(f"--frame {args.frame} out of range for {n} frame(s)")
-            k = args.frame % n
+            k = frame_index(args.frame, n)
             snap = traj[k]
             check_frame_values(args.file, k, snap)  # before any sum can overflow
             m = series.mesoscale_measures(snap, gamma=args.gamma, rng=args.seed)

@@ -16,6 +16,7 @@ from forcenet.cli._common import (
     add_which,
     check_outputs,
     check_seed,
+    frame_index,
     save_figure,
     to_stdout,
     write_json,
@@ -122,10 +123,7 @@ def _analyse(args) -> int:
         if not (xmin == xmin and abs(xmin) != float("inf") and xmin > 0):
             raise InputError(f"--xmin must be a finite number > 0 or 'ks', got {args.xmin!r}")
     with forcenet.open(args.file) as traj:
-        n = len(traj)
-        if not -n <= args.frame < n:
-            raise InputError(f"--frame {args.frame} out of range for {n} frame(s)")
-        k = args.frame % n
+        k = frame_index(args.frame, len(traj))
         snap = traj[k]
     f = snap.contacts.magnitude("normal" if args.normal_only else "total")
     res = tails.analyze_tails(
